@@ -1,0 +1,50 @@
+cmake_minimum_required(VERSION 3.25)
+project(inkpass VERSION 0.1.0 DESCRIPTION "Hand-drawn look for rendered 3D scenes" LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+option(INKPASS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(INKPASS_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(INKPASS_WERROR "Treat warnings as errors" OFF)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+endif()
+
+# Warnings for our own targets only (third-party headers are system includes).
+add_library(inkpass_warnings INTERFACE)
+target_compile_options(inkpass_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
+  -Wnon-virtual-dtor -Wcast-align -Woverloaded-virtual -Wimplicit-fallthrough
+  $<$<BOOL:${INKPASS_WERROR}>:-Werror>)
+
+if(INKPASS_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(PkgConfig REQUIRED)
+find_package(TBB CONFIG REQUIRED)
+find_package(Imath CONFIG REQUIRED)
+find_package(OpenEXR CONFIG REQUIRED)
+find_package(OpenImageIO CONFIG REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+# OpenColorIO's CMake package is broken on Debian 12 (its include dir resolves to /include).
+pkg_check_modules(OCIO REQUIRED IMPORTED_TARGET OpenColorIO)
+
+configure_file(cmake/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/inkpass/version.h @ONLY)
+
+add_subdirectory(src/core)
+add_subdirectory(src/io)
+add_subdirectory(src/app)
+
+if(INKPASS_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,349 @@
+// `inkpass diff A B`: OIIO idiff (2.4) with GNU long options. Its thresholds, report and
+// exit codes are idiff's, so idiff's users and their CI checks read it the same way; the
+// comparison itself is core/compare.
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <iomanip>
+#include <iostream>
+#include <limits>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "app/commands.h"
+#include "core/compare.h"
+#include "core/diagnostics.h"
+#include "io/image_io.h"
+
+namespace inkpass::app {
+namespace {
+
+// idiff's exit codes, not ExitCode: the verdict is the result, not an error.
+enum DiffExit : int {
+  kExitPass = 0,
+  kExitWarning = 1,
+  kExitFailure = 2,
+  kExitLayout = 3,  // different size or channel set, or --channels names an absent channel
+  kExitFile = 4,    // an input could not be read or the difference image not written
+};
+
+struct DiffOptions {
+  std::string a;
+  std::string b;
+  CompareThresholds thresholds;
+  std::string channels_arg;
+  std::vector<std::string> channels;  // from channels_arg, each name once
+  std::string out;
+  bool out_only_if_different = false;
+  bool absolute = false;
+  float scale = 1;
+  bool quiet = false;
+};
+
+// CLI11's own ranges let NaN through (every comparison with it is false), and a NaN
+// threshold would silently pass any pair of images.
+CLI::Validator number_in(double lo, double hi, const std::string& description) {
+  return CLI::Validator(
+      [lo, hi](std::string& input) -> std::string {
+        double value = 0;
+        if (!CLI::detail::lexical_cast(input, value) || !(value >= lo && value <= hi)) {
+          std::ostringstream out;
+          out << "Value " << input << " not in [" << lo << ", " << hi << "]";
+          return out.str();
+        }
+        return {};
+      },
+      description);
+}
+
+std::string number(double v) {
+  if (std::isnan(v)) return "nan";
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  std::ostringstream out;
+  out << v;
+  return out.str();
+}
+
+std::string percent_of(int64_t count, int64_t total) {
+  std::ostringstream out;
+  out << std::setprecision(3) << (total > 0 ? 100.0 * double(count) / double(total) : 0.0);
+  return out.str() + "%";
+}
+
+std::string count_and_percent(int64_t count, int64_t total) {
+  return std::to_string(count) + " (" + percent_of(count, total) + ")";
+}
+
+std::string join(const std::vector<std::string>& names) {
+  std::string out;
+  for (const auto& n : names) out += (out.empty() ? "" : ", ") + n;
+  return out;
+}
+
+std::vector<std::string> names_of(const io::ImageHeader& header) {
+  std::vector<std::string> names;
+  for (const auto& c : header.channels) names.push_back(c.name);
+  return names;
+}
+
+bool contains(const std::vector<std::string>& names, const std::string& name) {
+  return std::find(names.begin(), names.end(), name) != names.end();
+}
+
+std::vector<std::string> missing_from(const std::vector<std::string>& wanted,
+                                      const std::vector<std::string>& names) {
+  std::vector<std::string> missing;
+  for (const auto& n : wanted)
+    if (!contains(names, n)) missing.push_back(n);
+  return missing;
+}
+
+// "R,,G," is R and G: a stray comma is a typo, never a channel with no name.
+std::vector<std::string> split_channels(const std::string& list) {
+  std::vector<std::string> names;
+  std::istringstream in(list);
+  for (std::string name; std::getline(in, name, ',');)
+    if (!name.empty() && !contains(names, name)) names.push_back(name);
+  if (!list.empty() && names.empty())
+    fail_usage("diff-channels", "--channels '" + list + "' names no channel",
+               "give a comma-separated list such as R,G,B");
+  return names;
+}
+
+void print_error(const Diagnostic& d) {
+  std::cerr << "inkpass: " << d.format() << "\n";
+}
+
+Diagnostic layout_error(std::string code, std::string message, std::string file = {},
+                        std::string hint = {}) {
+  return {Severity::error, std::move(code), std::move(message), {std::move(file)}, std::move(hint)};
+}
+
+// The channels to compare, or the reasons the two files cannot be compared (empty channels).
+struct Layout {
+  std::vector<std::string> channels;
+  std::vector<Diagnostic> errors;
+};
+
+Layout check_layout(const DiffOptions& o, const io::ImageHeader& ha, const io::ImageHeader& hb) {
+  Layout layout;
+  if (ha.width != hb.width || ha.height != hb.height) {
+    layout.errors.push_back(layout_error(
+        "diff-size", "images differ in size: \"" + o.a + "\" is " + std::to_string(ha.width) + "x" +
+                         std::to_string(ha.height) + ", \"" + o.b + "\" is " +
+                         std::to_string(hb.width) + "x" + std::to_string(hb.height)));
+  }
+  const std::vector<std::string> names_a = names_of(ha), names_b = names_of(hb);
+  if (o.channels.empty()) {
+    const auto only_a = missing_from(names_a, names_b), only_b = missing_from(names_b, names_a);
+    if (!only_a.empty() || !only_b.empty()) {
+      std::string message = "images have different channels:";
+      if (!only_a.empty()) message += " only in \"" + o.a + "\": " + join(only_a) + ";";
+      if (!only_b.empty()) message += " only in \"" + o.b + "\": " + join(only_b) + ";";
+      message.pop_back();
+      std::vector<std::string> common;
+      for (const auto& n : names_a)
+        if (contains(names_b, n)) common.push_back(n);
+      layout.errors.push_back(layout_error(
+          "diff-channels", message, {},
+          common.empty() ? "" : "compare the common ones with --channels " + join(common)));
+    }
+    layout.channels = names_a;
+  } else {
+    layout.channels = o.channels;
+    for (const auto& [path, names] : {std::pair(o.a, names_a), std::pair(o.b, names_b)}) {
+      for (const auto& n : missing_from(layout.channels, names)) {
+        layout.errors.push_back(layout_error("diff-channel-missing",
+                                             "no channel '" + n + "' to compare", path,
+                                             "the file has " + join(names)));
+      }
+    }
+  }
+  if (!layout.errors.empty()) layout.channels.clear();
+  return layout;
+}
+
+// Right-aligned columns except the first, so the numbers line up under their headings.
+std::string format_table(const std::vector<std::vector<std::string>>& rows) {
+  std::vector<size_t> widths(rows.front().size(), 0);
+  for (const auto& row : rows)
+    for (size_t i = 0; i < row.size(); ++i) widths[i] = std::max(widths[i], row[i].size());
+  std::ostringstream out;
+  for (const auto& row : rows) {
+    for (size_t i = 0; i < row.size(); ++i) {
+      out << "  " << (i == 0 ? std::left : std::right) << std::setw(int(widths[i])) << row[i];
+    }
+    out << "\n";
+  }
+  return out.str();
+}
+
+std::string location(int x, int y, const std::string& channel = {}) {
+  return "(" + std::to_string(x) + ", " + std::to_string(y) +
+         (channel.empty() ? "" : ", " + channel) + ")";
+}
+
+std::string report(const DiffOptions& o, const Image& a, const Image& b, const CompareResult& r) {
+  const CompareThresholds& t = o.thresholds;
+  std::vector<std::vector<std::string>> rows = {{"channel", "mean error", "RMS error", "max error",
+                                                 "at", "over warn " + number(t.warn),
+                                                 "over fail " + number(t.fail), "NaN/Inf"}};
+  for (const ChannelStats& c : r.channels) {
+    rows.push_back({c.name, number(c.mean_error), number(c.rms_error), number(c.max_error),
+                    c.max_error > 0 ? location(c.max_x, c.max_y) : "-",
+                    count_and_percent(c.warn_count, r.pixel_count),
+                    count_and_percent(c.fail_count, r.pixel_count),
+                    std::to_string(c.nonfinite_mismatches)});
+  }
+  std::ostringstream out;
+  out << format_table(rows);
+  out << "  Mean error = " << number(r.mean_error) << "\n";
+  out << "  RMS error = " << number(r.rms_error) << "\n";
+  out << "  Peak SNR = " << number(r.psnr) << "\n";
+  out << "  Max error = " << number(r.max_error);
+  if (r.max_error > 0) {
+    const std::string& channel = r.channels[size_t(r.max_channel)].name;
+    out << " @ " << location(r.max_x, r.max_y, channel) << "  values are "
+        << number(a.plane(channel).at(r.max_x, r.max_y)) << " vs "
+        << number(b.plane(channel).at(r.max_x, r.max_y));
+  }
+  out << "\n";
+  out << "  " << r.warn_pixels << " pixels (" << percent_of(r.warn_pixels, r.pixel_count)
+      << ") over " << number(t.warn) << "\n";
+  out << "  " << r.fail_pixels << " pixels (" << percent_of(r.fail_pixels, r.pixel_count)
+      << ") over " << number(t.fail) << "\n";
+  out << "  " << r.nonfinite_mismatches << " NaN/Inf mismatches\n";
+  return out.str();
+}
+
+int run_diff(const DiffOptions& o) {
+  if (!o.quiet) std::cout << "Comparing \"" << o.a << "\" and \"" << o.b << "\"\n";
+
+  // Headers first: a size or channel mismatch is reported without decoding any pixels, and
+  // an absent --channels name gets exit 3 rather than the reader's error.
+  io::ImageHeader ha, hb;
+  try {
+    ha = io::read_header(o.a);
+    hb = io::read_header(o.b);
+  } catch (const Failure& f) {
+    print_error(f.diagnostic());
+    return kExitFile;
+  }
+  const Layout layout = check_layout(o, ha, hb);
+  if (!layout.errors.empty()) {
+    for (const auto& d : layout.errors) print_error(d);
+    return kExitLayout;
+  }
+
+  Image a, b;
+  try {
+    io::ReadOptions read;
+    read.channels = o.channels;
+    a = io::read_image(o.a, read);
+    b = io::read_image(o.b, read);
+  } catch (const Failure& f) {
+    print_error(f.diagnostic());
+    return kExitFile;
+  }
+
+  const CompareResult result = compare_images(a, b, layout.channels, o.thresholds);
+  if (!o.quiet) std::cout << report(o, a, b, result);
+
+  bool wrote = true;
+  if (!o.out.empty() && !(o.out_only_if_different && result.verdict == Verdict::pass)) {
+    try {
+      io::WriteOptions write;
+      write.default_type = io::PixelType::float32;
+      io::write_image(
+          difference_image(a, b, layout.channels, {.absolute = o.absolute, .scale = o.scale}),
+          o.out, write);
+    } catch (const Failure& f) {
+      print_error(f.diagnostic());
+      wrote = false;
+    }
+  }
+
+  std::cout << to_string(result.verdict) << "\n";
+  if (!wrote) return kExitFile;
+  switch (result.verdict) {
+    case Verdict::pass:
+      return kExitPass;
+    case Verdict::warning:
+      return kExitWarning;
+    case Verdict::failure:
+      return kExitFailure;
+  }
+  return kExitFailure;
+}
+
+}  // namespace
+
+Subcommand add_diff_command(CLI::App& root) {
+  auto o = std::make_shared<DiffOptions>();
+  CLI::App* cmd = root.add_subcommand(
+      "diff",
+      "Compare two images numerically (OIIO idiff's thresholds and report). Exit code: 0 PASS, "
+      "1 WARNING, 2 FAILURE, 3 different size or channels, 4 a file could not be read");
+  cmd->add_option("A", o->a, "First image")->required();
+  cmd->add_option("B", o->b, "Second image")->required();
+
+  const double inf = std::numeric_limits<double>::infinity();
+  const CLI::Validator threshold = number_in(0, inf, "NONNEGATIVE");
+  const CLI::Validator percent = number_in(0, 100, "PERCENT");
+  CompareThresholds& t = o->thresholds;
+  cmd->add_option("--fail", t.fail, "Failure absolute difference threshold")
+      ->check(threshold)
+      ->capture_default_str();
+  cmd->add_option("--failrelative", t.fail_relative,
+                  "Failure relative threshold: |a-b| / mean(|a|,|b|) (0 = off)")
+      ->check(threshold)
+      ->capture_default_str();
+  cmd->add_option("--failpercent", t.fail_percent, "Allow this percentage of failing pixels")
+      ->check(percent)
+      ->capture_default_str();
+  cmd->add_option("--hardfail", t.hard_fail, "Fail if any one value differs by more than this")
+      ->check(threshold)
+      ->capture_default_str();
+  cmd->add_option("--allowfailures", t.allow_failures,
+                  "OK for this many pixels to differ by any amount")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd->add_option("--warn", t.warn, "Warning absolute difference threshold")
+      ->check(threshold)
+      ->capture_default_str();
+  cmd->add_option("--warnrelative", t.warn_relative, "Warning relative threshold (0 = off)")
+      ->check(threshold)
+      ->capture_default_str();
+  cmd->add_option("--warnpercent", t.warn_percent, "Allow this percentage of warning pixels")
+      ->check(percent)
+      ->capture_default_str();
+  cmd->add_option("--hardwarn", t.hard_warn, "Warn if any one value differs by more than this")
+      ->check(threshold)
+      ->capture_default_str();
+
+  // One argument split here rather than a CLI11 list, which would swallow A and B.
+  cmd->add_option("--channels", o->channels_arg,
+                  "Compare only these channels, e.g. R,G,B or N.X,N.Y (default: all, and both "
+                  "files must have the same channels)")
+      ->type_name("LIST");
+  cmd->add_option("-o,--out", o->out, "Write the difference image (float EXR) to this file");
+  cmd->add_flag("--od", o->out_only_if_different,
+                "Write the difference image only when the result is not PASS");
+  cmd->add_flag("--abs", o->absolute,
+                "Difference image of |a-b| rather than the signed difference a-b");
+  cmd->add_option("--scale", o->scale, "Scale the difference image by this factor")
+      ->check(CLI::Number)
+      ->capture_default_str();
+  cmd->add_flag("-q,--quiet", o->quiet, "Print only the verdict");
+
+  return {cmd, [o] {
+            o->channels = split_channels(o->channels_arg);
+            return run_diff(*o);
+          }};
+}
+
+}  // namespace inkpass::app

@@ -1,0 +1,97 @@
+// inkpass: one binary, git-style subcommands (design.md, command line).
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <exception>
+#include <iostream>
+#include <new>
+#include <vector>
+
+#include "app/commands.h"
+#include "core/diagnostics.h"
+#include "core/parallel.h"
+#include "inkpass/version.h"
+#include "io/color.h"
+
+namespace inkpass::app {
+
+void add_version_flag(CLI::App& app) {
+  app.set_version_flag("--version", std::string("inkpass ") + kVersion,
+                       "Print the version and exit");
+}
+
+namespace {
+
+int run(int argc, char** argv) {
+  CLI::App root{"inkpass: a hand-drawn look for rendered 3D scenes (cel bands, hatching, ink)",
+                "inkpass"};
+  add_version_flag(root);
+  // At most one subcommand; "none" is reported after parsing, so that an unknown option
+  // is named in the error rather than hidden behind "a subcommand is required".
+  root.require_subcommand(0, 1);
+  int threads = 0;
+  root.add_option("--threads", threads, "Worker threads for every stage (0 = all cores)")
+      ->check(CLI::NonNegativeNumber)
+      ->envname("INKPASS_THREADS");
+  std::string colorconfig;
+  root.add_option("--colorconfig", colorconfig,
+                  "OCIO config file (default: $OCIO, then the bundled one)");
+
+  std::vector<Subcommand> commands = {
+      add_diff_command(root),
+      add_info_command(root),
+      add_convert_command(root),
+  };
+  for (auto& c : commands) {
+    add_version_flag(*c.cli);
+    // --threads also after the subcommand name, where users type it.
+    c.cli->add_option("--threads", threads, "Worker threads (0 = all cores)")
+        ->check(CLI::NonNegativeNumber);
+    c.cli->add_option("--colorconfig", colorconfig,
+                      "OCIO config file (default: $OCIO, then bundled)");
+  }
+
+  try {
+    root.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return root.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return root.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return root.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "inkpass: error: " << e.what() << "\n"
+              << "Run 'inkpass --help' (or 'inkpass COMMAND --help') for usage.\n";
+    return int(ExitCode::usage);
+  }
+
+  if (root.get_subcommands().empty()) {
+    std::cerr << "inkpass: error: a subcommand is required\n"
+              << "Run 'inkpass --help' for the list of subcommands.\n";
+    return int(ExitCode::usage);
+  }
+  set_thread_count(threads);
+  if (!colorconfig.empty()) io::set_color_config_override(colorconfig);
+  for (auto& c : commands) {
+    if (c.cli->parsed()) return c.run();
+  }
+  return int(ExitCode::usage);
+}
+
+}  // namespace
+}  // namespace inkpass::app
+
+int main(int argc, char** argv) {
+  try {
+    return inkpass::app::run(argc, argv);
+  } catch (const inkpass::Failure& f) {
+    std::cerr << "inkpass: " << f.what() << "\n";
+    return int(f.exit_code());
+  } catch (const std::bad_alloc&) {
+    std::cerr << "inkpass: error[out-of-memory]: not enough memory\n";
+    return int(inkpass::ExitCode::frame_failed);
+  } catch (const std::exception& e) {
+    std::cerr << "inkpass: error[internal]: " << e.what() << "\n";
+    return int(inkpass::ExitCode::frame_failed);
+  }
+}

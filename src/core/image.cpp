@@ -1,0 +1,107 @@
+#include "core/image.h"
+
+#include <algorithm>
+#include <cstdlib>
+#include <cstring>
+#include <new>
+#include <stdexcept>
+
+namespace inkpass {
+
+void Plane::AlignedFree::operator()(float* p) const {
+  std::free(p);
+}
+
+Plane::Plane(int width, int height) : width_(width), height_(height) {
+  if (width < 0 || height < 0) throw std::length_error("negative plane size");
+  stride_ = std::max<std::ptrdiff_t>(
+      (std::ptrdiff_t(width) + kRowAlignFloats - 1) / kRowAlignFloats * kRowAlignFloats,
+      kRowAlignFloats);
+  // Always allocate at least one row, so row(0) of an empty plane is still valid memory.
+  const size_t bytes = size_t(stride_) * size_t(std::max(height, 1)) * sizeof(float);
+  void* p = std::aligned_alloc(64, bytes);  // bytes is a multiple of 64 by construction
+  if (!p) throw std::bad_alloc();
+  std::memset(p, 0, bytes);
+  data_.reset(static_cast<float*>(p));
+}
+
+Plane::Plane(const Plane& other) : Plane() {
+  *this = other;
+}
+
+Plane& Plane::operator=(const Plane& other) {
+  if (this == &other) return *this;
+  if (other.empty()) {
+    *this = Plane();
+    return *this;
+  }
+  Plane copy(other.width_, other.height_);
+  std::memcpy(copy.data_.get(), other.data_.get(),
+              size_t(other.stride_) * size_t(other.height_) * sizeof(float));
+  *this = std::move(copy);
+  return *this;
+}
+
+void Plane::fill(float value) {
+  for (int y = 0; y < height_; ++y) std::fill_n(row(y), width_, value);
+}
+
+std::string_view layer_of(std::string_view channel_name) {
+  const auto dot = channel_name.rfind('.');
+  return dot == std::string_view::npos ? std::string_view{} : channel_name.substr(0, dot);
+}
+
+std::string_view base_of(std::string_view channel_name) {
+  const auto dot = channel_name.rfind('.');
+  return dot == std::string_view::npos ? channel_name : channel_name.substr(dot + 1);
+}
+
+Plane& Image::add_channel(std::string name) {
+  if (has_channel(name)) throw std::invalid_argument("channel '" + name + "' already exists");
+  channels_.push_back({std::move(name), Plane(width_, height_)});
+  return channels_.back().plane;
+}
+
+Plane* Image::find(std::string_view name) {
+  for (auto& c : channels_)
+    if (c.name == name) return &c.plane;
+  return nullptr;
+}
+
+const Plane* Image::find(std::string_view name) const {
+  return const_cast<Image*>(this)->find(name);
+}
+
+Plane& Image::plane(std::string_view name) {
+  if (Plane* p = find(name)) return *p;
+  throw std::out_of_range("image has no channel '" + std::string(name) + "'");
+}
+
+const Plane& Image::plane(std::string_view name) const {
+  return const_cast<Image*>(this)->plane(name);
+}
+
+std::vector<std::string> Image::channel_names() const {
+  std::vector<std::string> names;
+  names.reserve(channels_.size());
+  for (const auto& c : channels_) names.push_back(c.name);
+  return names;
+}
+
+std::vector<std::string> Image::layers() const {
+  std::vector<std::string> result;
+  for (const auto& c : channels_) {
+    const std::string layer(layer_of(c.name));
+    if (std::find(result.begin(), result.end(), layer) == result.end()) result.push_back(layer);
+  }
+  return result;
+}
+
+std::vector<std::string> Image::channels_in_layer(std::string_view layer) const {
+  std::vector<std::string> result;
+  for (const auto& c : channels_)
+    if (layer_of(c.name) == layer) result.push_back(c.name);
+  return result;
+}
+
+}  // namespace inkpass

@@ -1,0 +1,103 @@
+#pragma once
+// Planar float32 images: one Plane per channel, rows 64-byte aligned and padded to a
+// whole number of 16-float vectors, so SIMD kernels never need a scalar tail on reads.
+// Channels are named as OpenEXR and Nuke name them: "layer.channel" ("N.X", "light.R"),
+// or a bare name ("R", "Z", "A") for the unnamed layer.
+
+#include <cstddef>
+#include <deque>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "core/metadata.h"
+#include "core/region.h"
+
+namespace inkpass {
+
+// Floats per row are rounded up to this (64 bytes: one AVX-512 vector, one cache line).
+inline constexpr int kRowAlignFloats = 16;
+
+class Plane {
+ public:
+  Plane() = default;
+  // Zero-filled. Throws std::bad_alloc (or std::length_error on absurd sizes).
+  Plane(int width, int height);
+  Plane(const Plane& other);
+  Plane& operator=(const Plane& other);
+  Plane(Plane&&) noexcept = default;
+  Plane& operator=(Plane&&) noexcept = default;
+
+  int width() const { return width_; }
+  int height() const { return height_; }
+  // Distance between rows, in floats (>= width, a multiple of kRowAlignFloats).
+  std::ptrdiff_t stride() const { return stride_; }
+  bool empty() const { return data_ == nullptr; }
+
+  float* row(int y) { return data_.get() + std::ptrdiff_t(y) * stride_; }
+  const float* row(int y) const { return data_.get() + std::ptrdiff_t(y) * stride_; }
+  float& at(int x, int y) { return row(y)[x]; }
+  float at(int x, int y) const { return row(y)[x]; }
+  float* data() { return data_.get(); }
+  const float* data() const { return data_.get(); }
+
+  void fill(float value);
+
+ private:
+  struct AlignedFree {
+    void operator()(float* p) const;
+  };
+  int width_ = 0;
+  int height_ = 0;
+  std::ptrdiff_t stride_ = 0;
+  std::unique_ptr<float[], AlignedFree> data_;
+};
+
+// "light.R" -> "light"; "Z" -> "". A channel name's layer is everything before the last dot.
+std::string_view layer_of(std::string_view channel_name);
+// "light.R" -> "R"; "Z" -> "Z".
+std::string_view base_of(std::string_view channel_name);
+
+struct Channel {
+  std::string name;
+  Plane plane;
+};
+
+class Image {
+ public:
+  Image() = default;
+  Image(int width, int height) : width_(width), height_(height) {}
+
+  int width() const { return width_; }
+  int height() const { return height_; }
+  Region region() const { return Region::of_size(width_, height_); }
+
+  // Adds a zero-filled channel; throws std::invalid_argument if the name exists.
+  // References to planes stay valid as channels are added.
+  Plane& add_channel(std::string name);
+  bool has_channel(std::string_view name) const { return find(name) != nullptr; }
+  Plane* find(std::string_view name);
+  const Plane* find(std::string_view name) const;
+  // Throws std::out_of_range naming the channel when it is absent.
+  Plane& plane(std::string_view name);
+  const Plane& plane(std::string_view name) const;
+
+  std::deque<Channel>& channels() { return channels_; }
+  const std::deque<Channel>& channels() const { return channels_; }
+  std::vector<std::string> channel_names() const;
+  // Distinct layers in first-seen order ("" is the unnamed layer).
+  std::vector<std::string> layers() const;
+  std::vector<std::string> channels_in_layer(std::string_view layer) const;
+
+  Metadata& metadata() { return metadata_; }
+  const Metadata& metadata() const { return metadata_; }
+
+ private:
+  int width_ = 0;
+  int height_ = 0;
+  std::deque<Channel> channels_;  // a deque: add_channel never moves existing planes
+  Metadata metadata_;
+};
+
+}  // namespace inkpass

@@ -1,0 +1,14 @@
+add_library(inkpass_io STATIC
+  atomic_file.cpp
+  color.cpp
+  exr_io.cpp
+  frames.cpp
+  image_io.cpp
+  oiio_io.cpp
+)
+target_include_directories(inkpass_io PUBLIC ${PROJECT_SOURCE_DIR}/src)
+target_compile_definitions(inkpass_io PRIVATE
+  INKPASS_BUNDLED_OCIO_CONFIG="${PROJECT_SOURCE_DIR}/samples/ocio/config.ocio")
+target_link_libraries(inkpass_io
+  PUBLIC inkpass_core
+  PRIVATE OpenEXR::OpenEXR Imath::Imath OpenImageIO::OpenImageIO PkgConfig::OCIO inkpass_warnings)

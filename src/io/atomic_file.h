@@ -1,0 +1,40 @@
+#pragma once
+// Atomic output: write to a temporary file in the destination's folder, then rename it
+// into place (rename(2) is atomic within a file system). A crash or an error leaves no
+// file under the final name and, through the destructor and the interrupt cleanup, no
+// temporary litter, so `--skip-existing` can trust any file it finds.
+
+#include <filesystem>
+#include <string>
+
+namespace inkpass::io {
+
+class AtomicOutput {
+ public:
+  // Picks a hidden temporary name beside `final_path` that keeps its extension (writers
+  // choose the format by extension): "out/.shot.0001.exr.inkpass-123-7.tmp.exr".
+  // Throws Failure (frame_failed) when the folder does not exist.
+  explicit AtomicOutput(std::filesystem::path final_path);
+  ~AtomicOutput();  // removes the temporary file unless commit() succeeded
+  AtomicOutput(const AtomicOutput&) = delete;
+  AtomicOutput& operator=(const AtomicOutput&) = delete;
+
+  const std::filesystem::path& temp_path() const { return temp_path_; }
+  const std::filesystem::path& final_path() const { return final_path_; }
+
+  // Renames the finished temporary file to the final name. Throws Failure on error (the
+  // temporary file is then removed).
+  void commit();
+
+ private:
+  std::filesystem::path final_path_;
+  std::filesystem::path temp_path_;
+  bool committed_ = false;
+  int slot_ = -1;  // index in the interrupt-cleanup table, -1 if untracked
+};
+
+// Removes every temporary file of a live AtomicOutput. Async-signal-safe: the interrupt
+// handler calls it before the process exits.
+void remove_pending_outputs_signal_safe() noexcept;
+
+}  // namespace inkpass::io

@@ -1,0 +1,518 @@
+// OpenEXR reading and writing through OpenEXR's own FrameBuffer API, straight into (and out
+// of) planar float slices: design.md measured it 2-3x faster than OIIO's read_image.
+
+#include <Imath/half.h>
+#include <OpenEXR/ImfChannelList.h>
+#include <OpenEXR/ImfChromaticitiesAttribute.h>
+#include <OpenEXR/ImfFloatAttribute.h>
+#include <OpenEXR/ImfFrameBuffer.h>
+#include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfInputPart.h>
+#include <OpenEXR/ImfIntAttribute.h>
+#include <OpenEXR/ImfMatrixAttribute.h>
+#include <OpenEXR/ImfMultiPartInputFile.h>
+#include <OpenEXR/ImfOutputFile.h>
+#include <OpenEXR/ImfPartType.h>
+#include <OpenEXR/ImfStringAttribute.h>
+#include <OpenEXR/ImfTestFile.h>
+#include <OpenEXR/ImfThreading.h>
+#include <OpenEXR/ImfTileDescriptionAttribute.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <fstream>
+#include <memory>
+#include <set>
+
+#include "core/diagnostics.h"
+#include "core/parallel.h"
+#include "io/formats.h"
+
+namespace inkpass::io::detail {
+namespace {
+
+// Header attributes that describe the file's structure, not the image: never metadata.
+const std::set<std::string, std::less<>> kStructuralAttributes = {
+    "channels", "compression", "dataWindow", "displayWindow", "lineOrder",         "tiles",
+    "type",     "name",        "version",    "chunkCount",    "maxSamplesPerPixel"};
+
+PixelType from_exr(Imf::PixelType t) {
+  switch (t) {
+    case Imf::HALF:
+      return PixelType::half;
+    case Imf::FLOAT:
+      return PixelType::float32;
+    case Imf::UINT:
+      return PixelType::uint32;
+    default:
+      return PixelType::float32;
+  }
+}
+
+Imf::PixelType to_exr(PixelType t) {
+  switch (t) {
+    case PixelType::half:
+      return Imf::HALF;
+    case PixelType::float32:
+      return Imf::FLOAT;
+    case PixelType::uint32:
+      return Imf::UINT;
+  }
+  return Imf::HALF;
+}
+
+Imf::Compression to_exr(Compression c) {
+  switch (c) {
+    case Compression::none:
+      return Imf::NO_COMPRESSION;
+    case Compression::zip:
+      return Imf::ZIP_COMPRESSION;
+    case Compression::zips:
+      return Imf::ZIPS_COMPRESSION;
+    case Compression::piz:
+      return Imf::PIZ_COMPRESSION;
+    case Compression::dwaa:
+      return Imf::DWAA_COMPRESSION;
+    case Compression::rle:
+      return Imf::RLE_COMPRESSION;
+  }
+  return Imf::ZIP_COMPRESSION;
+}
+
+std::string compression_name(Imf::Compression c) {
+  switch (c) {
+    case Imf::NO_COMPRESSION:
+      return "none";
+    case Imf::RLE_COMPRESSION:
+      return "rle";
+    case Imf::ZIPS_COMPRESSION:
+      return "zips";
+    case Imf::ZIP_COMPRESSION:
+      return "zip";
+    case Imf::PIZ_COMPRESSION:
+      return "piz";
+    case Imf::PXR24_COMPRESSION:
+      return "pxr24";
+    case Imf::B44_COMPRESSION:
+      return "b44";
+    case Imf::B44A_COMPRESSION:
+      return "b44a";
+    case Imf::DWAA_COMPRESSION:
+      return "dwaa";
+    case Imf::DWAB_COMPRESSION:
+      return "dwab";
+    default:
+      return "unknown";
+  }
+}
+
+Region to_region(const Imath::Box2i& box, const Imath::Box2i& origin) {
+  return {box.min.x - origin.min.x, box.min.y - origin.min.y, box.max.x + 1 - origin.min.x,
+          box.max.y + 1 - origin.min.y};
+}
+
+void apply_limits(const ReadLimits& limits) {
+  // Process-wide in OpenEXR; every reader here uses the same limits object in practice.
+  Imf::Header::setMaxImageSize(limits.max_width, limits.max_height);
+  Imf::Header::setMaxTileSize(limits.max_tile_size, limits.max_tile_size);
+  Imf::setGlobalThreadCount(thread_count());
+}
+
+Metadata read_metadata(const Imf::Header& header) {
+  Metadata m;
+  for (auto it = header.begin(); it != header.end(); ++it) {
+    const std::string name = it.name();
+    if (kStructuralAttributes.count(name)) continue;
+    const Imf::Attribute& a = it.attribute();
+    if (auto* s = dynamic_cast<const Imf::StringAttribute*>(&a)) {
+      m[name] = s->value();
+    } else if (auto* i = dynamic_cast<const Imf::IntAttribute*>(&a)) {
+      m[name] = i->value();
+    } else if (auto* f = dynamic_cast<const Imf::FloatAttribute*>(&a)) {
+      m[name] = f->value();
+    } else if (auto* mat = dynamic_cast<const Imf::M44fAttribute*>(&a)) {
+      Matrix44 v;
+      for (int r = 0; r < 4; ++r)
+        for (int c = 0; c < 4; ++c) v[r * 4 + c] = mat->value()[r][c];
+      m[name] = v;
+    } else if (auto* ch = dynamic_cast<const Imf::ChromaticitiesAttribute*>(&a)) {
+      const Imf::Chromaticities& c = ch->value();
+      m[name] = Chromaticities{
+          {c.red.x, c.red.y, c.green.x, c.green.y, c.blue.x, c.blue.y, c.white.x, c.white.y}};
+    }
+    // Other attribute types (vectors, boxes, time codes) are not carried.
+  }
+  return m;
+}
+
+void write_metadata(Imf::Header& header, const Metadata& metadata, const std::string& path) {
+  for (const auto& [name, value] : metadata) {
+    if (kStructuralAttributes.count(name)) {
+      throw Failure({Severity::error,
+                     "metadata-reserved",
+                     "metadata name '" + name + "' is reserved for the file structure",
+                     {path},
+                     {}},
+                    ExitCode::usage);
+    }
+    try {
+      std::visit(
+          [&](const auto& v) {
+            using T = std::decay_t<decltype(v)>;
+            if constexpr (std::is_same_v<T, std::string>) {
+              header.insert(name, Imf::StringAttribute(v));
+            } else if constexpr (std::is_same_v<T, int>) {
+              header.insert(name, Imf::IntAttribute(v));
+            } else if constexpr (std::is_same_v<T, float>) {
+              header.insert(name, Imf::FloatAttribute(v));
+            } else if constexpr (std::is_same_v<T, Matrix44>) {
+              Imath::M44f mat;
+              for (int r = 0; r < 4; ++r)
+                for (int c = 0; c < 4; ++c) mat[r][c] = v[r * 4 + c];
+              header.insert(name, Imf::M44fAttribute(mat));
+            } else {
+              const auto& xy = v.xy;
+              header.insert(name,
+                            Imf::ChromaticitiesAttribute(Imf::Chromaticities(
+                                {xy[0], xy[1]}, {xy[2], xy[3]}, {xy[4], xy[5]}, {xy[6], xy[7]})));
+            }
+          },
+          value);
+    } catch (const std::exception& e) {
+      throw Failure({Severity::error,
+                     "metadata-type",
+                     "metadata '" + name + "' has the wrong type for that attribute: " + e.what(),
+                     {path},
+                     {}},
+                    ExitCode::usage);
+    }
+  }
+}
+
+[[noreturn]] void fail_exr(const std::string& path, const std::string& code,
+                           const std::string& message) {
+  fail_malformed(path, code, message);
+}
+
+struct PartInfo {
+  int index = 0;
+  std::vector<std::pair<std::string, std::string>> channels;  // (name in file, name in image)
+};
+
+// Validates every part header and maps file channels to image channel names. Multi-part
+// files are merged: a bare channel name that another part already uses is prefixed with its
+// part's name ("diffuse" part, "R" -> "diffuse.R"), as Nuke reads such files.
+std::vector<PartInfo> plan_parts(const std::string& path, Imf::MultiPartInputFile& file,
+                                 const ReadLimits& limits, ImageHeader* out_header) {
+  const int parts = file.parts();
+  if (parts < 1) fail_exr(path, "exr-malformed", "the file has no image parts");
+  const Imf::Header& first = file.header(0);
+  const Imath::Box2i display = first.displayWindow();
+  std::vector<PartInfo> plan;
+  std::set<std::string> seen;
+  for (int p = 0; p < parts; ++p) {
+    const Imf::Header& h = file.header(p);
+    if (h.hasType() && Imf::isDeepData(h.type())) {
+      fail_exr(
+          path, "exr-deep",
+          "deep EXR images are not supported (part " + std::to_string(p) + " is " + h.type() + ")");
+    }
+    if (h.displayWindow() != display) {
+      fail_exr(path, "exr-malformed",
+               "parts have different display windows (part " + std::to_string(p) + ")");
+    }
+    const Imath::Box2i dw = h.dataWindow();
+    if (dw.isEmpty() || dw.max.x - dw.min.x + 1 > limits.max_width ||
+        dw.max.y - dw.min.y + 1 > limits.max_height) {
+      fail_exr(path, "image-too-large",
+               "data window of part " + std::to_string(p) + " is empty or larger than " +
+                   std::to_string(limits.max_width) + "x" + std::to_string(limits.max_height));
+    }
+    PartInfo info{p, {}};
+    for (auto c = h.channels().begin(); c != h.channels().end(); ++c) {
+      if (c.channel().xSampling != 1 || c.channel().ySampling != 1) {
+        fail_exr(path, "exr-subsampled",
+                 "channel '" + std::string(c.name()) + "' is subsampled (luminance/chroma EXR)");
+      }
+      std::string name = c.name();
+      if (seen.count(name) && parts > 1 && h.hasName() && name.find('.') == std::string::npos) {
+        name = h.name() + "." + name;
+      }
+      if (!seen.insert(name).second) {
+        fail_exr(path, "exr-malformed", "channel '" + name + "' appears in two parts");
+      }
+      info.channels.emplace_back(c.name(), name);
+      if (out_header) out_header->channels.push_back({name, from_exr(c.channel().type)});
+    }
+    plan.push_back(std::move(info));
+  }
+  if (out_header) {
+    out_header->tiled = first.hasTileDescription();
+    out_header->compression = compression_name(first.compression());
+    out_header->width = display.max.x - display.min.x + 1;
+    out_header->height = display.max.y - display.min.y + 1;
+    out_header->data_window = to_region(first.dataWindow(), display);
+    out_header->metadata = read_metadata(first);
+    if (parts > 1) out_header->metadata["inkpass/parts"] = parts;
+  }
+  check_limits(path, display.max.x - display.min.x + 1, display.max.y - display.min.y + 1,
+               seen.size(), limits);
+  return plan;
+}
+
+std::unique_ptr<Imf::MultiPartInputFile> open_exr(const std::string& path,
+                                                  const ReadLimits& limits) {
+  bool tiled = false, deep = false, multipart = false;
+  {
+    std::ifstream probe(path, std::ios::binary);
+    if (!probe)
+      fail_exr(path, "file-unreadable", "cannot open the file (missing or no permission)");
+  }
+  if (!Imf::isOpenExrFile(path.c_str(), tiled, deep, multipart)) {
+    fail_exr(path, "exr-not-exr", "not an OpenEXR file (bad magic number)");
+  }
+  if (deep) fail_exr(path, "exr-deep", "deep EXR images are not supported");
+  apply_limits(limits);
+  try {
+    return std::make_unique<Imf::MultiPartInputFile>(path.c_str(), Imf::globalThreadCount(), true);
+  } catch (const std::exception& e) {
+    // OpenEXR enforces setMaxImageSize/setMaxTileSize while parsing the header and says so
+    // in its message; give that case its own code.
+    const std::string what = e.what();
+    const bool too_large = what.find("exceeds the maximum") != std::string::npos;
+    fail_exr(path, too_large ? "image-too-large" : "exr-malformed",
+             "cannot read the EXR header: " + what);
+  }
+}
+
+}  // namespace
+
+bool has_exr_extension(const std::string& path) {
+  auto dot = path.rfind('.');
+  if (dot == std::string::npos) return false;
+  std::string ext = path.substr(dot + 1);
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return std::tolower(c); });
+  return ext == "exr" || ext == "sxr" || ext == "mxr";
+}
+
+bool is_exr_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::array<unsigned char, 4> magic{};
+  in.read(reinterpret_cast<char*>(magic.data()), 4);
+  return in.gcount() == 4 && magic == std::array<unsigned char, 4>{0x76, 0x2f, 0x31, 0x01};
+}
+
+ImageHeader read_exr_header(const std::string& path, const ReadLimits& limits) {
+  auto file = open_exr(path, limits);
+  ImageHeader header;
+  header.path = path;
+  header.format = "openexr";
+  plan_parts(path, *file, limits, &header);
+  return header;
+}
+
+Image read_exr(const std::string& path, const ReadOptions& options) {
+  auto file = open_exr(path, options.limits);
+  ImageHeader header;
+  std::vector<PartInfo> plan = plan_parts(path, *file, options.limits, &header);
+
+  // Which channels to decode, in the order asked (or the file's order).
+  std::vector<std::string> wanted = options.channels;
+  if (wanted.empty())
+    for (const auto& c : header.channels) wanted.push_back(c.name);
+  for (const auto& w : wanted) {
+    const bool present = std::any_of(header.channels.begin(), header.channels.end(),
+                                     [&](const ChannelInfo& c) { return c.name == w; });
+    if (!present) {
+      throw Failure({Severity::error,
+                     "channel-missing",
+                     "the file has no channel '" + w + "'",
+                     {path},
+                     "it has " + std::to_string(header.channels.size()) +
+                         " channels; list them with 'inkpass info " + path + "'"},
+                    ExitCode::malformed_input);
+    }
+  }
+  const size_t bytes = size_t(header.width) * size_t(header.height) * wanted.size() * sizeof(float);
+  if (bytes > options.limits.max_bytes) {
+    fail_exr(path, "image-too-large",
+             "decoding " + std::to_string(wanted.size()) + " channels at " +
+                 std::to_string(header.width) + "x" + std::to_string(header.height) + " needs " +
+                 std::to_string(bytes >> 20) + " MiB, over the limit of " +
+                 std::to_string(options.limits.max_bytes >> 20) + " MiB");
+  }
+
+  Image image(header.width, header.height);
+  image.metadata() = header.metadata;
+  for (const auto& w : wanted) image.add_channel(w);
+
+  const Imath::Box2i display = file->header(0).displayWindow();
+  for (const PartInfo& part_plan : plan) {
+    Imf::InputPart part(*file, part_plan.index);
+    const Imath::Box2i dw = part.header().dataWindow();
+    const Region data = to_region(dw, display);
+    const Region inside = data.intersect(image.region());
+    if (inside.empty()) continue;
+    const bool contained = inside == data;
+    // Data outside the display window (overscan) is decoded into a scratch image and cropped.
+    Image scratch;
+    if (!contained) scratch = Image(data.width(), data.height());
+
+    Imf::FrameBuffer fb;
+    int slices = 0;
+    for (const auto& [file_name, image_name] : part_plan.channels) {
+      if (!image.has_channel(image_name)) continue;
+      Plane& target = contained ? image.plane(image_name) : scratch.add_channel(image_name);
+      const std::ptrdiff_t xs = sizeof(float), ys = target.stride() * sizeof(float);
+      // Slice base: the address of absolute pixel (0, 0) in file coordinates.
+      const int ox = contained ? dw.min.x - data.x0 : dw.min.x;
+      const int oy = contained ? dw.min.y - data.y0 : dw.min.y;
+      char* base = reinterpret_cast<char*>(target.data()) - std::ptrdiff_t(ox) * xs -
+                   std::ptrdiff_t(oy) * ys;
+      fb.insert(file_name, Imf::Slice(Imf::FLOAT, base, xs, ys, 1, 1, 0.0));
+      ++slices;
+    }
+    if (slices == 0) continue;
+    try {
+      part.setFrameBuffer(fb);
+      if (!part.isComplete()) {
+        fail_exr(path, "exr-truncated", "the file is truncated (some pixel blocks are missing)");
+      }
+      part.readPixels(dw.min.y, dw.max.y);
+    } catch (const Failure&) {
+      throw;
+    } catch (const std::exception& e) {
+      fail_exr(path, "exr-truncated",
+               std::string("cannot decode the pixels (truncated or corrupt): ") + e.what());
+    }
+    if (!contained) {
+      for (const auto& [file_name, image_name] : part_plan.channels) {
+        if (!image.has_channel(image_name)) continue;
+        const Plane& src = scratch.plane(image_name);
+        Plane& dst = image.plane(image_name);
+        for (int y = inside.y0; y < inside.y1; ++y)
+          std::memcpy(dst.row(y) + inside.x0, src.row(y - data.y0) + (inside.x0 - data.x0),
+                      size_t(inside.width()) * sizeof(float));
+      }
+    }
+  }
+  return image;
+}
+
+void write_exr(const Image& image, const std::string& temp_path, const std::string& final_path,
+               const WriteOptions& options) {
+  if (image.width() <= 0 || image.height() <= 0 || image.channels().empty()) {
+    throw Failure({Severity::error,
+                   "write-empty",
+                   "cannot write an image with no pixels or channels",
+                   {final_path},
+                   {}},
+                  ExitCode::frame_failed);
+  }
+  Imf::Header header(image.width(), image.height());
+  header.compression() = to_exr(options.compression);
+  write_metadata(header, image.metadata(), final_path);
+  write_metadata(header, options.metadata, final_path);
+
+  const bool lossy = options.compression == Compression::dwaa;
+  // OpenEXR converts pixel types when reading but not when writing: a half or uint file
+  // channel needs a half or uint slice. Those are converted a block of rows at a time into
+  // scratch; float channels are written straight from their planes.
+  struct Source {
+    const Channel* channel;
+    PixelType type;
+    std::vector<uint16_t> halves;
+    std::vector<uint32_t> uints;
+  };
+  std::vector<Source> sources;
+  const int width = image.width();
+  const size_t block_values = size_t(width) * size_t(kWriteRowsPerBlock);
+  for (const Channel& c : image.channels()) {
+    auto t = options.channel_types.find(c.name);
+    const PixelType type = t != options.channel_types.end() ? t->second : options.default_type;
+    // DWA is lossy only for channels it takes for colour (base name R, G, B, Y, RY, BY);
+    // everything else it stores losslessly. Data must never be one of those.
+    if (lossy && std::find(options.data_channels.begin(), options.data_channels.end(), c.name) !=
+                     options.data_channels.end()) {
+      const std::string_view base = base_of(c.name);
+      if (base == "R" || base == "G" || base == "B" || base == "Y" || base == "RY" ||
+          base == "BY") {
+        throw Failure({Severity::error,
+                       "exr-lossy-data",
+                       "data channel '" + c.name + "' would be stored lossily by dwaa",
+                       {final_path},
+                       "use zip or piz for files with data channels named like colour"},
+                      ExitCode::usage);
+      }
+    }
+    header.channels().insert(c.name, Imf::Channel(to_exr(type)));
+    Source src{&c, type, {}, {}};
+    if (type == PixelType::half) src.halves.resize(block_values);
+    if (type == PixelType::uint32) src.uints.resize(block_values);
+    sources.push_back(std::move(src));
+  }
+
+  Imf::setGlobalThreadCount(thread_count());
+  bool in_callback = false;  // exceptions from on_progress pass through unchanged
+  try {
+    Imf::OutputFile out(temp_path.c_str(), header, Imf::globalThreadCount());
+    for (int y0 = 0; y0 < image.height(); y0 += kWriteRowsPerBlock) {
+      const int rows = std::min(kWriteRowsPerBlock, image.height() - y0);
+      Imf::FrameBuffer fb;
+      for (Source& src : sources) {
+        const Plane& plane = src.channel->plane;
+        if (src.type == PixelType::float32) {
+          fb.insert(
+              src.channel->name,
+              Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(const_cast<float*>(plane.data())),
+                         sizeof(float), plane.stride() * sizeof(float)));
+          continue;
+        }
+        const size_t item = src.type == PixelType::half ? sizeof(uint16_t) : sizeof(uint32_t);
+        char* block = src.type == PixelType::half ? reinterpret_cast<char*>(src.halves.data())
+                                                  : reinterpret_cast<char*>(src.uints.data());
+        for (int r = 0; r < rows; ++r) {
+          const float* v = plane.row(y0 + r);
+          if (src.type == PixelType::half) {
+            uint16_t* h = src.halves.data() + size_t(r) * size_t(width);
+            for (int x = 0; x < width; ++x) h[x] = half(v[x]).bits();
+          } else {
+            uint32_t* u = src.uints.data() + size_t(r) * size_t(width);
+            for (int x = 0; x < width; ++x) {
+              const float f = std::isnan(v[x]) ? 0.0f : std::clamp(v[x], 0.0f, 4294967040.0f);
+              u[x] = uint32_t(std::nearbyint(f));
+            }
+          }
+        }
+        // Slice base: where absolute row 0 would start, so row y0 lands at the block start.
+        const std::ptrdiff_t ystride = std::ptrdiff_t(item) * width;
+        fb.insert(src.channel->name,
+                  Imf::Slice(src.type == PixelType::half ? Imf::HALF : Imf::UINT,
+                             block - std::ptrdiff_t(y0) * ystride, item, size_t(ystride)));
+      }
+      out.setFrameBuffer(fb);
+      out.writePixels(rows);
+      if (options.on_progress) {
+        in_callback = true;
+        options.on_progress(y0 + rows, image.height());
+        in_callback = false;
+      }
+    }
+  } catch (const Failure&) {
+    throw;
+  } catch (const std::exception& e) {
+    if (in_callback) throw;
+    throw Failure({Severity::error,
+                   "write-failed",
+                   std::string("cannot write EXR: ") + e.what(),
+                   {final_path},
+                   {}},
+                  ExitCode::frame_failed);
+  }
+}
+
+}  // namespace inkpass::io::detail

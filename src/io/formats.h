@@ -1,0 +1,31 @@
+#pragma once
+// Internal to io: one reader/writer pair per file family, dispatched by image_io.cpp.
+
+#include <string>
+
+#include "io/image_io.h"
+
+namespace inkpass::io::detail {
+
+bool is_exr_file(const std::string& path);  // by magic number, not by name
+bool has_exr_extension(const std::string& path);
+
+ImageHeader read_exr_header(const std::string& path, const ReadLimits& limits);
+Image read_exr(const std::string& path, const ReadOptions& options);
+void write_exr(const Image& image, const std::string& temp_path, const std::string& final_path,
+               const WriteOptions& options);
+
+ImageHeader read_oiio_header(const std::string& path, const ReadLimits& limits);
+Image read_oiio(const std::string& path, const ReadOptions& options);
+void write_oiio(const Image& image, const std::string& temp_path, const std::string& final_path,
+                const WriteOptions& options);
+
+// Checks sizes from a header against limits; throws Failure(malformed_input) naming the file.
+void check_limits(const std::string& path, int width, int height, size_t channels,
+                  const ReadLimits& limits);
+
+// Rows per block between progress callbacks in writers: big enough that the callback
+// costs nothing, small enough that an interrupt is honoured within a few milliseconds.
+inline constexpr int kWriteRowsPerBlock = 64;
+
+}  // namespace inkpass::io::detail

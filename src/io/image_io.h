@@ -1,0 +1,100 @@
+#pragma once
+// Reading and writing image files. The only code that includes OpenEXR and OIIO.
+//
+// EXR goes through OpenEXR's own FrameBuffer API straight into planar float slices
+// (design.md measured it 2-3x faster than OIIO's read_image); PNG, JPEG and TIFF go
+// through OIIO. Every read caps sizes before decoding and turns every decoder error into
+// a Failure (ExitCode::malformed_input) naming the file. Every write is atomic.
+
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "core/image.h"
+#include "core/metadata.h"
+
+namespace inkpass::io {
+
+enum class PixelType { half, float32, uint32 };
+const char* to_string(PixelType type);
+
+enum class Compression { none, zip, zips, piz, dwaa, rle };
+const char* to_string(Compression compression);
+// "zip", "none", "piz", "dwaa", ...; throws Failure(usage) listing the choices otherwise.
+Compression parse_compression(const std::string& name);
+
+struct ChannelInfo {
+  std::string name;
+  PixelType type = PixelType::half;
+  bool operator==(const ChannelInfo&) const = default;
+};
+
+// What a file holds, from its header alone (no pixels decoded).
+struct ImageHeader {
+  std::string path;
+  std::string format;  // "openexr", "png", "jpeg", "tiff"
+  int width = 0;       // of the display window: the size inkpass images have
+  int height = 0;
+  Region data_window;  // relative to the display window's origin
+  std::vector<ChannelInfo> channels;
+  bool tiled = false;
+  std::string compression;  // EXR compression name, empty for other formats
+  Metadata metadata;
+};
+
+// Untrusted-input limits, checked against the header before any pixel is decoded.
+struct ReadLimits {
+  int max_width = 32768;
+  int max_height = 32768;
+  int max_tile_size = 8192;
+  int max_channels = 1024;
+  size_t max_bytes = size_t(8) << 30;  // decoded float32 bytes of the channels read
+};
+
+struct ReadOptions {
+  // Channels to decode, by full name; empty = all. A name the file lacks is an error.
+  std::vector<std::string> channels;
+  ReadLimits limits;
+  // Colour files (PNG/JPEG/TIFF) are linearised from this OCIO colour space (empty: the
+  // file's own "oiio:ColorSpace", else sRGB for 8/16-bit); ignored for EXR, always linear.
+  std::string input_colorspace;
+};
+
+ImageHeader read_header(const std::string& path, const ReadLimits& limits = {});
+
+// Decodes a whole image into planar float. The display window becomes the image; pixels
+// outside the data window are 0, data outside the display window is cropped. The header
+// attributes become the image's metadata.
+Image read_image(const std::string& path, const ReadOptions& options = {});
+
+struct WriteOptions {
+  // EXR: file type per channel by full name; channels not listed use default_type.
+  std::map<std::string, PixelType, std::less<>> channel_types;
+  PixelType default_type = PixelType::half;
+  Compression compression = Compression::zip;
+  // Added to (and overriding) the image's own metadata.
+  Metadata metadata;
+  // Channels that hold data (IDs, masks): refused with a compression that would store them
+  // lossily, rather than silently corrupted.
+  std::vector<std::string> data_channels;
+
+  // PNG/JPEG/TIFF: channels R,G,B[,A] (or one channel, grey) go through the OCIO display
+  // transform; `data` writes values as they are (masks, data AOVs: never colour-converted).
+  bool data = false;
+  std::string display;  // empty: the config's default display
+  std::string view;     // empty: the display's default view
+  int bits = 8;         // 8 or 16 (PNG, TIFF); JPEG is always 8
+  int jpeg_quality = 95;
+
+  // Called between blocks of rows with the rows written so far; may throw to abandon the
+  // write (interrupts; fault injection in tests). The partial file is then removed.
+  std::function<void(int rows_done, int rows_total)> on_progress;
+};
+
+// Writes by extension (.exr, .png, .jpg/.jpeg, .tif/.tiff) to a temporary file beside
+// `path` and renames it into place: on any failure no file exists under `path` (an
+// existing one is left untouched) and no temporary file is left behind.
+void write_image(const Image& image, const std::string& path, const WriteOptions& options = {});
+
+}  // namespace inkpass::io

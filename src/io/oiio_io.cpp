@@ -1,0 +1,312 @@
+// PNG, JPEG and TIFF through OIIO, with colour through OCIO: colour channels are
+// unpremultiplied and put through the display transform on write (0.18 scene-linear grey is
+// 118/255 in an sRGB PNG), linearised and premultiplied on read. Data never is converted.
+
+#include <OpenImageIO/imageio.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "core/diagnostics.h"
+#include "core/parallel.h"
+#include "io/color.h"
+#include "io/formats.h"
+
+namespace inkpass::io::detail {
+namespace {
+
+[[noreturn]] void fail_read(const std::string& path, const std::string& message) {
+  fail_malformed(path, "image-unreadable", message);
+}
+
+std::unique_ptr<OIIO::ImageInput> open_input(const std::string& path, const ReadLimits& limits) {
+  OIIO::ImageSpec config;
+  // Raw (unassociated) values: OIIO would otherwise premultiply in the encoded space;
+  // inkpass premultiplies after linearising, where it is correct.
+  config.attribute("oiio:UnassociatedAlpha", 1);
+  config.attribute("limits:imagesize_MB", int(limits.max_bytes >> 20));
+  auto in = OIIO::ImageInput::open(path, &config);
+  if (!in) {
+    std::string err = OIIO::geterror();
+    fail_read(path,
+              "cannot read the image: " + (err.empty() ? std::string("unknown format") : err));
+  }
+  const OIIO::ImageSpec& spec = in->spec();
+  if (spec.deep) fail_malformed(path, "image-deep", "deep images are not supported");
+  if (spec.depth > 1) fail_malformed(path, "image-volume", "volume images are not supported");
+  check_limits(path, spec.full_width > 0 ? spec.full_width : spec.width,
+               spec.full_height > 0 ? spec.full_height : spec.height, size_t(spec.nchannels),
+               limits);
+  check_limits(path, spec.width, spec.height, size_t(spec.nchannels), limits);
+  return in;
+}
+
+ImageHeader header_from_spec(const std::string& path, const OIIO::ImageInput& in) {
+  const OIIO::ImageSpec& spec = in.spec();
+  ImageHeader h;
+  h.path = path;
+  h.format = in.format_name();
+  h.width = spec.width;
+  h.height = spec.height;
+  h.data_window = Region::of_size(spec.width, spec.height);
+  h.tiled = spec.tile_width > 0;
+  const PixelType type = spec.format.basetype == OIIO::TypeDesc::FLOAT  ? PixelType::float32
+                         : spec.format.basetype == OIIO::TypeDesc::HALF ? PixelType::half
+                                                                        : PixelType::uint32;
+  for (int c = 0; c < spec.nchannels; ++c) h.channels.push_back({spec.channel_name(c), type});
+  for (const auto& p : spec.extra_attribs) {
+    if (p.type() == OIIO::TypeString) h.metadata[p.name().string()] = p.get_string();
+  }
+  return h;
+}
+
+bool is_colour_name(const std::string& name) {
+  return name == "R" || name == "G" || name == "B" || name == "Y";
+}
+
+// The format's conventional encoding when the file does not say.
+std::string default_colorspace(const OIIO::ImageSpec& spec) {
+  const bool is_float =
+      spec.format.basetype == OIIO::TypeDesc::FLOAT || spec.format.basetype == OIIO::TypeDesc::HALF;
+  return is_float ? "scene_linear" : "sRGB";
+}
+
+}  // namespace
+
+void check_limits(const std::string& path, int width, int height, size_t channels,
+                  const ReadLimits& limits) {
+  if (width <= 0 || height <= 0) {
+    fail_malformed(path, "image-malformed",
+                   "the header gives an empty image (" + std::to_string(width) + "x" +
+                       std::to_string(height) + ")");
+  }
+  if (width > limits.max_width || height > limits.max_height) {
+    fail_malformed(path, "image-too-large",
+                   "the header claims " + std::to_string(width) + "x" + std::to_string(height) +
+                       " pixels, over the limit of " + std::to_string(limits.max_width) + "x" +
+                       std::to_string(limits.max_height));
+  }
+  if (channels == 0 || channels > size_t(limits.max_channels)) {
+    fail_malformed(path, "image-channels",
+                   "the header gives " + std::to_string(channels) + " channels (limit " +
+                       std::to_string(limits.max_channels) + ")");
+  }
+}
+
+ImageHeader read_oiio_header(const std::string& path, const ReadLimits& limits) {
+  auto in = open_input(path, limits);
+  return header_from_spec(path, *in);
+}
+
+Image read_oiio(const std::string& path, const ReadOptions& options) {
+  auto in = open_input(path, options.limits);
+  const OIIO::ImageSpec spec = in->spec();
+  ImageHeader header = header_from_spec(path, *in);
+  const int nch = spec.nchannels;
+  const size_t bytes = size_t(spec.width) * size_t(spec.height) * size_t(nch) * sizeof(float);
+  if (bytes > options.limits.max_bytes) {
+    fail_malformed(path, "image-too-large",
+                   "decoding needs " + std::to_string(bytes >> 20) + " MiB, over the limit");
+  }
+  std::vector<float> pixels(size_t(spec.width) * size_t(spec.height) * size_t(nch));
+  if (!in->read_image(0, 0, 0, nch, OIIO::TypeDesc::FLOAT, pixels.data())) {
+    fail_read(path, "cannot decode the pixels (truncated or corrupt): " + in->geterror());
+  }
+  in->close();
+
+  Image all(spec.width, spec.height);
+  for (int c = 0; c < nch; ++c) {
+    Plane& p = all.add_channel(spec.channel_name(c));
+    for (int y = 0; y < spec.height; ++y) {
+      const float* src = pixels.data() + size_t(y) * size_t(spec.width) * size_t(nch) + size_t(c);
+      float* dst = p.row(y);
+      for (int x = 0; x < spec.width; ++x) dst[x] = src[size_t(x) * size_t(nch)];
+    }
+  }
+  pixels = {};
+
+  // Linearise the colour channels, then premultiply by alpha (the graph's convention).
+  std::string space = options.input_colorspace;
+  if (space.empty()) {
+    space = spec.get_string_attribute("oiio:ColorSpace");
+    if (space.empty() || !is_known_colorspace(space)) space = default_colorspace(spec);
+  }
+  Plane* r = all.find("R");
+  Plane* g = all.find("G");
+  Plane* b = all.find("B");
+  Plane* y = all.find("Y");
+  Plane* a = all.find("A");
+  if (r && g && b) {
+    to_scene_linear(space).apply(*r, *g, *b);
+  } else if (y) {
+    Plane g2 = *y, b2 = *y;
+    to_scene_linear(space).apply(*y, g2, b2);
+  }
+  if (a) {
+    for (Channel& ch : all.channels()) {
+      if (!is_colour_name(ch.name)) continue;
+      for (int row = 0; row < all.height(); ++row) {
+        float* v = ch.plane.row(row);
+        const float* alpha = a->row(row);
+        for (int x = 0; x < all.width(); ++x) v[x] *= alpha[x];
+      }
+    }
+  }
+  all.metadata() = header.metadata;
+  if (options.channels.empty()) return all;
+
+  Image picked(all.width(), all.height());
+  picked.metadata() = all.metadata();
+  for (const auto& name : options.channels) {
+    const Plane* src = all.find(name);
+    if (!src) {
+      throw Failure({Severity::error,
+                     "channel-missing",
+                     "the file has no channel '" + name + "'",
+                     {path},
+                     {}},
+                    ExitCode::malformed_input);
+    }
+    picked.add_channel(name) = *src;
+  }
+  return picked;
+}
+
+void write_oiio(const Image& image, const std::string& temp_path, const std::string& final_path,
+                const WriteOptions& options) {
+  auto fail = [&](const std::string& code, const std::string& message, ExitCode exit) {
+    throw Failure({Severity::error, code, message, {final_path}, {}}, exit);
+  };
+  // Which planes go to the file, in file order.
+  std::vector<const Plane*> planes;
+  std::vector<std::string> names;
+  const Plane* alpha = image.find("A");
+  if (image.find("R") && image.find("G") && image.find("B")) {
+    for (const char* n : {"R", "G", "B"}) {
+      planes.push_back(image.find(n));
+      names.emplace_back(n);
+    }
+  } else if (image.channels().size() == 1 || (image.channels().size() == 2 && alpha)) {
+    const Channel& only =
+        image.channels()[0].name == "A" && alpha ? image.channels()[1] : image.channels()[0];
+    planes.push_back(&only.plane);
+    names.emplace_back("Y");
+  } else {
+    fail("write-channels",
+         "a PNG/JPEG/TIFF needs channels R,G,B (and optionally A) or a single channel; this image "
+         "has " +
+             std::to_string(image.channels().size()),
+         ExitCode::usage);
+  }
+  std::unique_ptr<OIIO::ImageOutput> out = OIIO::ImageOutput::create(final_path);
+  if (!out)
+    fail("write-format", "no writer for this file type: " + OIIO::geterror(), ExitCode::usage);
+  const bool is_jpeg = std::string(out->format_name()) == "jpeg";
+  const bool keep_alpha = alpha && !is_jpeg && out->supports("alpha");
+  if (keep_alpha) {
+    planes.push_back(alpha);
+    names.emplace_back("A");
+  }
+  const int bits = is_jpeg ? 8 : options.bits;
+  if (bits != 8 && bits != 16) fail("write-bits", "bits must be 8 or 16", ExitCode::usage);
+
+  const int w = image.width(), h = image.height();
+  const int nch = int(planes.size());
+  OIIO::ImageSpec spec(w, h, nch, bits == 16 ? OIIO::TypeDesc::UINT16 : OIIO::TypeDesc::UINT8);
+  spec.channelnames = names;
+  spec.alpha_channel = keep_alpha ? nch - 1 : -1;
+  // We unpremultiply ourselves (before the display transform, where it is correct).
+  spec.attribute("oiio:UnassociatedAlpha", 1);
+  if (is_jpeg) spec.attribute("CompressionQuality", options.jpeg_quality);
+  for (const auto& [name, value] : image.metadata())
+    if (auto* s = std::get_if<std::string>(&value)) spec.attribute(name, *s);
+  for (const auto& [name, value] : options.metadata)
+    if (auto* s = std::get_if<std::string>(&value)) spec.attribute(name, *s);
+  if (!options.data) spec.attribute("oiio:ColorSpace", "sRGB");
+
+  ColorTransform display;
+  if (!options.data) display = display_transform(options.display, options.view);
+  const bool colour_rgb = !options.data && names[0] == "R";
+  const float max_code = bits == 16 ? 65535.0f : 255.0f;
+
+  if (!out->open(temp_path, spec))
+    fail("write-failed", "cannot open for writing: " + out->geterror(), ExitCode::frame_failed);
+  const int block = kWriteRowsPerBlock;
+  std::vector<uint16_t> buf16;
+  std::vector<uint8_t> buf8;
+  const size_t block_values = size_t(w) * size_t(block) * size_t(nch);
+  if (bits == 16)
+    buf16.resize(block_values);
+  else
+    buf8.resize(block_values);
+  for (int y0 = 0; y0 < h; y0 += block) {
+    const int rows = std::min(block, h - y0);
+    // Scratch planes for this block: the colour path modifies values.
+    Image scratch(w, rows);
+    std::vector<Plane*> work;
+    for (int c = 0; c < nch; ++c) {
+      Plane& p = scratch.add_channel(names[c]);
+      for (int r = 0; r < rows; ++r) std::copy_n(planes[size_t(c)]->row(y0 + r), w, p.row(r));
+      work.push_back(&p);
+    }
+    if (!options.data) {
+      const int colour_channels = colour_rgb ? 3 : 1;
+      // Only a file that keeps alpha stores unassociated colour; without it (JPEG) the
+      // premultiplied colour is the picture over black, as Nuke writes it.
+      if (keep_alpha) {
+        const Plane& a = *alpha;
+        for (int c = 0; c < colour_channels; ++c)
+          for (int r = 0; r < rows; ++r) {
+            float* v = work[size_t(c)]->row(r);
+            const float* av = a.row(y0 + r);
+            for (int x = 0; x < w; ++x)
+              if (av[x] > 0.0f) v[x] /= av[x];
+          }
+      }
+      if (colour_rgb) {
+        display.apply_rows(work[0]->row(0), work[1]->row(0), work[2]->row(0), nullptr, w, rows,
+                           work[0]->stride());
+      } else {
+        Plane g2 = *work[0], b2 = *work[0];
+        display.apply_rows(work[0]->row(0), g2.row(0), b2.row(0), nullptr, w, rows,
+                           work[0]->stride());
+      }
+    }
+    parallel_rows(0, rows, 8, [&](int r0, int r1) {
+      for (int r = r0; r < r1; ++r)
+        for (int c = 0; c < nch; ++c) {
+          const float* v = work[size_t(c)]->row(r);
+          for (int x = 0; x < w; ++x) {
+            float f = v[x];
+            f = std::isnan(f) ? 0.0f : std::clamp(f, 0.0f, 1.0f);
+            const float code = std::nearbyint(f * max_code);
+            const size_t i = (size_t(r) * size_t(w) + size_t(x)) * size_t(nch) + size_t(c);
+            if (bits == 16)
+              buf16[i] = uint16_t(code);
+            else
+              buf8[i] = uint8_t(code);
+          }
+        }
+    });
+    const void* data = bits == 16 ? static_cast<const void*>(buf16.data()) : buf8.data();
+    if (!out->write_scanlines(y0, y0 + rows, 0, spec.format, data)) {
+      std::string err = out->geterror();
+      out->close();
+      fail("write-failed", "cannot write: " + err, ExitCode::frame_failed);
+    }
+    if (options.on_progress) {
+      try {
+        options.on_progress(y0 + rows, h);
+      } catch (...) {
+        out->close();
+        throw;
+      }
+    }
+  }
+  if (!out->close())
+    fail("write-failed", "cannot finish the file: " + out->geterror(), ExitCode::frame_failed);
+}
+
+}  // namespace inkpass::io::detail

@@ -1,0 +1,25 @@
+find_package(GTest CONFIG REQUIRED)
+include(GoogleTest)
+
+add_executable(inkpass_tests
+  support/test_support.cpp
+  core/compare_test.cpp
+  core/image_test.cpp
+  core/parallel_test.cpp
+  io/atomic_write_test.cpp
+  io/bad_input_test.cpp
+  io/color_test.cpp
+  io/exr_roundtrip_test.cpp
+  io/frames_test.cpp
+  app/cli_test.cpp
+  app/diff_cli_test.cpp
+)
+target_include_directories(inkpass_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+# Some tests write files with OpenEXR and OIIO directly, as other tools would.
+target_link_libraries(inkpass_tests PRIVATE inkpass_io inkpass_core GTest::gtest_main
+  OpenEXR::OpenEXR OpenImageIO::OpenImageIO inkpass_warnings)
+target_compile_definitions(inkpass_tests PRIVATE
+  INKPASS_BINARY="$<TARGET_FILE:inkpass>"
+  INKPASS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(inkpass_tests inkpass)
+gtest_discover_tests(inkpass_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)

@@ -1,0 +1,96 @@
+// The command line contract: --help and --version everywhere, exit 2 for usage errors.
+
+#include <gtest/gtest.h>
+
+#include "inkpass/version.h"
+#include "io/image_io.h"
+#include "support/test_support.h"
+
+namespace inkpass {
+namespace {
+
+const std::vector<std::string> kCommands = {"diff", "info", "convert"};
+
+TEST(Cli, HelpListsEverySubcommand) {
+  const auto r = test::run_inkpass({"--help"});
+  EXPECT_EQ(r.exit_code, 0);
+  for (const auto& c : kCommands) EXPECT_NE(r.out.find(c), std::string::npos) << c;
+}
+
+TEST(Cli, VersionEverywhere) {
+  const std::string expected = std::string("inkpass ") + kVersion;
+  auto r = test::run_inkpass({"--version"});
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_NE(r.out.find(expected), std::string::npos) << r.out;
+  for (const auto& c : kCommands) {
+    r = test::run_inkpass({c, "--version"});
+    EXPECT_EQ(r.exit_code, 0) << c;
+    EXPECT_NE(r.out.find(expected), std::string::npos) << c << ": " << r.out;
+    r = test::run_inkpass({c, "--help"});
+    EXPECT_EQ(r.exit_code, 0) << c;
+    EXPECT_NE(r.out.find("Usage"), std::string::npos) << c << ": " << r.out;
+  }
+}
+
+TEST(Cli, NoSubcommandIsAUsageError) {
+  const auto r = test::run_inkpass({});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--help"), std::string::npos) << r.err;
+}
+
+TEST(Cli, UnknownSubcommandIsAUsageError) {
+  const auto r = test::run_inkpass({"rendr", "scene.gltf"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("rendr"), std::string::npos) << r.err;
+}
+
+TEST(Cli, UnknownOptionIsAUsageError) {
+  auto r = test::run_inkpass({"--frobnicate"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--frobnicate"), std::string::npos) << r.err;
+  r = test::run_inkpass({"info", "--frobnicate", "x.exr"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--frobnicate"), std::string::npos) << r.err;
+}
+
+TEST(Cli, ThreadsMustBeANumber) {
+  const auto r = test::run_inkpass({"info", "--threads", "many", "x.exr"});
+  EXPECT_EQ(r.exit_code, 2);
+}
+
+TEST(Cli, ConvertWritesAViewablePngOfALayer) {
+  test::ScratchDir dir;
+  const auto in = dir.file("aov.exr");
+  {
+    Image image(8, 8);
+    image.add_channel("light.R").fill(0.18f);
+    image.add_channel("light.G").fill(0.18f);
+    image.add_channel("light.B").fill(0.18f);
+    image.add_channel("Z").fill(5.0f);
+    io::write_image(image, in);
+  }
+  const auto r = test::run_inkpass({"convert", in, dir.file("light.png"), "--layer", "light"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out, "Saved: '" + dir.file("light.png") + "'\n");
+  const auto bad = test::run_inkpass({"convert", in, dir.file("x.png"), "--layer", "albedo"});
+  EXPECT_EQ(bad.exit_code, 3);
+  EXPECT_NE(bad.err.find("no layer 'albedo'"), std::string::npos) << bad.err;
+}
+
+TEST(Cli, InfoDescribesLayers) {
+  test::ScratchDir dir;
+  const auto in = dir.file("aov.exr");
+  Image image(8, 4);
+  image.add_channel("N.X");
+  image.add_channel("N.Y");
+  image.add_channel("N.Z");
+  image.add_channel("Z");
+  io::write_image(image, in);
+  const auto r = test::run_inkpass({"info", in});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("8x4, 4 channels, openexr, zip"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("X:half Y:half Z:half"), std::string::npos) << r.out;
+}
+
+}  // namespace
+}  // namespace inkpass

@@ -1,0 +1,378 @@
+// `inkpass diff` end to end: the built binary on EXRs written here.
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <limits>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "core/image.h"
+#include "io/image_io.h"
+#include "support/test_support.h"
+
+namespace inkpass {
+namespace {
+
+using test::CliResult;
+using test::run_inkpass;
+using test::ScratchDir;
+
+Image constant_image(int width, int height, const std::vector<std::string>& channels, float value) {
+  Image image(width, height);
+  for (const auto& name : channels) image.add_channel(name).fill(value);
+  return image;
+}
+
+// float32 so the values the tests reason about are the values in the file.
+void write_exr(const Image& image, const std::string& path) {
+  io::WriteOptions options;
+  options.default_type = io::PixelType::float32;
+  io::write_image(image, path, options);
+}
+
+std::vector<std::string> lines_of(const std::string& text) {
+  std::vector<std::string> lines;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  return lines;
+}
+
+std::string last_line(const std::string& text) {
+  const auto lines = lines_of(text);
+  return lines.empty() ? "" : lines.back();
+}
+
+CliResult diff(const std::string& a, const std::string& b, std::vector<std::string> options = {}) {
+  std::vector<std::string> args = {"diff"};
+  args.insert(args.end(), options.begin(), options.end());
+  args.push_back(a);
+  args.push_back(b);
+  return run_inkpass(args);
+}
+
+// Two R,G,B files, 6x3, equal except G at (3, 1): 0.5 in A, 0.75 in B.
+struct RgbPair {
+  ScratchDir dir;
+  std::string a = dir.file("a.exr");
+  std::string b = dir.file("b.exr");
+  RgbPair() {
+    const Image image = constant_image(6, 3, {"R", "G", "B"}, 0.5f);
+    Image other = image;
+    other.plane("G").at(3, 1) = 0.75f;
+    write_exr(image, a);
+    write_exr(other, b);
+  }
+};
+
+TEST(DiffCli, IdenticalFilesPass) {
+  ScratchDir dir;
+  const std::string a = dir.file("a.exr"), b = dir.file("b.exr");
+  const Image image = test::make_gradient_image(16, 8, {"R", "G", "B", "N.X"});
+  write_exr(image, a);
+  write_exr(image, b);
+  const CliResult r = diff(a, b);
+  EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+  EXPECT_EQ(lines_of(r.out).front(), "Comparing \"" + a + "\" and \"" + b + "\"");
+  EXPECT_NE(r.out.find("Max error = 0\n"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("0 NaN/Inf mismatches"), std::string::npos) << r.out;
+  EXPECT_EQ(last_line(r.out), "PASS");
+}
+
+TEST(DiffCli, ReportNamesTheMaxErrorAndCounts) {
+  const RgbPair files;
+  const CliResult r = diff(files.a, files.b);
+  EXPECT_EQ(r.exit_code, 2) << r.out << r.err;
+  EXPECT_NE(r.out.find("  Max error = 0.25 @ (3, 1, G)  values are 0.5 vs 0.75\n"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("  1 pixels (5.56%) over 1e-06\n  1 pixels (5.56%) over 1e-06\n"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("  Mean error = 0.00462963\n"), std::string::npos) << r.out;  // 0.25 / 54
+  EXPECT_EQ(last_line(r.out), "FAILURE");
+}
+
+TEST(DiffCli, PerChannelReportIsAnAlignedTable) {
+  const RgbPair files;
+  const CliResult r = diff(files.a, files.b);
+  const auto lines = lines_of(r.out);
+  ASSERT_GE(lines.size(), 5u) << r.out;
+  // Header and one row per channel, in the file's channel order (EXR sorts them by name).
+  EXPECT_EQ(lines[1].rfind("  channel", 0), 0u) << r.out;
+  EXPECT_EQ(lines[2].rfind("  B ", 0), 0u) << r.out;
+  EXPECT_EQ(lines[3].rfind("  G ", 0), 0u) << r.out;
+  EXPECT_EQ(lines[4].rfind("  R ", 0), 0u) << r.out;
+  for (int i = 2; i <= 4; ++i) EXPECT_EQ(lines[i].size(), lines[1].size()) << r.out;
+  // Right-aligned: the last column's heading and values end in the same place.
+  EXPECT_EQ(lines[1].substr(lines[1].size() - 7), "NaN/Inf");
+  EXPECT_EQ(lines[3].back(), '0');
+  EXPECT_NE(lines[3].find("0.25"), std::string::npos);
+  EXPECT_NE(lines[3].find("(3, 1)"), std::string::npos);
+  EXPECT_NE(lines[3].find("1 (5.56%)"), std::string::npos);
+  EXPECT_NE(lines[2].find("0 (0%)"), std::string::npos);
+  EXPECT_EQ(lines[2].find("(3, 1)"), std::string::npos);
+}
+
+TEST(DiffCli, WarningExitsOne) {
+  const RgbPair files;
+  const CliResult r = diff(files.a, files.b, {"--fail", "0.5", "--warn", "0.1"});
+  EXPECT_EQ(r.exit_code, 1) << r.out << r.err;
+  EXPECT_NE(r.out.find("1 pixels (5.56%) over 0.1"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("0 pixels (0%) over 0.5"), std::string::npos) << r.out;
+  EXPECT_EQ(last_line(r.out), "WARNING");
+}
+
+TEST(DiffCli, QuietPrintsOnlyTheVerdict) {
+  const RgbPair files;
+  EXPECT_EQ(diff(files.a, files.b, {"-q"}).out, "FAILURE\n");
+  const CliResult r = diff(files.a, files.b, {"--quiet", "--fail", "0.5"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_EQ(r.out, "WARNING\n");
+}
+
+// One file pair for every threshold: ten pixels of Y = 1, one of them 3 in B. Its error
+// is 2, its relative error 2 / ((1 + 3) / 2) = 1, and it is 10% of the pixels.
+class DiffThresholds : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    Image image = constant_image(10, 1, {"Y"}, 1.0f);
+    write_exr(image, a);
+    image.plane("Y").at(4, 0) = 3.0f;
+    write_exr(image, b);
+  }
+  void expect_exit(const std::vector<std::string>& options, int code) {
+    const CliResult r = diff(a, b, options);
+    std::string args;
+    for (const auto& o : options) args += o + " ";
+    EXPECT_EQ(r.exit_code, code) << args << "\n" << r.out << r.err;
+  }
+  ScratchDir dir;
+  std::string a = dir.file("a.exr");
+  std::string b = dir.file("b.exr");
+};
+
+TEST_F(DiffThresholds, Fail) {
+  expect_exit({"--warn", "5", "--fail", "2"}, 0);
+  expect_exit({"--warn", "5", "--fail", "1.999"}, 2);
+}
+
+TEST_F(DiffThresholds, Warn) {
+  expect_exit({"--fail", "5", "--warn", "2"}, 0);
+  expect_exit({"--fail", "5", "--warn", "1.999"}, 1);
+}
+
+TEST_F(DiffThresholds, FailPercent) {
+  expect_exit({"--warn", "5", "--failpercent", "10"}, 0);
+  expect_exit({"--warn", "5", "--failpercent", "9.99"}, 2);
+}
+
+TEST_F(DiffThresholds, WarnPercent) {
+  expect_exit({"--fail", "5", "--warnpercent", "10"}, 0);
+  expect_exit({"--fail", "5", "--warnpercent", "9.99"}, 1);
+}
+
+TEST_F(DiffThresholds, HardFail) {
+  expect_exit({"--warn", "5", "--failpercent", "50", "--hardfail", "2"}, 0);
+  expect_exit({"--warn", "5", "--failpercent", "50", "--hardfail", "1.999"}, 2);
+}
+
+TEST_F(DiffThresholds, HardWarn) {
+  expect_exit({"--fail", "5", "--warnpercent", "50", "--hardwarn", "2"}, 0);
+  expect_exit({"--fail", "5", "--warnpercent", "50", "--hardwarn", "1.999"}, 1);
+}
+
+TEST_F(DiffThresholds, FailRelative) {
+  expect_exit({"--warn", "5", "--failrelative", "1"}, 0);
+  expect_exit({"--warn", "5", "--failrelative", "0.999"}, 2);
+}
+
+TEST_F(DiffThresholds, WarnRelative) {
+  expect_exit({"--fail", "5", "--warnrelative", "1"}, 0);
+  expect_exit({"--fail", "5", "--warnrelative", "0.999"}, 1);
+}
+
+TEST_F(DiffThresholds, AllowFailures) {
+  expect_exit({"--allowfailures", "1"}, 0);
+  expect_exit({"--allowfailures", "0"}, 2);
+}
+
+TEST_F(DiffThresholds, OutOfRangeNumbersAreUsageErrors) {
+  for (const std::vector<std::string>& options :
+       std::vector<std::vector<std::string>>{{"--fail", "-1"},
+                                             {"--hardfail", "nan"},
+                                             {"--failpercent", "101"},
+                                             {"--warnpercent", "-0.5"},
+                                             {"--allowfailures", "-2"},
+                                             {"--warn", "abc"}}) {
+    const CliResult r = diff(a, b, options);
+    // Exit 2 is also FAILURE: nothing on stdout tells the usage error apart.
+    EXPECT_EQ(r.exit_code, 2) << options[0] << " " << options[1];
+    EXPECT_EQ(r.out, "") << options[0] << " " << options[1];
+    EXPECT_NE(r.err.find(options[0]), std::string::npos) << r.err;
+  }
+  expect_exit({"--hardfail", "inf", "--failpercent", "100", "--warnpercent", "100"}, 0);
+}
+
+TEST(DiffCli, NanAgainstANumberFailsWhateverTheThresholds) {
+  ScratchDir dir;
+  const std::string a = dir.file("a.exr"), b = dir.file("b.exr");
+  Image image = constant_image(4, 4, {"R", "Z"}, 0.5f);
+  write_exr(image, a);
+  image.plane("Z").at(2, 3) = std::numeric_limits<float>::quiet_NaN();
+  write_exr(image, b);
+  const CliResult r =
+      diff(a, b,
+           {"--fail", "1e30", "--warn", "1e30", "--hardfail", "1e30", "--hardwarn", "1e30",
+            "--failpercent", "100", "--warnpercent", "100", "--allowfailures", "100"});
+  EXPECT_EQ(r.exit_code, 2) << r.out << r.err;
+  EXPECT_NE(r.out.find("  1 NaN/Inf mismatches\n"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("Max error = inf @ (2, 3, Z)  values are 0.5 vs nan"), std::string::npos)
+      << r.out;
+  EXPECT_EQ(last_line(r.out), "FAILURE");
+}
+
+TEST(DiffCli, NanInBothFilesPasses) {
+  ScratchDir dir;
+  const std::string a = dir.file("a.exr"), b = dir.file("b.exr");
+  Image image = constant_image(4, 4, {"Z"}, 0.5f);
+  image.plane("Z").at(1, 1) = std::numeric_limits<float>::quiet_NaN();
+  image.plane("Z").at(2, 1) = std::numeric_limits<float>::infinity();
+  write_exr(image, a);
+  write_exr(image, b);
+  const CliResult r = diff(a, b);
+  EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+  EXPECT_NE(r.out.find("  0 NaN/Inf mismatches\n"), std::string::npos) << r.out;
+}
+
+TEST(DiffCli, ChannelsLimitTheComparison) {
+  ScratchDir dir;
+  const std::string a = dir.file("a.exr"), b = dir.file("b.exr");
+  Image image = constant_image(5, 5, {"R", "G", "B", "N.X"}, 0.25f);
+  write_exr(image, a);
+  image.plane("B").at(0, 4) = 1.0f;
+  write_exr(image, b);
+  EXPECT_EQ(diff(a, b).exit_code, 2);
+  const CliResult subset = diff(a, b, {"--channels", "R,N.X"});
+  EXPECT_EQ(subset.exit_code, 0) << subset.out << subset.err;
+  const auto lines = lines_of(subset.out);
+  ASSERT_GE(lines.size(), 4u);
+  EXPECT_EQ(lines[2].rfind("  R ", 0), 0u) << subset.out;
+  EXPECT_EQ(lines[3].rfind("  N.X ", 0), 0u) << subset.out;
+  EXPECT_EQ(subset.out.find("  B "), std::string::npos) << subset.out;
+
+  const CliResult empty = diff(a, b, {"--channels", ","});
+  EXPECT_EQ(empty.exit_code, 2);
+  EXPECT_NE(empty.err.find("names no channel"), std::string::npos) << empty.err;
+}
+
+TEST(DiffCli, ChannelAbsentFromOneFileExitsThree) {
+  ScratchDir dir;
+  const std::string a = dir.file("a.exr"), b = dir.file("b.exr");
+  write_exr(constant_image(3, 3, {"R", "G", "Q"}, 0.0f), a);
+  write_exr(constant_image(3, 3, {"R", "G"}, 0.0f), b);
+  const CliResult r = diff(a, b, {"--channels", "R,Q"});
+  EXPECT_EQ(r.exit_code, 3) << r.out << r.err;
+  EXPECT_NE(r.err.find("'Q'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(b), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find(a + ":"), std::string::npos) << r.err;
+}
+
+TEST(DiffCli, DifferentChannelSetsExitThreeNamingTheDifference) {
+  ScratchDir dir;
+  const std::string a = dir.file("a.exr"), b = dir.file("b.exr");
+  write_exr(constant_image(3, 3, {"R", "G", "B"}, 0.0f), a);
+  write_exr(constant_image(3, 3, {"R", "G", "Z", "N.X"}, 0.0f), b);
+  const CliResult r = diff(a, b);
+  EXPECT_EQ(r.exit_code, 3) << r.out << r.err;
+  EXPECT_NE(r.err.find("only in \"" + a + "\": B"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("only in \"" + b + "\": "), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("N.X"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("Z"), std::string::npos) << r.err;
+}
+
+TEST(DiffCli, SameChannelsInAnotherOrderAreComparedByName) {
+  ScratchDir dir;
+  const std::string a = dir.file("a.exr"), b = dir.file("b.exr");
+  Image first = constant_image(3, 2, {"R", "G", "B"}, 0.0f);
+  Image second = constant_image(3, 2, {"B", "R", "G"}, 0.0f);
+  first.plane("G").fill(0.5f);
+  second.plane("G").fill(0.5f);
+  write_exr(first, a);
+  write_exr(second, b);
+  const CliResult r = diff(a, b);
+  EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+}
+
+TEST(DiffCli, DifferentSizesExitThreeNamingBoth) {
+  ScratchDir dir;
+  const std::string a = dir.file("a.exr"), b = dir.file("b.exr");
+  write_exr(constant_image(4, 2, {"R"}, 0.0f), a);
+  write_exr(constant_image(4, 3, {"R"}, 0.0f), b);
+  const CliResult r = diff(a, b);
+  EXPECT_EQ(r.exit_code, 3) << r.out << r.err;
+  EXPECT_NE(r.err.find("differ in size"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("4x2"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("4x3"), std::string::npos) << r.err;
+}
+
+TEST(DiffCli, MissingFileExitsFour) {
+  const RgbPair files;
+  const std::string missing = files.dir.file("nope.exr");
+  const CliResult r = diff(files.a, missing);
+  EXPECT_EQ(r.exit_code, 4) << r.out << r.err;
+  EXPECT_NE(r.err.find(missing), std::string::npos) << r.err;
+  EXPECT_EQ(diff(missing, files.b).exit_code, 4);
+}
+
+TEST(DiffCli, RandomBytesNamedExrExitFour) {
+  const RgbPair files;
+  const std::string junk = files.dir.file("junk.exr");
+  std::mt19937 rng(7);
+  std::string bytes(4096, '\0');
+  for (char& c : bytes) c = char(rng() & 0xff);
+  test::write_bytes(junk, bytes);
+  const CliResult r = diff(junk, files.b);
+  EXPECT_EQ(r.exit_code, 4) << r.out << r.err;
+  EXPECT_NE(r.err.find(junk), std::string::npos) << r.err;
+}
+
+TEST(DiffCli, OutWritesTheSignedDifference) {
+  const RgbPair files;
+  const std::string out = files.dir.file("diff.exr");
+  const CliResult r = diff(files.a, files.b, {"-o", out});
+  EXPECT_EQ(r.exit_code, 2) << r.out << r.err;
+  const Image d = io::read_image(out);
+  EXPECT_EQ(d.width(), 6);
+  EXPECT_EQ(d.height(), 3);
+  EXPECT_EQ(d.find("G")->at(3, 1), -0.25f);
+  EXPECT_EQ(d.find("G")->at(2, 1), 0.0f);
+  EXPECT_EQ(d.find("R")->at(3, 1), 0.0f);
+}
+
+TEST(DiffCli, OutWithAbsAndScaleOfTheComparedChannels) {
+  const RgbPair files;
+  const std::string out = files.dir.file("diff.exr");
+  const CliResult r =
+      diff(files.a, files.b, {"--out", out, "--abs", "--scale", "3", "--channels", "G,B"});
+  EXPECT_EQ(r.exit_code, 2) << r.out << r.err;
+  const Image d = io::read_image(out);
+  EXPECT_EQ(d.channels().size(), 2u);
+  EXPECT_FALSE(d.has_channel("R"));
+  EXPECT_EQ(d.plane("G").at(3, 1), 0.75f);
+  EXPECT_EQ(d.plane("B").at(3, 1), 0.0f);
+}
+
+TEST(DiffCli, OdWritesTheDifferenceOnlyWhenNotPass) {
+  const RgbPair files;
+  const std::string out = files.dir.file("diff.exr");
+  EXPECT_EQ(diff(files.a, files.a, {"--od", "-o", out}).exit_code, 0);
+  EXPECT_FALSE(std::filesystem::exists(out));
+  EXPECT_EQ(diff(files.a, files.b, {"--fail", "1", "--od", "-o", out}).exit_code, 1);
+  EXPECT_TRUE(std::filesystem::exists(out));
+}
+
+}  // namespace
+}  // namespace inkpass

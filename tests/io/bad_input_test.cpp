@@ -1,0 +1,176 @@
+// Untrusted input: truncated EXRs, random bytes named .exr, headers claiming absurd sizes,
+// deep files. Each is a Failure with exit code 3 and a message naming the file, in the
+// library and through the CLI (the sanitizer build runs these too).
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdint>
+#include <cstring>
+#include <filesystem>
+#include <random>
+
+#include "core/diagnostics.h"
+#include "io/image_io.h"
+#include "support/test_support.h"
+
+namespace inkpass {
+namespace {
+
+std::string write_valid_exr(const test::ScratchDir& dir, const std::string& name,
+                            io::Compression compression = io::Compression::zip) {
+  io::WriteOptions options;
+  options.compression = compression;
+  const std::string path = dir.file(name);
+  io::write_image(test::make_gradient_image(128, 128, {"R", "G", "B", "A", "Z"}), path, options);
+  return path;
+}
+
+// Rewrites a box2i attribute (dataWindow / displayWindow) of an EXR header in place.
+void patch_box(std::string& bytes, const std::string& attribute, int xmax, int ymax) {
+  const std::string key = attribute + std::string(1, '\0') + "box2i" + std::string(1, '\0');
+  const auto at = bytes.find(key);
+  ASSERT_NE(at, std::string::npos) << attribute;
+  const size_t values = at + key.size() + 4;  // skip the attribute size
+  std::memcpy(&bytes[values + 8], &xmax, 4);
+  std::memcpy(&bytes[values + 12], &ymax, 4);
+}
+
+void expect_malformed(const std::string& path, const std::string& code) {
+  try {
+    io::read_image(path);
+    FAIL() << "expected a Failure for " << path;
+  } catch (const Failure& f) {
+    EXPECT_EQ(f.exit_code(), ExitCode::malformed_input);
+    EXPECT_EQ(f.diagnostic().code, code) << f.what();
+    EXPECT_EQ(f.diagnostic().where.file, path);
+    EXPECT_EQ(std::string(f.what()).find('\n'), std::string::npos) << "one line: " << f.what();
+  }
+  // Through the CLI: a decode that fails exits 3, names the file, and writes no output.
+  const std::string out = path + ".out.exr";
+  const auto cli = test::run_inkpass({"convert", path, out});
+  EXPECT_EQ(cli.exit_code, 3) << cli.err;
+  EXPECT_NE(cli.err.find(path), std::string::npos) << cli.err;
+  EXPECT_FALSE(std::filesystem::exists(out));
+}
+
+TEST(BadInput, TruncatedExr) {
+  test::ScratchDir dir;
+  for (auto compression : {io::Compression::zip, io::Compression::none, io::Compression::piz}) {
+    const std::string path = write_valid_exr(dir, "t.exr", compression);
+    std::string bytes = test::read_bytes(path);
+    test::write_bytes(path, bytes.substr(0, bytes.size() * 2 / 3));
+    expect_malformed(path, "exr-truncated");
+  }
+}
+
+// Offset of the chunk offset table of a single-part scanline EXR: right after the header's
+// attribute list ("name\0type\0" int32 size, value; an empty name ends it).
+size_t offset_table_start(const std::string& bytes) {
+  size_t at = 8;  // magic number and version
+  while (bytes.at(at) != '\0') {
+    at = bytes.find('\0', at) + 1;  // name
+    at = bytes.find('\0', at) + 1;  // type
+    int32_t size = 0;
+    std::memcpy(&size, &bytes.at(at), 4);
+    at += 4 + size_t(size);
+  }
+  return at + 1;
+}
+
+TEST(BadInput, ExrWhoseWriterNeverFinished) {
+  // OpenEXR writes the chunk offset table last: a writer killed mid-frame leaves it zeroed
+  // and the file short.
+  test::ScratchDir dir;
+  const std::string path = write_valid_exr(dir, "unfinished.exr", io::Compression::none);
+  std::string bytes = test::read_bytes(path);
+  const size_t table = offset_table_start(bytes);
+  std::fill(bytes.begin() + std::ptrdiff_t(table), bytes.begin() + std::ptrdiff_t(table + 128 * 8),
+            '\0');
+  test::write_bytes(path, bytes.substr(0, bytes.size() * 2 / 3));
+  expect_malformed(path, "exr-truncated");
+}
+
+TEST(BadInput, ExrCutInsideTheHeader) {
+  test::ScratchDir dir;
+  const std::string path = write_valid_exr(dir, "h.exr");
+  test::write_bytes(path, test::read_bytes(path).substr(0, 60));
+  expect_malformed(path, "exr-malformed");
+}
+
+TEST(BadInput, RandomBytesNamedExr) {
+  test::ScratchDir dir;
+  std::mt19937 rng(1234);
+  std::string bytes(4096, '\0');
+  for (char& c : bytes) c = char(rng() & 0xff);
+  const std::string path = dir.file("noise.exr");
+  test::write_bytes(path, bytes);
+  expect_malformed(path, "exr-not-exr");
+}
+
+TEST(BadInput, RandomBytesAfterAValidMagicNumber) {
+  test::ScratchDir dir;
+  std::mt19937 rng(99);
+  std::string bytes = "\x76\x2f\x31\x01\x02\x00\x00\x00";
+  for (int i = 0; i < 4096; ++i) bytes += char(rng() & 0xff);
+  const std::string path = dir.file("magic.exr");
+  test::write_bytes(path, bytes);
+  expect_malformed(path, "exr-malformed");
+}
+
+TEST(BadInput, HeaderClaimingAHugeImage) {
+  test::ScratchDir dir;
+  const std::string path = write_valid_exr(dir, "huge.exr");
+  std::string bytes = test::read_bytes(path);
+  patch_box(bytes, "dataWindow", 99999, 99999);
+  patch_box(bytes, "displayWindow", 99999, 99999);
+  test::write_bytes(path, bytes);
+  expect_malformed(path, "image-too-large");
+}
+
+TEST(BadInput, HeaderWithAnInvertedWindow) {
+  test::ScratchDir dir;
+  const std::string path = write_valid_exr(dir, "inv.exr");
+  std::string bytes = test::read_bytes(path);
+  patch_box(bytes, "dataWindow", -5, -5);
+  test::write_bytes(path, bytes);
+  expect_malformed(path, "exr-malformed");
+}
+
+TEST(BadInput, DecodedSizeLimit) {
+  test::ScratchDir dir;
+  const std::string path = write_valid_exr(dir, "big.exr");
+  io::ReadOptions options;
+  options.limits.max_bytes = 100 * 1024;  // 128x128x5 floats is 320 KiB
+  try {
+    io::read_image(path, options);
+    FAIL();
+  } catch (const Failure& f) {
+    EXPECT_EQ(f.diagnostic().code, "image-too-large");
+  }
+}
+
+TEST(BadInput, MissingFileAndFolder) {
+  test::ScratchDir dir;
+  expect_malformed(dir.file("nothing.exr"), "file-missing");
+  EXPECT_THROW(io::read_image(dir.path().string()), Failure);
+}
+
+TEST(BadInput, RandomBytesNamedPng) {
+  test::ScratchDir dir;
+  const std::string path = dir.file("noise.png");
+  test::write_bytes(path, std::string(2000, '\x5a'));
+  expect_malformed(path, "image-unreadable");
+}
+
+TEST(BadInput, TruncatedPng) {
+  test::ScratchDir dir;
+  const std::string path = dir.file("cut.png");
+  io::write_image(test::make_gradient_image(64, 64, {"R", "G", "B"}), path);
+  const std::string bytes = test::read_bytes(path);
+  test::write_bytes(path, bytes.substr(0, bytes.size() / 2));
+  EXPECT_THROW(io::read_image(path), Failure);
+}
+
+}  // namespace
+}  // namespace inkpass

@@ -1,0 +1,159 @@
+// PNG/JPEG through OCIO: 0.18 scene-linear grey is 118/255 in an sRGB PNG, not 46; data is
+// never converted; alpha is unpremultiplied on write and premultiplied on read.
+
+#include "io/color.h"
+
+#include <OpenImageIO/imageio.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+
+#include "core/diagnostics.h"
+#include "io/image_io.h"
+#include "support/test_support.h"
+
+namespace inkpass {
+namespace {
+
+std::vector<unsigned char> raw_png_pixels(const std::string& path, int* channels) {
+  OIIO::ImageSpec config;
+  config.attribute("oiio:UnassociatedAlpha", 1);
+  auto in = OIIO::ImageInput::open(path, &config);
+  EXPECT_TRUE(in) << OIIO::geterror();
+  const auto& spec = in->spec();
+  *channels = spec.nchannels;
+  std::vector<unsigned char> pixels(size_t(spec.width * spec.height * spec.nchannels));
+  in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::UINT8, pixels.data());
+  return pixels;
+}
+
+Image flat_rgb(float r, float g, float b, int w = 4, int h = 3) {
+  Image image(w, h);
+  image.add_channel("R").fill(r);
+  image.add_channel("G").fill(g);
+  image.add_channel("B").fill(b);
+  return image;
+}
+
+TEST(ColorIo, BundledConfigIsFoundAndNamed) {
+  const auto info = io::color_config_info();
+  if (std::getenv("OCIO") == nullptr) {
+    EXPECT_EQ(info.origin, "bundled");
+  }
+  EXPECT_EQ(info.default_display, "sRGB");
+}
+
+TEST(ColorIo, MidGreyIs118InAnSrgbPng) {
+  test::ScratchDir dir;
+  io::write_image(flat_rgb(0.18f, 0.18f, 0.18f), dir.file("grey.png"));
+  int nch = 0;
+  const auto px = raw_png_pixels(dir.file("grey.png"), &nch);
+  ASSERT_EQ(nch, 3);
+  EXPECT_EQ(int(px[0]), 118);
+  EXPECT_EQ(int(px[1]), 118);
+  EXPECT_EQ(int(px[2]), 118);
+}
+
+TEST(ColorIo, SrgbCurveEndpointsAndLinearToe) {
+  test::ScratchDir dir;
+  Image image = flat_rgb(0.0f, 1.0f, 0.002f);
+  io::write_image(image, dir.file("e.png"));
+  int nch = 0;
+  const auto px = raw_png_pixels(dir.file("e.png"), &nch);
+  EXPECT_EQ(int(px[0]), 0);
+  EXPECT_EQ(int(px[1]), 255);
+  EXPECT_EQ(int(px[2]), int(std::lround(0.002 * 12.92 * 255)));  // the linear segment
+}
+
+TEST(ColorIo, DataIsWrittenAsIs) {
+  test::ScratchDir dir;
+  Image mask(4, 4);
+  mask.add_channel("hull.A").fill(0.18f);
+  io::WriteOptions options;
+  options.data = true;
+  io::write_image(mask, dir.file("mask.png"), options);
+  int nch = 0;
+  const auto px = raw_png_pixels(dir.file("mask.png"), &nch);
+  ASSERT_EQ(nch, 1);
+  EXPECT_EQ(int(px[0]), int(std::lround(0.18 * 255)));  // 46: no display transform
+}
+
+TEST(ColorIo, AlphaIsUnpremultipliedBeforeTheDisplayTransform) {
+  test::ScratchDir dir;
+  Image image = flat_rgb(0.09f, 0.09f, 0.09f);  // 0.18 grey at 50% coverage, premultiplied
+  image.add_channel("A").fill(0.5f);
+  io::write_image(image, dir.file("a.png"));
+  int nch = 0;
+  const auto px = raw_png_pixels(dir.file("a.png"), &nch);
+  ASSERT_EQ(nch, 4);
+  EXPECT_EQ(int(px[0]), 118);
+  EXPECT_EQ(int(px[3]), 128);
+}
+
+TEST(ColorIo, PngReadsBackLinearAndPremultiplied) {
+  test::ScratchDir dir;
+  Image image = flat_rgb(0.09f, 0.09f, 0.09f);
+  image.add_channel("A").fill(0.5f);
+  io::WriteOptions options;
+  options.bits = 16;
+  io::write_image(image, dir.file("rt.png"), options);
+  const Image back = io::read_image(dir.file("rt.png"));
+  EXPECT_NEAR(back.plane("R").at(1, 1), 0.09f, 1e-4f);
+  EXPECT_NEAR(back.plane("A").at(1, 1), 0.5f, 1e-4f);
+}
+
+TEST(ColorIo, JpegDropsAlphaAndKeepsTheTransform) {
+  test::ScratchDir dir;
+  io::write_image(flat_rgb(0.18f, 0.18f, 0.18f, 16, 16), dir.file("g.jpg"));
+  const Image back = io::read_image(dir.file("g.jpg"));
+  EXPECT_FALSE(back.has_channel("A"));
+  EXPECT_NEAR(back.plane("G").at(8, 8), 0.18f, 0.005f);
+}
+
+TEST(ColorIo, UnknownDisplayAndViewListTheChoices) {
+  test::ScratchDir dir;
+  io::WriteOptions options;
+  options.display = "P3";
+  try {
+    io::write_image(flat_rgb(0.5f, 0.5f, 0.5f), dir.file("x.png"), options);
+    FAIL();
+  } catch (const Failure& f) {
+    EXPECT_EQ(f.diagnostic().code, "color-display");
+    EXPECT_NE(f.diagnostic().hint.find("'sRGB'"), std::string::npos) << f.what();
+  }
+  options.display = "sRGB";
+  options.view = "Filmic";
+  try {
+    io::write_image(flat_rgb(0.5f, 0.5f, 0.5f), dir.file("x.png"), options);
+    FAIL();
+  } catch (const Failure& f) {
+    EXPECT_NE(f.diagnostic().hint.find("'Standard'"), std::string::npos) << f.what();
+  }
+  EXPECT_TRUE(dir.entries().empty());
+}
+
+TEST(ColorIo, RawViewWritesValuesUnconverted) {
+  test::ScratchDir dir;
+  io::WriteOptions options;
+  options.view = "Raw";
+  io::write_image(flat_rgb(0.18f, 0.18f, 0.18f), dir.file("raw.png"), options);
+  int nch = 0;
+  EXPECT_EQ(int(raw_png_pixels(dir.file("raw.png"), &nch)[0]), 46);
+}
+
+TEST(ColorIo, ColorspaceTransformRoundTrips) {
+  Image image = flat_rgb(0.18f, 0.5f, 2.0f);
+  Plane& r = image.plane("R");
+  Plane& g = image.plane("G");
+  Plane& b = image.plane("B");
+  io::colorspace_transform("scene_linear", "sRGB").apply(r, g, b);
+  EXPECT_NEAR(r.at(0, 0), 0.4614f, 1e-3f);
+  io::to_scene_linear("sRGB").apply(r, g, b);
+  EXPECT_NEAR(r.at(0, 0), 0.18f, 1e-5f);
+  EXPECT_NEAR(b.at(0, 0), 2.0f, 1e-4f);
+  EXPECT_THROW(io::to_scene_linear("ACEScg-nope"), Failure);
+}
+
+}  // namespace
+}  // namespace inkpass

@@ -1,0 +1,45 @@
+#pragma once
+// Shared test helpers: a scratch folder per test, running the inkpass binary, and
+// building small images.
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "core/image.h"
+
+namespace inkpass::test {
+
+// A fresh empty folder under the system temp dir, removed when the object dies.
+class ScratchDir {
+ public:
+  ScratchDir();
+  ~ScratchDir();
+  ScratchDir(const ScratchDir&) = delete;
+  ScratchDir& operator=(const ScratchDir&) = delete;
+  const std::filesystem::path& path() const { return path_; }
+  std::string file(const std::string& name) const { return (path_ / name).string(); }
+  // Names of every entry in the folder (for "no temp litter" checks), sorted.
+  std::vector<std::string> entries() const;
+
+ private:
+  std::filesystem::path path_;
+};
+
+struct CliResult {
+  int exit_code = -1;
+  std::string out;  // stdout
+  std::string err;  // stderr
+};
+
+// Runs the inkpass binary with the given arguments (no shell quoting needed).
+CliResult run_inkpass(const std::vector<std::string>& args);
+
+// An image whose channels hold a deterministic, channel-specific gradient.
+Image make_gradient_image(int width, int height, const std::vector<std::string>& channels);
+
+// Writes raw bytes to a file.
+void write_bytes(const std::string& path, const std::string& bytes);
+std::string read_bytes(const std::string& path);
+
+}  // namespace inkpass::test
