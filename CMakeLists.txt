@@ -12,6 +12,7 @@ endif()
 option(INKPASS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(INKPASS_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(INKPASS_WERROR "Treat warnings as errors" OFF)
+option(INKPASS_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -35,6 +36,8 @@ find_package(Imath CONFIG REQUIRED)
 find_package(OpenEXR CONFIG REQUIRED)
 find_package(OpenImageIO CONFIG REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
+find_package(assimp CONFIG REQUIRED)
+find_package(embree 3 CONFIG REQUIRED)
 # OpenColorIO's CMake package is broken on Debian 12 (its include dir resolves to /include).
 pkg_check_modules(OCIO REQUIRED IMPORTED_TARGET OpenColorIO)
 
@@ -42,9 +45,13 @@ configure_file(cmake/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/inkpass/
 
 add_subdirectory(src/core)
 add_subdirectory(src/io)
+add_subdirectory(src/render)
 add_subdirectory(src/app)
 
 if(INKPASS_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(INKPASS_BUILD_BENCHMARKS)
+  add_subdirectory(tests/bench)
 endif()

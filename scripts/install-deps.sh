@@ -10,6 +10,7 @@ packages=(
   libopencv-dev libembree-dev libtbb-dev libhwy-dev
   libassimp-dev assimp-testmodels
   nlohmann-json3-dev libcli11-dev libgtest-dev libgmock-dev libbenchmark-dev
+  clang-format
 )
 
 missing=()

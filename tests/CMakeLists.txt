@@ -11,12 +11,14 @@ add_executable(inkpass_tests
   io/color_test.cpp
   io/exr_roundtrip_test.cpp
   io/frames_test.cpp
+  render/cryptomatte_test.cpp
+  render/scene_loader_test.cpp
   app/cli_test.cpp
   app/diff_cli_test.cpp
 )
 target_include_directories(inkpass_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 # Some tests write files with OpenEXR and OIIO directly, as other tools would.
-target_link_libraries(inkpass_tests PRIVATE inkpass_io inkpass_core GTest::gtest_main
+target_link_libraries(inkpass_tests PRIVATE inkpass_render inkpass_io inkpass_core GTest::gtest_main
   OpenEXR::OpenEXR OpenImageIO::OpenImageIO inkpass_warnings)
 target_compile_definitions(inkpass_tests PRIVATE
   INKPASS_BINARY="$<TARGET_FILE:inkpass>"

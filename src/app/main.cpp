@@ -1,6 +1,9 @@
 // inkpass: one binary, git-style subcommands (design.md, command line).
 
+#include <unistd.h>
+
 #include <CLI/CLI.hpp>
+#include <csignal>
 #include <cstdio>
 #include <exception>
 #include <iostream>
@@ -11,7 +14,9 @@
 #include "core/diagnostics.h"
 #include "core/parallel.h"
 #include "inkpass/version.h"
+#include "io/atomic_file.h"
 #include "io/color.h"
+#include "io/image_io.h"
 
 namespace inkpass::app {
 
@@ -21,6 +26,15 @@ void add_version_flag(CLI::App& app) {
 }
 
 namespace {
+
+// Ctrl-C: no partial output may survive. Remove the temporary files of writes in flight and
+// exit with 130, as shells expect after SIGINT.
+extern "C" void on_interrupt(int) {
+  io::remove_pending_outputs_signal_safe();
+  static const char message[] = "inkpass: interrupted\n";
+  [[maybe_unused]] auto n = ::write(2, message, sizeof(message) - 1);
+  ::_exit(int(ExitCode::interrupted));
+}
 
 int run(int argc, char** argv) {
   CLI::App root{"inkpass: a hand-drawn look for rendered 3D scenes (cel bands, hatching, ink)",
@@ -71,6 +85,7 @@ int run(int argc, char** argv) {
     return int(ExitCode::usage);
   }
   set_thread_count(threads);
+  io::configure_codec_threads();
   if (!colorconfig.empty()) io::set_color_config_override(colorconfig);
   for (auto& c : commands) {
     if (c.cli->parsed()) return c.run();
@@ -82,6 +97,8 @@ int run(int argc, char** argv) {
 }  // namespace inkpass::app
 
 int main(int argc, char** argv) {
+  std::signal(SIGINT, inkpass::app::on_interrupt);
+  std::signal(SIGTERM, inkpass::app::on_interrupt);
   try {
     return inkpass::app::run(argc, argv);
   } catch (const inkpass::Failure& f) {

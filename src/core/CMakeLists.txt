@@ -3,6 +3,7 @@ add_library(inkpass_core STATIC
   diagnostics.cpp
   image.cpp
   parallel.cpp
+  vec.cpp
 )
 target_include_directories(inkpass_core PUBLIC ${PROJECT_SOURCE_DIR}/src ${PROJECT_BINARY_DIR}/generated)
 target_link_libraries(inkpass_core PUBLIC TBB::tbb PRIVATE inkpass_warnings)

@@ -15,7 +15,6 @@
 #include <OpenEXR/ImfPartType.h>
 #include <OpenEXR/ImfStringAttribute.h>
 #include <OpenEXR/ImfTestFile.h>
-#include <OpenEXR/ImfThreading.h>
 #include <OpenEXR/ImfTileDescriptionAttribute.h>
 
 #include <algorithm>
@@ -28,7 +27,6 @@
 #include <set>
 
 #include "core/diagnostics.h"
-#include "core/parallel.h"
 #include "io/formats.h"
 
 namespace inkpass::io::detail {
@@ -118,7 +116,6 @@ void apply_limits(const ReadLimits& limits) {
   // Process-wide in OpenEXR; every reader here uses the same limits object in practice.
   Imf::Header::setMaxImageSize(limits.max_width, limits.max_height);
   Imf::Header::setMaxTileSize(limits.max_tile_size, limits.max_tile_size);
-  Imf::setGlobalThreadCount(thread_count());
 }
 
 Metadata read_metadata(const Imf::Header& header) {
@@ -456,7 +453,6 @@ void write_exr(const Image& image, const std::string& temp_path, const std::stri
     sources.push_back(std::move(src));
   }
 
-  Imf::setGlobalThreadCount(thread_count());
   bool in_callback = false;  // exceptions from on_progress pass through unchanged
   try {
     Imf::OutputFile out(temp_path.c_str(), header, Imf::globalThreadCount());

@@ -1,8 +1,12 @@
 #include "io/image_io.h"
 
+#include <OpenEXR/ImfThreading.h>
+#include <OpenImageIO/imageio.h>
+
 #include <filesystem>
 
 #include "core/diagnostics.h"
+#include "core/parallel.h"
 #include "io/atomic_file.h"
 #include "io/formats.h"
 
@@ -45,6 +49,12 @@ Compression parse_compression(const std::string& name) {
   }
   fail_usage("compression", "unknown EXR compression '" + name + "'",
              "choose one of none, zip, zips, piz, dwaa, rle");
+}
+
+void configure_codec_threads() {
+  Imf::setGlobalThreadCount(thread_count());
+  OIIO::attribute("threads", 1);
+  OIIO::attribute("exr_threads", 1);
 }
 
 namespace {

@@ -61,6 +61,10 @@ struct ReadOptions {
   std::string input_colorspace;
 };
 
+// Applies the process thread limit (core's thread_count()) to the codecs: OpenEXR's decode
+// pool gets that many threads; OIIO runs single-threaded inside inkpass's TBB tasks.
+void configure_codec_threads();
+
 ImageHeader read_header(const std::string& path, const ReadLimits& limits = {});
 
 // Decodes a whole image into planar float. The display window becomes the image; pixels

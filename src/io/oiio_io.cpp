@@ -7,6 +7,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
+#include <fstream>
 #include <vector>
 
 #include "core/diagnostics.h"
@@ -21,17 +23,36 @@ namespace {
   fail_malformed(path, "image-unreadable", message);
 }
 
+// OIIO has readers for dozens of formats, each a parser of untrusted bytes. inkpass reads
+// only PNG, JPEG and TIFF through it, picked by magic number, not by name.
+const char* sniff_format(const std::string& path) {
+  unsigned char magic[8] = {};
+  std::ifstream in(path, std::ios::binary);
+  in.read(reinterpret_cast<char*>(magic), sizeof(magic));
+  const auto n = in.gcount();
+  if (n >= 8 && std::memcmp(magic, "\x89PNG\r\n\x1a\n", 8) == 0) return "png";
+  if (n >= 3 && magic[0] == 0xff && magic[1] == 0xd8 && magic[2] == 0xff) return "jpeg";
+  if (n >= 4 && (std::memcmp(magic, "II*\0", 4) == 0 || std::memcmp(magic, "MM\0*", 4) == 0))
+    return "tiff";
+  return nullptr;
+}
+
 std::unique_ptr<OIIO::ImageInput> open_input(const std::string& path, const ReadLimits& limits) {
+  const char* format = sniff_format(path);
+  if (!format) {
+    fail_malformed(path, "image-format",
+                   "not an OpenEXR, PNG, JPEG or TIFF file (formats are recognised by content)");
+  }
   OIIO::ImageSpec config;
   // Raw (unassociated) values: OIIO would otherwise premultiply in the encoded space;
   // inkpass premultiplies after linearising, where it is correct.
   config.attribute("oiio:UnassociatedAlpha", 1);
   config.attribute("limits:imagesize_MB", int(limits.max_bytes >> 20));
-  auto in = OIIO::ImageInput::open(path, &config);
-  if (!in) {
-    std::string err = OIIO::geterror();
-    fail_read(path,
-              "cannot read the image: " + (err.empty() ? std::string("unknown format") : err));
+  auto in = OIIO::ImageInput::create(format, false, &config);
+  OIIO::ImageSpec opened;
+  if (!in || !in->open(path, opened, config)) {
+    std::string err = in ? in->geterror() : OIIO::geterror();
+    fail_read(path, "cannot read the image: " + (err.empty() ? std::string("unknown error") : err));
   }
   const OIIO::ImageSpec& spec = in->spec();
   if (spec.deep) fail_malformed(path, "image-deep", "deep images are not supported");

@@ -160,6 +160,20 @@ TEST(BadInput, RandomBytesNamedPng) {
   test::ScratchDir dir;
   const std::string path = dir.file("noise.png");
   test::write_bytes(path, std::string(2000, '\x5a'));
+  expect_malformed(path, "image-format");
+}
+
+TEST(BadInput, FormatsOutsidePngJpegTiffAreRefused) {
+  test::ScratchDir dir;
+  const std::string path = dir.file("pic.gif");
+  test::write_bytes(path, "GIF89a" + std::string(100, '\0'));
+  expect_malformed(path, "image-format");
+}
+
+TEST(BadInput, PngHeaderWithGarbageAfterIt) {
+  test::ScratchDir dir;
+  const std::string path = dir.file("garbage.png");
+  test::write_bytes(path, "\x89PNG\r\n\x1a\n" + std::string(500, '\x33'));
   expect_malformed(path, "image-unreadable");
 }
 

@@ -1,0 +1,38 @@
+#pragma once
+// Scene files through Assimp 5.2: glTF 2.0 (.gltf/.glb) first-class, OBJ+MTL, PLY, FBX and
+// whatever else Assimp reads. A SceneFile holds the imported file and evaluates it at any
+// time (node and camera animations), so a frame range imports once.
+
+#include <memory>
+#include <string>
+
+#include "render/scene.h"
+
+namespace inkpass::render {
+
+struct LoadOptions {
+  // Refuse files beyond these before building anything big (untrusted input).
+  size_t max_triangles = 50'000'000;
+  size_t max_texture_pixels = size_t(16384) * 16384;
+};
+
+class SceneFile {
+ public:
+  // Imports and validates. Throws Failure (ExitCode::malformed_input) naming the file (and
+  // the mesh or node) for anything malformed: unreadable, empty scene, out-of-range
+  // indices, NaN/Inf positions or transforms, too many triangles.
+  static SceneFile load(const std::string& path, const LoadOptions& options = {});
+
+  const std::string& path() const;
+  // Length of the longest animation, in seconds; 0 when the file has none.
+  double animation_duration() const;
+  // The scene at `seconds` from the animation start (clamped to the animation's range).
+  Scene evaluate(double seconds) const;
+
+  struct Impl;
+
+ private:
+  std::shared_ptr<const Impl> impl_;
+};
+
+}  // namespace inkpass::render
