@@ -37,6 +37,7 @@ find_package(OpenEXR CONFIG REQUIRED)
 find_package(OpenImageIO CONFIG REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(assimp CONFIG REQUIRED)
+find_package(nlohmann_json 3 CONFIG REQUIRED)
 find_package(embree 3 CONFIG REQUIRED)
 # OpenColorIO's CMake package is broken on Debian 12 (its include dir resolves to /include).
 pkg_check_modules(OCIO REQUIRED IMPORTED_TARGET OpenColorIO)

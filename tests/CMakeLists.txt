@@ -12,6 +12,7 @@ add_executable(inkpass_tests
   io/exr_roundtrip_test.cpp
   io/frames_test.cpp
   render/cryptomatte_test.cpp
+  render/renderer_test.cpp
   render/scene_loader_test.cpp
   app/cli_test.cpp
   app/diff_cli_test.cpp

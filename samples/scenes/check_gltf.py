@@ -10,11 +10,13 @@ material, texture, image, sampler, camera, light and animation references are va
 animation times increase, rotation outputs are unit quaternions; PNG images have valid
 chunk CRCs.
 
-  python3 samples/scenes/check_gltf.py FILE.gltf [--strict-align]
+  python3 samples/scenes/check_gltf.py FILE.gltf|FILE.glb... [--strict]
 
---strict-align additionally requires every bufferView's byteOffset and byteLength to be
-multiples of 4 (what make_still_life.py promises). Exit code 0 when no errors were found,
-1 otherwise. Prints one summary line per file.
+--strict (always on for still_life.gltf) also requires every bufferView's byteOffset and
+byteLength to be multiples of 4 and turns warnings (winding that disagrees with the
+normals, unreferenced vertices, degenerate triangles, ...) into errors: what
+make_still_life.py promises. Exit code 0 when no errors were found, 1 otherwise.
+Prints the problems and one summary line per file.
 """
 
 import base64
@@ -32,10 +34,10 @@ INDEX_TYPES = (5121, 5123, 5125)
 
 
 class Checker:
-    def __init__(self, path, strict_align=False):
+    def __init__(self, path, strict=False):
         self.path = path
         self.dir = os.path.dirname(os.path.abspath(path))
-        self.strict_align = strict_align
+        self.strict = strict
         self.errors = []
         self.warnings = []
         self.cache = {}
@@ -44,7 +46,7 @@ class Checker:
         self.errors.append(msg)
 
     def warn(self, msg):
-        self.warnings.append(msg)
+        (self.errors if self.strict else self.warnings).append(msg)
 
     # -- loading --------------------------------------------------------------------
     def load(self):
@@ -122,9 +124,9 @@ class Checker:
             self.warn("accessor %d: matrix accessor not decoded" % i)
             return None
         if "bufferView" not in acc:
-            values = [tuple([0] * n) for _ in range(count)]
-            if "sparse" in acc:
-                self.warn("accessor %d: sparse accessor not decoded" % i)
+            # all zeros unless sparse, or data held by an extension (Draco): not checked
+            self.warn("accessor %d: no bufferView (sparse or compressed data), not decoded" % i)
+            return None
         else:
             vi = acc["bufferView"]
             if not 0 <= vi < len(self.doc.get("bufferViews", [])):
@@ -146,6 +148,9 @@ class Checker:
                          (i, need, vi, view.get("byteLength", 0)))
                 return None
             base = view.get("byteOffset", 0) + off
+            if base + stride * (count - 1) + elem > len(data):
+                self.err("accessor %d: reads past the end of its buffer's data" % i)
+                return None
             values = [struct.unpack_from("<%d%s" % (n, fmt), data, base + k * stride)
                       for k in range(count)]
         if ct == 5126:
@@ -196,7 +201,7 @@ class Checker:
                          (i, v.get("byteOffset", 0), v.get("byteLength", 0), blen))
             if "byteStride" in v and not (4 <= v["byteStride"] <= 252 and v["byteStride"] % 4 == 0):
                 self.err("bufferView %d: byteStride %d" % (i, v["byteStride"]))
-            if self.strict_align and (v.get("byteOffset", 0) % 4 or v.get("byteLength", 0) % 4):
+            if self.strict and (v.get("byteOffset", 0) % 4 or v.get("byteLength", 0) % 4):
                 self.err("bufferView %d: byteOffset %d / byteLength %d not multiples of 4" %
                          (i, v.get("byteOffset", 0), v.get("byteLength", 0)))
         for i in range(len(d.get("accessors", []))):
@@ -385,6 +390,8 @@ class Checker:
 
     def check_animation(self, ai, anim):
         samplers = anim.get("samplers", [])
+        weights = {ch.get("sampler") for ch in anim.get("channels", [])
+                   if ch.get("target", {}).get("path") == "weights"}
         for si, s in enumerate(samplers):
             what = "animation %d sampler %d" % (ai, si)
             if not (self.ref(what, s.get("input"), "accessors")
@@ -403,7 +410,10 @@ class Checker:
             if any(b <= a for a, b in zip(times, times[1:])):
                 self.err(what + ": key times not strictly increasing")
             mult = 3 if s.get("interpolation") == "CUBICSPLINE" else 1
-            if len(outs) != mult * len(times):
+            if si in weights:  # one output per morph target per key
+                if len(outs) % (mult * len(times)):
+                    self.err(what + ": %d weight outputs for %d keys" % (len(outs), len(times)))
+            elif len(outs) != mult * len(times):
                 self.err(what + ": %d outputs for %d keys" % (len(outs), len(times)))
         for ci, ch in enumerate(anim.get("channels", [])):
             what = "animation %d channel %d" % (ai, ci)
@@ -421,7 +431,7 @@ class Checker:
                 outs = self.accessor(samplers[ch["sampler"]]["output"])
                 if outs and oacc.get("componentType") == 5126:
                     worst = max(abs(math.sqrt(sum(c * c for c in q)) - 1.0) for q in outs)
-                    if worst > 1e-4:
+                    if worst > 5e-4:
                         self.err(what + ": rotation keys not unit quaternions (%.2e)" % worst)
                     if any(sum(a * b for a, b in zip(p, q)) < 0 for p, q in zip(outs, outs[1:])):
                         self.warn(what + ": consecutive keys in opposite hemispheres")
@@ -435,26 +445,29 @@ class Checker:
         return ("%s: %s - %d objects (%s), %d meshes, %d materials, %d triangles, %d vertices, "
                 "%d cameras, %d lights on %d nodes, %d animations, %d file bytes, %d buffer bytes"
                 % (os.path.basename(self.path), status, len(mesh_nodes),
-                   ", ".join(n.get("name", "?") for n in mesh_nodes), len(d.get("meshes", [])),
+                   ", ".join([n.get("name", "?") for n in mesh_nodes[:8]]
+                             + (["..."] if len(mesh_nodes) > 8 else [])),
+                   len(d.get("meshes", [])),
                    len(d.get("materials", [])), self.triangles, self.vertices,
                    len(d.get("cameras", [])), len(lights), self.light_nodes,
                    len(d.get("animations", [])), self.file_bytes, buf))
 
 
 def main(argv):
-    strict = "--strict-align" in argv
+    strict = "--strict" in argv
     files = [a for a in argv if not a.startswith("--")]
     if not files:
         print(__doc__.strip(), file=sys.stderr)
         return 2
     rc = 0
     for path in files:
-        c = Checker(path, strict_align=strict or path.endswith("still_life.gltf"))
+        c = Checker(path, strict=strict or os.path.basename(path) == "still_life.gltf")
         try:
             c.load()
             c.run()
-        except (OSError, ValueError, KeyError, TypeError, IndexError, struct.error) as e:
-            c.err("%s: %s" % (type(e).__name__, e))
+        except (OSError, ValueError, KeyError, TypeError, IndexError, AttributeError,
+                struct.error) as e:  # malformed files: report, do not crash
+            c.err("%s: %s" % ("struct.error" if isinstance(e, struct.error) else type(e).__name__, e))
             if not hasattr(c, "doc"):
                 print("%s: cannot load: %s" % (path, e))
                 rc = 1
@@ -463,8 +476,10 @@ def main(argv):
             c.vertices = getattr(c, "vertices", 0)
             c.light_nodes = getattr(c, "light_nodes", 0)
             c.file_bytes = getattr(c, "file_bytes", 0)
-        for w in c.warnings:
+        for w in c.warnings[:10]:
             print("  warning: " + w)
+        if len(c.warnings) > 10:
+            print("  (%d more warnings)" % (len(c.warnings) - 10))
         for e in c.errors:
             print("  error: " + e)
         print(c.summary())

@@ -391,14 +391,11 @@ class Builder:
         self.accessors = []
 
     def _view(self, data, target=None):
-        while len(self.bin) % 4:
-            self.bin.append(0)
+        data = data + b"\0" * (-len(data) % 4)   # byteOffset and byteLength multiples of 4
         view = {"buffer": 0, "byteOffset": len(self.bin), "byteLength": len(data)}
         if target is not None:
             view["target"] = target
         self.bin += data
-        while len(self.bin) % 4:  # keep every view's end (and the buffer) 4-aligned
-            self.bin.append(0)
         self.buffer_views.append(view)
         return len(self.buffer_views) - 1
 
@@ -633,7 +630,7 @@ def main():
     sys.path.insert(0, HERE)
     sys.dont_write_bytecode = True  # leave no __pycache__ in the repo
     import check_gltf  # noqa: E402  (same folder)
-    return check_gltf.main([gltf_path])
+    return check_gltf.main([gltf_path, "--strict"])
 
 
 if __name__ == "__main__":

@@ -3,5 +3,7 @@ add_executable(inkpass
   convert_command.cpp
   diff_command.cpp
   info_command.cpp
+  render_command.cpp
 )
-target_link_libraries(inkpass PRIVATE inkpass_io inkpass_core CLI11::CLI11 inkpass_warnings)
+target_link_libraries(inkpass PRIVATE inkpass_render inkpass_io inkpass_core CLI11::CLI11
+  nlohmann_json::nlohmann_json inkpass_warnings)

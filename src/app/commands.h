@@ -19,5 +19,6 @@ void add_version_flag(CLI::App& app);
 Subcommand add_diff_command(CLI::App& root);
 Subcommand add_info_command(CLI::App& root);
 Subcommand add_convert_command(CLI::App& root);
+Subcommand add_render_command(CLI::App& root);
 
 }  // namespace inkpass::app

@@ -55,6 +55,7 @@ int run(int argc, char** argv) {
       add_diff_command(root),
       add_info_command(root),
       add_convert_command(root),
+      add_render_command(root),
   };
   for (auto& c : commands) {
     add_version_flag(*c.cli);

@@ -72,6 +72,11 @@ ImageHeader read_header(const std::string& path, const ReadLimits& limits = {});
 // attributes become the image's metadata.
 Image read_image(const std::string& path, const ReadOptions& options = {});
 
+// The same for a PNG, JPEG or TIFF file held in memory (a texture embedded in a .glb), with
+// the same limits and errors; `name_for_errors` stands for the file in messages.
+Image read_image_from_memory(const void* data, size_t size, const std::string& name_for_errors,
+                             const ReadOptions& options = {});
+
 struct WriteOptions {
   // EXR: file type per channel by full name; channels not listed use default_type.
   std::map<std::string, PixelType, std::less<>> channel_types;

@@ -2,6 +2,7 @@
 // unpremultiplied and put through the display transform on write (0.18 scene-linear grey is
 // 118/255 in an sRGB PNG), linearised and premultiplied on read. Data never is converted.
 
+#include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
 
 #include <algorithm>
@@ -25,11 +26,7 @@ namespace {
 
 // OIIO has readers for dozens of formats, each a parser of untrusted bytes. inkpass reads
 // only PNG, JPEG and TIFF through it, picked by magic number, not by name.
-const char* sniff_format(const std::string& path) {
-  unsigned char magic[8] = {};
-  std::ifstream in(path, std::ios::binary);
-  in.read(reinterpret_cast<char*>(magic), sizeof(magic));
-  const auto n = in.gcount();
+const char* format_from_magic(const unsigned char* magic, size_t n) {
   if (n >= 8 && std::memcmp(magic, "\x89PNG\r\n\x1a\n", 8) == 0) return "png";
   if (n >= 3 && magic[0] == 0xff && magic[1] == 0xd8 && magic[2] == 0xff) return "jpeg";
   if (n >= 4 && (std::memcmp(magic, "II*\0", 4) == 0 || std::memcmp(magic, "MM\0*", 4) == 0))
@@ -37,11 +34,23 @@ const char* sniff_format(const std::string& path) {
   return nullptr;
 }
 
-std::unique_ptr<OIIO::ImageInput> open_input(const std::string& path, const ReadLimits& limits) {
-  const char* format = sniff_format(path);
+const char* sniff_format(const std::string& path) {
+  unsigned char magic[8] = {};
+  std::ifstream in(path, std::ios::binary);
+  in.read(reinterpret_cast<char*>(magic), sizeof(magic));
+  return format_from_magic(magic, size_t(in.gcount()));
+}
+
+// `memory`: the bytes to decode instead of the file `path` (then only a name for messages).
+std::unique_ptr<OIIO::ImageInput> open_input(const std::string& path, const ReadLimits& limits,
+                                             OIIO::Filesystem::IOMemReader* memory = nullptr) {
+  const char* format = memory ? format_from_magic(memory->buffer().data(), memory->buffer().size())
+                              : sniff_format(path);
   if (!format) {
     fail_malformed(path, "image-format",
-                   "not an OpenEXR, PNG, JPEG or TIFF file (formats are recognised by content)");
+                   memory ? "not a PNG, JPEG or TIFF image (recognised by content)"
+                          : "not an OpenEXR, PNG, JPEG or TIFF file (formats are recognised by "
+                            "content)");
   }
   OIIO::ImageSpec config;
   // Raw (unassociated) values: OIIO would otherwise premultiply in the encoded space;
@@ -50,7 +59,8 @@ std::unique_ptr<OIIO::ImageInput> open_input(const std::string& path, const Read
   config.attribute("limits:imagesize_MB", int(limits.max_bytes >> 20));
   auto in = OIIO::ImageInput::create(format, false, &config);
   OIIO::ImageSpec opened;
-  if (!in || !in->open(path, opened, config)) {
+  // OIIO 2.4's create() does not hand its proxy argument to the reader: set it here.
+  if (!in || (memory && !in->set_ioproxy(memory)) || !in->open(path, opened, config)) {
     std::string err = in ? in->geterror() : OIIO::geterror();
     fail_read(path, "cannot read the image: " + (err.empty() ? std::string("unknown error") : err));
   }
@@ -121,8 +131,10 @@ ImageHeader read_oiio_header(const std::string& path, const ReadLimits& limits) 
   return header_from_spec(path, *in);
 }
 
-Image read_oiio(const std::string& path, const ReadOptions& options) {
-  auto in = open_input(path, options.limits);
+namespace {
+
+Image decode_oiio(const std::string& path, std::unique_ptr<OIIO::ImageInput> in,
+                  const ReadOptions& options) {
   const OIIO::ImageSpec spec = in->spec();
   ImageHeader header = header_from_spec(path, *in);
   const int nch = spec.nchannels;
@@ -193,6 +205,12 @@ Image read_oiio(const std::string& path, const ReadOptions& options) {
     picked.add_channel(name) = *src;
   }
   return picked;
+}
+
+}  // namespace
+
+Image read_oiio(const std::string& path, const ReadOptions& options) {
+  return decode_oiio(path, open_input(path, options.limits), options);
 }
 
 void write_oiio(const Image& image, const std::string& temp_path, const std::string& final_path,
@@ -331,3 +349,14 @@ void write_oiio(const Image& image, const std::string& temp_path, const std::str
 }
 
 }  // namespace inkpass::io::detail
+
+namespace inkpass::io {
+
+Image read_image_from_memory(const void* data, size_t size, const std::string& name_for_errors,
+                             const ReadOptions& options) {
+  OIIO::Filesystem::IOMemReader memory(data, size);  // outlives the reader that uses it
+  return detail::decode_oiio(name_for_errors,
+                             detail::open_input(name_for_errors, options.limits, &memory), options);
+}
+
+}  // namespace inkpass::io

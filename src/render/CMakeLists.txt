@@ -1,5 +1,8 @@
 add_library(inkpass_render STATIC
+  camera.cpp
   cryptomatte.cpp
+  embree_scene.cpp
+  renderer.cpp
   scene_loader.cpp
   texture.cpp
 )

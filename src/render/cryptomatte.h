@@ -55,8 +55,10 @@ class CryptomattePixel {
   void clear() { count_ = 0; }
 
  private:
-  std::array<float, kCapacity> ids_{};
-  std::array<float, kCapacity> weights_{};
+  // Not zero-filled: only the first count_ entries are ever read, and the renderer makes 16 of
+  // these per 4x4 block (zeroing them was 1 GB of memset per 1080p frame).
+  std::array<float, kCapacity> ids_;
+  std::array<float, kCapacity> weights_;
   int count_ = 0;
 };
 

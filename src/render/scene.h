@@ -25,18 +25,18 @@ struct Texture {
 struct Material {
   std::string name;
   Vec3 base_color{0.8f, 0.8f, 0.8f};  // scene-linear; multiplies the texture
-  int base_color_texture = -1;         // index into Scene::textures, -1: none
+  int base_color_texture = -1;        // index into Scene::textures, -1: none
 };
 
 struct Mesh {
-  std::string name;                // the object name Cryptomatte hashes (node name)
-  std::vector<Vec3> positions;     // world space
-  std::vector<Vec3> normals;       // world space, unit length, one per position
-  std::vector<Vec2> uvs;           // first UV set, one per position; empty: the mesh has none
-  std::vector<uint32_t> indices;   // triangles, 3 per face, all < positions.size()
-  int material = 0;                // index into Scene::materials
-  bool in_hull = true;             // drawn by the inverted-hull outline (hull.A)
-  float hull_width = -1.0f;        // world units; < 0: the renderer's default
+  std::string name;               // the object name Cryptomatte hashes (node name)
+  std::vector<Vec3> positions;    // world space
+  std::vector<Vec3> normals;      // world space, unit length, one per position
+  std::vector<Vec2> uvs;          // first UV set, one per position; empty: the mesh has none
+  std::vector<uint32_t> indices;  // triangles, 3 per face, all < positions.size()
+  int material = 0;               // index into Scene::materials
+  bool in_hull = true;            // drawn by the inverted-hull outline (hull.A)
+  float hull_width = -1.0f;       // world units; < 0: not set (the render command picks one)
 };
 
 struct Camera {
@@ -52,11 +52,11 @@ struct Light {
   enum class Type { point, spot, directional };
   Type type = Type::point;
   std::string name;
-  Vec3 position;               // world (point, spot)
-  Vec3 direction{0, 0, -1};    // world, unit: the way the light travels (spot, directional)
-  Vec3 color{1, 1, 1};         // hue, max component 1
-  float intensity = 1.0f;      // the file's intensity (Assimp folds it into the colour)
-  float inner_cone = 0.0f;     // spot: half angles, radians
+  Vec3 position;             // world (point, spot)
+  Vec3 direction{0, 0, -1};  // world, unit: the way the light travels (spot, directional)
+  Vec3 color{1, 1, 1};       // hue, max component 1
+  float intensity = 1.0f;    // the file's intensity (Assimp folds it into the colour)
+  float inner_cone = 0.0f;   // spot: half angles, radians
   float outer_cone = 0.7854f;
 };
 
@@ -66,8 +66,8 @@ struct Scene {
   std::vector<Texture> textures;
   std::vector<Camera> cameras;
   std::vector<Light> lights;
-  Vec3 bounds_min, bounds_max;      // of all mesh positions
-  std::vector<Diagnostic> warnings; // recoverable problems (e.g. a missing texture)
+  Vec3 bounds_min, bounds_max;       // of all mesh positions
+  std::vector<Diagnostic> warnings;  // recoverable problems (e.g. a missing texture)
 };
 
 }  // namespace inkpass::render

@@ -1,1 +1,911 @@
-// (being written)
+// Scene files through Assimp 5.2.5 (Debian 12) into render::Scene. The importer's scene is kept
+// and re-walked for every evaluate(t), so a frame range imports once.
+//
+// Quirks of that version handled here (checked in its source and by scene_loader_test.cpp):
+//  - glTF cameras: mHorizontalFOV is yfov * aspectRatio (yfov alone when the file gives no
+//    ratio), a missing zfar reads as 100, and mPosition repeats the camera node's own
+//    translation (assimp PR #2986, reverted after 5.2 by #5055) that the node already applies.
+//  - Other formats: mHorizontalFOV is the FULL horizontal angle (the Collada and FBX importers
+//    copy xfov and FieldOfView unchanged), although camera.h documents the half angle.
+//  - Lights: the intensity is multiplied into the colours. glTF spot cones arrive as
+//    KHR_lights_punctual's half angles; Collada and FBX copy their full cone angles.
+//  - UVs: the glTF importer flips v (v = 1 - v_gltf), so every format arrives with v = 0 at
+//    the bottom of the image (OpenGL's convention); aiProcess_FlipUVs would undo that only for
+//    glTF.
+//  - Out-of-range indices: the glTF importer silently drops such triangles (the file fails only
+//    when no triangle is left); elsewhere aiProcess_ValidateDataStructure rejects them.
+//  - mTicksPerSecond 0 means 25 ticks per second, as Assimp's own viewer plays it.
+//  - Assimp leaves NaN and Inf in place (only aiProcess_FindInvalidData would "repair" them,
+//    silently): they are checked here and rejected.
+
+#include "render/scene_loader.h"
+
+#include <assimp/BaseImporter.h>
+#include <assimp/commonMetaData.h>
+#include <assimp/config.h>
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+
+#include <algorithm>
+#include <assimp/Importer.hpp>
+#include <cctype>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <sstream>
+#include <string_view>
+#include <unordered_map>
+
+#include "io/image_io.h"
+
+namespace inkpass::render {
+namespace {
+
+constexpr unsigned kPostProcess = aiProcess_Triangulate | aiProcess_GenSmoothNormals |
+                                  aiProcess_JoinIdenticalVertices | aiProcess_SortByPType |
+                                  aiProcess_ValidateDataStructure;
+
+constexpr double kPi = 3.14159265358979323846;
+
+Mat4 to_mat4(const aiMatrix4x4& a) {
+  Mat4 r;
+  for (unsigned i = 0; i < 4; ++i)
+    for (unsigned j = 0; j < 4; ++j) r.m[i][j] = a[i][j];
+  return r;
+}
+
+Vec3 to_vec3(const aiVector3D& v) {
+  return {v.x, v.y, v.z};
+}
+
+bool is_finite(const Mat4& m) {
+  for (const auto& row : m.m)
+    for (float f : row)
+      if (!std::isfinite(f)) return false;
+  return true;
+}
+
+bool is_finite(const aiVector3D& v) {
+  return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
+}
+
+std::string describe(Vec3 v) {
+  char text[96];
+  std::snprintf(text, sizeof(text), "(%g, %g, %g)", double(v.x), double(v.y), double(v.z));
+  return text;
+}
+
+std::string in_quotes(const std::string& name) {
+  return "'" + name + "'";
+}
+
+std::string mesh_label(const aiMesh& mesh, unsigned index) {
+  return mesh.mName.length > 0 ? mesh.mName.C_Str() : "mesh " + std::to_string(index);
+}
+
+// Transforms normals as the inverse-transpose of m's upper 3x3 does, up to a positive factor
+// (normals are renormalised): the cofactor matrix, signed by the determinant. Unlike the
+// inverse it exists for singular transforms (an object scaled flat).
+struct NormalTransform {
+  Vec3 x, y, z;  // images of the unit axes
+  Vec3 apply(Vec3 n) const { return x * n.x + y * n.y + z * n.z; }
+};
+
+NormalTransform normal_transform(const Mat4& m) {
+  const Vec3 a{m.m[0][0], m.m[1][0], m.m[2][0]};
+  const Vec3 b{m.m[0][1], m.m[1][1], m.m[2][1]};
+  const Vec3 c{m.m[0][2], m.m[1][2], m.m[2][2]};
+  const float sign = dot(a, cross(b, c)) < 0 ? -1.0f : 1.0f;
+  return {cross(b, c) * sign, cross(c, a) * sign, cross(a, b) * sign};
+}
+
+// The rigid part of a transform (Gram-Schmidt on its axes): a scaled camera node must not
+// distort the view.
+Mat4 rigid(const Mat4& m) {
+  Vec3 x = normalize({m.m[0][0], m.m[1][0], m.m[2][0]});
+  Vec3 y{m.m[0][1], m.m[1][1], m.m[2][1]};
+  y = normalize(y - x * dot(x, y));
+  if (length(x) == 0 || length(y) == 0) {
+    x = {1, 0, 0};
+    y = {0, 1, 0};
+  }
+  const Vec3 z = cross(x, y);
+  Mat4 r = m;
+  for (int i = 0; i < 3; ++i) {
+    r.m[i][0] = x[i];
+    r.m[i][1] = y[i];
+    r.m[i][2] = z[i];
+    r.m[3][i] = 0;
+  }
+  r.m[3][3] = 1;
+  return r;
+}
+
+bool imported_as_gltf2(const aiScene& scene) {
+  aiString format;
+  return scene.mMetaData && scene.mMetaData->Get(AI_METADATA_SOURCE_FORMAT, format) &&
+         std::string_view(format.C_Str()) == "glTF2 Importer";
+}
+
+// Which glTF camera nodes state a zfar, keyed by the node name Assimp gives their camera (the
+// node's name, else "nodes[i]"); nullopt when the JSON cannot be read here. Assimp reports a
+// missing zfar as 100, indistinguishable from a stated 100 without this.
+std::optional<std::unordered_map<std::string, bool>> gltf_camera_nodes_with_zfar(
+    const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return std::nullopt;
+  std::string text;
+  char header[20] = {};
+  in.read(header, sizeof(header));
+  if (in.gcount() == sizeof(header) && std::string_view(header, 4) == "glTF") {
+    // .glb: 12-byte header, then the JSON chunk (length, type "JSON", bytes).
+    uint32_t length = 0, type = 0;
+    std::memcpy(&length, header + 12, 4);
+    std::memcpy(&type, header + 16, 4);
+    std::error_code ec;
+    const auto file_size = std::filesystem::file_size(path, ec);
+    if (ec || type != 0x4E4F534Au || length > file_size) return std::nullopt;
+    text.resize(length);
+    in.read(text.data(), std::streamsize(length));
+    if (size_t(in.gcount()) != length) return std::nullopt;
+  } else {
+    in.clear();
+    in.seekg(0);
+    text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  const auto doc = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (!doc.is_object()) return std::nullopt;
+  const auto nodes = doc.find("nodes");
+  const auto cameras = doc.find("cameras");
+  if (nodes == doc.end() || cameras == doc.end() || !nodes->is_array() || !cameras->is_array())
+    return std::nullopt;
+  std::unordered_map<std::string, bool> has_zfar;
+  for (size_t i = 0; i < nodes->size(); ++i) {
+    const auto& node = (*nodes)[i];
+    if (!node.is_object()) continue;
+    const auto camera = node.find("camera");
+    if (camera == node.end() || !camera->is_number_unsigned()) continue;
+    const auto index = camera->get<size_t>();
+    if (index >= cameras->size() || !(*cameras)[index].is_object()) continue;
+    const auto& cam = (*cameras)[index];
+    const auto type = cam.find("type");
+    const bool ortho = type != cam.end() && type->is_string() && *type == "orthographic";
+    const auto params = cam.find(ortho ? "orthographic" : "perspective");
+    const bool zfar = params != cam.end() && params->is_object() && params->contains("zfar");
+    const auto name = node.find("name");
+    std::string key = name != node.end() && name->is_string() ? name->get<std::string>() : "";
+    if (key.empty()) key = "nodes[" + std::to_string(i) + "]";
+    has_zfar.emplace(key, zfar);
+  }
+  return has_zfar;
+}
+
+// Key interpolation, clamped to the keys' range. The index is clamped too: Assimp only warns
+// about keys out of time order, and the binary search must stay inside the array.
+template <class Key>
+std::pair<const Key*, double> bracket(const Key* keys, unsigned count, double ticks) {
+  const Key* next = std::upper_bound(
+      keys, keys + count, ticks, [](double t, const Key& key) { return t < double(key.mTime); });
+  next = std::clamp(next, keys + 1, keys + count - 1);
+  const Key* prev = next - 1;
+  const double span = next->mTime - prev->mTime;
+  return {prev, span > 0 ? std::clamp((ticks - prev->mTime) / span, 0.0, 1.0) : 0.0};
+}
+
+aiVector3D sample(const aiVectorKey* keys, unsigned count, double ticks) {
+  if (count == 1 || ticks <= keys[0].mTime) return keys[0].mValue;
+  if (ticks >= keys[count - 1].mTime) return keys[count - 1].mValue;
+  const auto [prev, f] = bracket(keys, count, ticks);
+  return prev->mValue + (prev[1].mValue - prev->mValue) * float(f);
+}
+
+aiQuaternion sample(const aiQuatKey* keys, unsigned count, double ticks) {
+  if (count == 1 || ticks <= keys[0].mTime) return keys[0].mValue;
+  if (ticks >= keys[count - 1].mTime) return keys[count - 1].mValue;
+  const auto [prev, f] = bracket(keys, count, ticks);
+  aiQuaternion out;
+  aiQuaternion::Interpolate(out, prev->mValue, prev[1].mValue, float(f));
+  return out.Normalize();
+}
+
+// A channel replaces the node's whole local transform; the parts it has no keys for keep the
+// node's own values.
+Mat4 animated_local(const aiNodeAnim& channel, const aiMatrix4x4& rest, double ticks) {
+  aiVector3D scaling(1, 1, 1), position;
+  aiQuaternion rotation;
+  if (channel.mNumPositionKeys == 0 || channel.mNumRotationKeys == 0 ||
+      channel.mNumScalingKeys == 0) {
+    rest.Decompose(scaling, rotation, position);
+    // A node scaled to nothing has no rotation to recover.
+    if (!std::isfinite(rotation.w + rotation.x + rotation.y + rotation.z)) rotation = {};
+  }
+  if (channel.mNumPositionKeys > 0)
+    position = sample(channel.mPositionKeys, channel.mNumPositionKeys, ticks);
+  if (channel.mNumRotationKeys > 0)
+    rotation = sample(channel.mRotationKeys, channel.mNumRotationKeys, ticks);
+  if (channel.mNumScalingKeys > 0)
+    scaling = sample(channel.mScalingKeys, channel.mNumScalingKeys, ticks);
+  return to_mat4(aiMatrix4x4(scaling, rotation, position));
+}
+
+Texture to_texture(const Image& image, std::string name) {
+  Texture texture;
+  texture.name = std::move(name);
+  texture.width = image.width();
+  texture.height = image.height();
+  texture.rgba.assign(size_t(image.width()) * size_t(image.height()) * 4, 1.0f);
+  const Plane* grey = image.find("Y");
+  if (!grey && !image.channels().empty()) grey = &image.channels().front().plane;
+  const Plane* r = image.find("R") ? image.find("R") : grey;
+  const Plane* g = image.find("G") ? image.find("G") : grey;
+  const Plane* b = image.find("B") ? image.find("B") : grey;
+  const Plane* a = image.find("A");
+  for (int y = 0; y < image.height(); ++y) {
+    float* out = &texture.rgba[size_t(y) * size_t(image.width()) * 4];
+    for (int x = 0; x < image.width(); ++x, out += 4) {
+      const float alpha = a ? a->at(x, y) : 1.0f;
+      // io premultiplies; a Texture holds straight colour (alpha 0 leaves black).
+      const float unpremultiply = alpha > 0 ? 1.0f / alpha : 1.0f;
+      out[0] = r->at(x, y) * unpremultiply;
+      out[1] = g->at(x, y) * unpremultiply;
+      out[2] = b->at(x, y) * unpremultiply;
+      out[3] = alpha;
+    }
+  }
+  return texture;
+}
+
+// Decodes each texture once; a texture that cannot be used becomes a warning, not a failure.
+class TextureLoader {
+ public:
+  TextureLoader(const aiScene& scene, const std::string& scene_path, const LoadOptions& options,
+                std::vector<Texture>& textures, std::vector<Diagnostic>& warnings)
+      : scene_(scene),
+        scene_path_(scene_path),
+        options_(options),
+        textures_(textures),
+        warnings_(warnings) {}
+
+  int load(const std::string& reference, const std::string& material) {
+    if (auto it = loaded_.find(reference); it != loaded_.end()) return it->second;
+    int index = -1;
+    try {
+      textures_.push_back(decode(reference));
+      index = int(textures_.size()) - 1;
+    } catch (const Failure& failure) {
+      warnings_.push_back(
+          {Severity::warning,
+           "texture-missing",
+           "texture " + in_quotes(reference) + " of material " + in_quotes(material) +
+               " cannot be used: " + failure.diagnostic().message + " (" +
+               failure.diagnostic().where.file + "); rendering with the base colour only",
+           {scene_path_},
+           {}});
+    }
+    loaded_.emplace(reference, index);
+    return index;
+  }
+
+ private:
+  Texture decode(const std::string& reference) const {
+    io::ReadOptions read;
+    // Before decoding: up to 4 float channels of max_texture_pixels.
+    read.limits.max_bytes = options_.max_texture_pixels * 4 * sizeof(float);
+    std::string name;
+    Image image;
+    if (const auto [embedded, index] = scene_.GetEmbeddedTextureAndIndex(reference.c_str());
+        embedded) {
+      name = scene_path_ + "#embedded " + std::to_string(index);
+      if (embedded->mHeight != 0) {
+        fail_malformed(name, "texture-format", "uncompressed embedded textures are not supported");
+      }
+      image = io::read_image_from_memory(embedded->pcData, embedded->mWidth, name, read);
+    } else {
+      std::string relative = reference;
+      std::replace(relative.begin(), relative.end(), '\\', '/');
+      std::filesystem::path file(relative);
+      if (file.is_relative()) file = std::filesystem::path(scene_path_).parent_path() / file;
+      name = file.lexically_normal().string();
+      image = io::read_image(name, read);
+    }
+    const size_t pixels = size_t(image.width()) * size_t(image.height());
+    if (pixels > options_.max_texture_pixels) {
+      fail_malformed(name, "texture-too-large",
+                     std::to_string(image.width()) + "x" + std::to_string(image.height()) +
+                         " pixels, over the limit of " +
+                         std::to_string(options_.max_texture_pixels));
+    }
+    return to_texture(image, name);
+  }
+
+  const aiScene& scene_;
+  const std::string& scene_path_;
+  const LoadOptions& options_;
+  std::vector<Texture>& textures_;
+  std::vector<Diagnostic>& warnings_;
+  std::map<std::string, int> loaded_;  // reference -> index into textures_, -1: unusable
+};
+
+// Assimp has ~48 importers, each a parser of untrusted bytes of varying care: 5.2.5's OFF
+// reader allocates whatever vertex count a header claims (invalid/OutOfMemory.off: 16 GB and
+// 86 s before it fails). inkpass reads the formats design.md names.
+constexpr std::string_view kFormats[] = {"gltf", "glb", "obj", "ply", "fbx"};
+constexpr const char* kFormatsHint = "inkpass reads glTF 2.0 (.gltf, .glb), OBJ, PLY and FBX";
+
+bool has_supported_extension(const std::string& path) {
+  std::string extension = std::filesystem::path(path).extension().string();
+  std::transform(extension.begin(), extension.end(), extension.begin(),
+                 [](unsigned char c) { return char(std::tolower(c)); });
+  return !extension.empty() && std::find(std::begin(kFormats), std::end(kFormats),
+                                         extension.substr(1)) != std::end(kFormats);
+}
+
+// Also keeps a misnamed file away from the other parsers: Assimp falls back to trying every
+// importer when the one for the extension declines.
+void keep_supported_importers(Assimp::Importer& importer) {
+  std::vector<Assimp::BaseImporter*> unwanted;
+  for (size_t i = 0; i < importer.GetImporterCount(); ++i) {
+    std::istringstream extensions(importer.GetImporterInfo(i)->mFileExtensions);
+    bool wanted = false;
+    for (std::string extension; extensions >> extension;)
+      wanted = wanted ||
+               std::find(std::begin(kFormats), std::end(kFormats), extension) != std::end(kFormats);
+    if (!wanted) unwanted.push_back(importer.GetImporter(i));
+  }
+  for (Assimp::BaseImporter* loader : unwanted) {
+    importer.UnregisterLoader(loader);
+    delete loader;  // unregistering hands it back
+  }
+}
+
+size_t ply_type_size(const std::string& type) {
+  if (type == "char" || type == "uchar" || type == "int8" || type == "uint8") return 1;
+  if (type == "short" || type == "ushort" || type == "int16" || type == "uint16") return 2;
+  if (type == "double" || type == "float64") return 8;
+  return 4;
+}
+
+// Assimp 5.2.5's PLY reader sizes its arrays from the header's element counts: a few bytes
+// claiming a billion vertices run for minutes through gigabytes. Counts the file cannot hold
+// are rejected first (every value takes at least 2 bytes in ASCII: a digit and a separator).
+void check_ply_counts(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  if (!std::getline(in, line) || line.rfind("ply", 0) != 0) return;  // Assimp says what is wrong
+  struct Element {
+    std::string name;
+    uint64_t count = 0;
+    uint64_t min_bytes = 0;  // per element
+  };
+  std::vector<Element> elements;
+  bool binary = false;
+  for (int lines = 0; lines < 100000 && std::getline(in, line); ++lines) {
+    std::istringstream words(line);
+    std::string keyword, type;
+    words >> keyword;
+    if (keyword == "format") {
+      words >> type;
+      binary = type != "ascii";
+    } else if (keyword == "element") {
+      Element element;
+      words >> element.name >> element.count;
+      elements.push_back(element);
+    } else if (keyword == "property" && !elements.empty()) {
+      words >> type;
+      if (type == "list") words >> type;  // the count's type: a list may be empty
+      elements.back().min_bytes += binary ? ply_type_size(type) : 2;
+    } else if (keyword == "end_header") {
+      std::error_code ec;
+      const auto size = std::filesystem::file_size(path, ec);
+      const auto header = in.tellg();
+      if (ec || header < 0) return;
+      uint64_t left = size - uint64_t(header) + 1;  // the last line may lack its newline
+      for (const auto& e : elements) {
+        if (e.min_bytes == 0) continue;
+        if (e.count > left / e.min_bytes) {
+          fail_malformed(path, "scene-truncated",
+                         "the header declares " + std::to_string(e.count) + " '" + e.name +
+                             "' elements, more than the file's " + std::to_string(size) +
+                             " bytes can hold");
+        }
+        left -= e.count * e.min_bytes;
+      }
+      return;
+    }
+  }
+}
+
+// Whether any mesh has faces of three or more corners (before triangulation).
+bool has_surfaces(const aiScene& scene) {
+  if (!scene.mMeshes) return false;
+  for (unsigned m = 0; m < scene.mNumMeshes; ++m) {
+    const aiMesh* mesh = scene.mMeshes[m];
+    if (mesh && mesh->mNumFaces > 0 &&
+        (mesh->mPrimitiveTypes & (aiPrimitiveType_TRIANGLE | aiPrimitiveType_POLYGON)))
+      return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+struct SceneFile::Impl {
+  struct Node {
+    const aiNode* node = nullptr;
+    int parent = -1;                      // index into nodes, -1: the root
+    const aiNodeAnim* channel = nullptr;  // its channel in the first animation
+  };
+  struct CameraSource {
+    Camera camera;  // camera_to_world still in the node's space
+    int node = -1;  // -1: none, the camera is in world space
+  };
+  struct LightSource {
+    Light light;  // position and direction still in the node's space
+    int node = -1;
+  };
+
+  std::string path;
+  std::unique_ptr<aiScene> scene;
+  std::vector<Node> nodes;  // depth first, parents before children
+  std::vector<Material> materials;
+  std::vector<Texture> textures;
+  std::vector<CameraSource> cameras;
+  std::vector<LightSource> lights;
+  std::vector<Diagnostic> warnings;
+  double duration_seconds = 0;
+  double ticks_per_second = 25;  // of the first animation
+
+  [[noreturn]] void fail(std::string code, std::string message) const {
+    fail_malformed(path, std::move(code), std::move(message));
+  }
+  void flatten_nodes();
+  void bind_animation();
+  void check_meshes();
+  void load_materials(const LoadOptions& options);
+  void load_cameras();
+  void load_lights();
+};
+
+void SceneFile::Impl::flatten_nodes() {
+  // An explicit stack: Assimp's hierarchies can be deeper than the call stack allows.
+  std::vector<std::pair<const aiNode*, int>> stack{{scene->mRootNode, -1}};
+  while (!stack.empty()) {
+    const auto [node, parent] = stack.back();
+    stack.pop_back();
+    const int index = int(nodes.size());
+    nodes.push_back({node, parent, nullptr});
+    if (!is_finite(to_mat4(node->mTransformation))) {
+      fail("scene-nan", "node " + in_quotes(node->mName.C_Str()) + " has a non-finite transform");
+    }
+    for (unsigned c = node->mNumChildren; c-- > 0;) stack.emplace_back(node->mChildren[c], index);
+  }
+}
+
+void SceneFile::Impl::bind_animation() {
+  for (unsigned a = 0; a < scene->mNumAnimations; ++a) {
+    const aiAnimation& animation = *scene->mAnimations[a];
+    const double tps = animation.mTicksPerSecond > 0 ? animation.mTicksPerSecond : 25.0;
+    const double seconds = animation.mDuration / tps;
+    if (std::isfinite(seconds)) duration_seconds = std::max(duration_seconds, seconds);
+    if (a == 0) ticks_per_second = tps;
+  }
+  if (scene->mNumAnimations == 0) return;
+  // Channels name their node; the first node of that name in depth-first order, as
+  // aiNode::FindNode finds it.
+  std::unordered_map<std::string_view, int> by_name;
+  for (size_t i = 0; i < nodes.size(); ++i) by_name.emplace(nodes[i].node->mName.C_Str(), int(i));
+  const aiAnimation& first = *scene->mAnimations[0];
+  for (unsigned c = 0; c < first.mNumChannels; ++c) {
+    const aiNodeAnim& channel = *first.mChannels[c];
+    const std::string node_name = channel.mNodeName.C_Str();
+    auto bad = [&] {
+      fail("scene-nan", "the animation of node " + in_quotes(node_name) + " has non-finite keys");
+    };
+    for (unsigned k = 0; k < channel.mNumPositionKeys; ++k)
+      if (!is_finite(channel.mPositionKeys[k].mValue) ||
+          !std::isfinite(channel.mPositionKeys[k].mTime))
+        bad();
+    for (unsigned k = 0; k < channel.mNumScalingKeys; ++k)
+      if (!is_finite(channel.mScalingKeys[k].mValue) ||
+          !std::isfinite(channel.mScalingKeys[k].mTime))
+        bad();
+    for (unsigned k = 0; k < channel.mNumRotationKeys; ++k) {
+      const aiQuaternion& q = channel.mRotationKeys[k].mValue;
+      if (!std::isfinite(q.w) || !std::isfinite(q.x) || !std::isfinite(q.y) ||
+          !std::isfinite(q.z) || !std::isfinite(channel.mRotationKeys[k].mTime))
+        bad();
+    }
+    if (auto it = by_name.find(node_name); it != by_name.end())
+      nodes[size_t(it->second)].channel = &channel;
+  }
+}
+
+void SceneFile::Impl::check_meshes() {
+  for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
+    aiMesh& mesh = *scene->mMeshes[m];
+    if (!(mesh.mPrimitiveTypes & aiPrimitiveType_TRIANGLE)) continue;
+    const std::string label = in_quotes(mesh_label(mesh, m));
+    if (!mesh.HasNormals()) fail("scene-unreadable", "mesh " + label + " has no normals");
+    auto bad = [&](unsigned v, const char* what, Vec3 value) {
+      fail("scene-nan", "mesh " + label + ": vertex " + std::to_string(v) + " has a non-finite " +
+                            what + " " + describe(value));
+    };
+    const aiVector3D* uvs = mesh.mTextureCoords[0];
+    for (unsigned v = 0; v < mesh.mNumVertices; ++v) {
+      if (!is_finite(mesh.mVertices[v])) bad(v, "position", to_vec3(mesh.mVertices[v]));
+      if (!is_finite(mesh.mNormals[v])) bad(v, "normal", to_vec3(mesh.mNormals[v]));
+      if (uvs && !(std::isfinite(uvs[v].x) && std::isfinite(uvs[v].y)))
+        bad(v, "texture coordinate", to_vec3(uvs[v]));
+    }
+    for (unsigned f = 0; f < mesh.mNumFaces; ++f) {
+      const aiFace& face = mesh.mFaces[f];
+      for (unsigned i = 0; i < face.mNumIndices; ++i)
+        if (face.mIndices[i] >= mesh.mNumVertices)
+          fail("scene-index", "mesh " + label + ": triangle " + std::to_string(f) +
+                                  " refers to vertex " + std::to_string(face.mIndices[i]) + " of " +
+                                  std::to_string(mesh.mNumVertices));
+    }
+    // Zero-length normals (BoxBadNormals.glb has them) would leave hull shells unextruded and
+    // shading undefined: the faces around such a vertex give it one.
+    std::vector<Vec3> face_sum;
+    size_t repaired = 0;
+    for (unsigned v = 0; v < mesh.mNumVertices; ++v) {
+      if (length(to_vec3(mesh.mNormals[v])) > 0) continue;
+      if (face_sum.empty()) {
+        face_sum.assign(mesh.mNumVertices, Vec3{});
+        for (unsigned f = 0; f < mesh.mNumFaces; ++f) {
+          const aiFace& face = mesh.mFaces[f];
+          if (face.mNumIndices != 3) continue;
+          const Vec3 p0 = to_vec3(mesh.mVertices[face.mIndices[0]]);
+          const Vec3 area = cross(to_vec3(mesh.mVertices[face.mIndices[1]]) - p0,
+                                  to_vec3(mesh.mVertices[face.mIndices[2]]) - p0);
+          for (unsigned i = 0; i < 3; ++i) face_sum[face.mIndices[i]] += area;
+        }
+      }
+      Vec3 n = normalize(face_sum[v]);
+      if (length(n) == 0) n = {0, 0, 1};  // only degenerate triangles use it: never hit
+      mesh.mNormals[v] = aiVector3D(n.x, n.y, n.z);
+      ++repaired;
+    }
+    if (repaired > 0) {
+      warnings.push_back({Severity::warning,
+                          "mesh-normals",
+                          "mesh " + label + ": " + std::to_string(repaired) +
+                              " normals have zero length; using the faces' normals there",
+                          {path},
+                          {}});
+    }
+  }
+}
+
+void SceneFile::Impl::load_materials(const LoadOptions& options) {
+  materials.push_back({"default", {0.8f, 0.8f, 0.8f}, -1});
+  TextureLoader loader(*scene, path, options, textures, warnings);
+  for (unsigned i = 0; i < scene->mNumMaterials; ++i) {
+    const aiMaterial& source = *scene->mMaterials[i];
+    Material material;
+    material.name = source.GetName().C_Str();
+    aiColor4D base;
+    aiColor3D diffuse;
+    if (source.Get(AI_MATKEY_BASE_COLOR, base) == AI_SUCCESS) {
+      material.base_color = {base.r, base.g, base.b};
+    } else if (source.Get(AI_MATKEY_COLOR_DIFFUSE, diffuse) == AI_SUCCESS) {
+      material.base_color = {diffuse.r, diffuse.g, diffuse.b};
+    }
+    if (!is_finite(material.base_color)) {
+      fail("scene-nan", "material " + in_quotes(material.name) + " has a non-finite colour " +
+                            describe(material.base_color));
+    }
+    const aiTextureType type = source.GetTextureCount(aiTextureType_BASE_COLOR) > 0
+                                   ? aiTextureType_BASE_COLOR
+                                   : aiTextureType_DIFFUSE;
+    aiString reference;
+    if (source.GetTexture(type, 0, &reference) == AI_SUCCESS && reference.length > 0) {
+      material.base_color_texture = loader.load(reference.C_Str(), material.name);
+    }
+    materials.push_back(std::move(material));
+  }
+}
+
+void SceneFile::Impl::load_cameras() {
+  const bool gltf = imported_as_gltf2(*scene);
+  std::optional<std::unordered_map<std::string, bool>> zfar_stated;
+  if (gltf) {
+    for (unsigned i = 0; i < scene->mNumCameras; ++i)
+      if (scene->mCameras[i]->mClipPlaneFar == 100.0f) {
+        zfar_stated = gltf_camera_nodes_with_zfar(path);
+        break;
+      }
+  }
+  std::unordered_map<std::string_view, int> by_name;
+  for (size_t i = 0; i < nodes.size(); ++i) by_name.emplace(nodes[i].node->mName.C_Str(), int(i));
+
+  for (unsigned i = 0; i < scene->mNumCameras; ++i) {
+    const aiCamera& source = *scene->mCameras[i];
+    CameraSource entry;
+    Camera& camera = entry.camera;
+    camera.name = source.mName.length > 0 ? source.mName.C_Str() : "camera " + std::to_string(i);
+    if (auto it = by_name.find(source.mName.C_Str()); it != by_name.end()) entry.node = it->second;
+    if (!is_finite(source.mPosition) || !is_finite(source.mLookAt) || !is_finite(source.mUp) ||
+        !std::isfinite(source.mHorizontalFOV) || !std::isfinite(source.mAspect) ||
+        !std::isfinite(source.mClipPlaneNear) || !std::isfinite(source.mClipPlaneFar)) {
+      fail("scene-nan", "camera " + in_quotes(camera.name) + " has non-finite parameters");
+    }
+
+    double vertical = 0;
+    if (gltf) {
+      vertical =
+          source.mAspect > 0 ? source.mHorizontalFOV / source.mAspect : source.mHorizontalFOV;
+    } else {
+      const double aspect = source.mAspect > 0 ? source.mAspect : 1.0;
+      vertical = 2 * std::atan(std::tan(0.5 * source.mHorizontalFOV) / aspect);
+    }
+    if (vertical > 0 && vertical < kPi) {
+      camera.vertical_fov = float(vertical);
+    } else {
+      warnings.push_back({Severity::warning,
+                          "camera-unsupported",
+                          "camera " + in_quotes(camera.name) +
+                              " is orthographic or has no usable field of view; rendering it "
+                              "as a perspective camera of " +
+                              std::to_string(camera.vertical_fov) + " rad",
+                          {path},
+                          {}});
+    }
+    camera.near_clip = std::max(source.mClipPlaneNear, 0.0f);
+    camera.far_clip = std::max(source.mClipPlaneFar, 0.0f);
+    if (gltf && source.mClipPlaneFar == 100.0f) {
+      bool stated = false;  // the JSON unreadable here: 100 is far likelier Assimp's default
+      if (zfar_stated) {
+        const auto it = zfar_stated->find(source.mName.C_Str());
+        stated = it != zfar_stated->end() && it->second;
+      }
+      if (!stated) camera.far_clip = 0;
+    }
+
+    // Camera space: -Z forward, +Y up. glTF's mPosition repeats the node translation (above).
+    const Vec3 position = gltf ? Vec3{} : to_vec3(source.mPosition);
+    Vec3 forward = normalize(to_vec3(source.mLookAt));
+    Vec3 right = normalize(cross(forward, to_vec3(source.mUp)));
+    if (length(forward) == 0 || length(right) == 0) {
+      forward = {0, 0, -1};
+      right = {1, 0, 0};
+    }
+    const Vec3 up = cross(right, forward);
+    Mat4 local = Mat4::translate(position);
+    for (int r = 0; r < 3; ++r) {
+      local.m[r][0] = right[r];
+      local.m[r][1] = up[r];
+      local.m[r][2] = -forward[r];
+    }
+    camera.camera_to_world = local;
+    cameras.push_back(std::move(entry));
+  }
+}
+
+void SceneFile::Impl::load_lights() {
+  const bool gltf = imported_as_gltf2(*scene);
+  std::unordered_map<std::string_view, int> by_name;
+  for (size_t i = 0; i < nodes.size(); ++i) by_name.emplace(nodes[i].node->mName.C_Str(), int(i));
+  for (unsigned i = 0; i < scene->mNumLights; ++i) {
+    const aiLight& source = *scene->mLights[i];
+    LightSource entry;
+    Light& light = entry.light;
+    light.name = source.mName.length > 0 ? source.mName.C_Str() : "light " + std::to_string(i);
+    switch (source.mType) {
+      case aiLightSource_POINT:
+        light.type = Light::Type::point;
+        break;
+      case aiLightSource_SPOT:
+        light.type = Light::Type::spot;
+        break;
+      case aiLightSource_DIRECTIONAL:
+        light.type = Light::Type::directional;
+        break;
+      default:
+        warnings.push_back({Severity::warning,
+                            "light-unsupported",
+                            "light " + in_quotes(light.name) +
+                                " is not a point, spot or directional light; it is ignored",
+                            {path},
+                            {}});
+        continue;
+    }
+    const aiColor3D& c = source.mColorDiffuse;
+    if (!std::isfinite(c.r) || !std::isfinite(c.g) || !std::isfinite(c.b) ||
+        !is_finite(source.mPosition) || !is_finite(source.mDirection) ||
+        !std::isfinite(source.mAngleInnerCone) || !std::isfinite(source.mAngleOuterCone)) {
+      fail("scene-nan", "light " + in_quotes(light.name) + " has non-finite parameters");
+    }
+    // Assimp multiplied the intensity into the colour; a colour's max component is 1.
+    light.intensity = std::max({c.r, c.g, c.b, 0.0f});
+    light.color = light.intensity > 0 ? Vec3{c.r, c.g, c.b} / light.intensity : Vec3{};
+    if (light.type == Light::Type::spot) {
+      const float half = gltf ? 1.0f : 0.5f;
+      light.inner_cone = source.mAngleInnerCone * half;
+      light.outer_cone = source.mAngleOuterCone * half;
+    }
+    light.position = to_vec3(source.mPosition);
+    light.direction = to_vec3(source.mDirection);
+    if (auto it = by_name.find(source.mName.C_Str()); it != by_name.end()) entry.node = it->second;
+    lights.push_back(std::move(entry));
+  }
+}
+
+SceneFile SceneFile::load(const std::string& path, const LoadOptions& options) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) fail_malformed(path, "file-missing", "no such file");
+  if (std::filesystem::is_directory(path, ec)) {
+    fail_malformed(path, "file-is-folder", "is a folder, not a scene file");
+  }
+  if (!has_supported_extension(path)) {
+    fail_malformed(path, "scene-format", "not a scene format inkpass reads", kFormatsHint);
+  }
+  check_ply_counts(path);
+
+  Assimp::Importer importer;
+  keep_supported_importers(importer);
+  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE,
+                              aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+  auto fail_import = [&] {
+    const std::string error = importer.GetErrorString();
+    fail_malformed(
+        path, error.find("out of range") != std::string::npos ? "scene-index" : "scene-unreadable",
+        "Assimp cannot import it: " + (error.empty() ? std::string("unknown error") : error));
+  };
+  // Imported raw first: a file of points or lines is "empty" to inkpass, which the
+  // post-processing (removing them, then finding nothing left) would report as an error.
+  const aiScene* raw = importer.ReadFile(path, 0);
+  if (!raw) fail_import();
+  if (!has_surfaces(*raw)) {
+    fail_malformed(path, "scene-empty",
+                   "the file has no triangles (points and lines are not rendered)");
+  }
+  if (!importer.ApplyPostProcessing(kPostProcess)) fail_import();
+  auto impl = std::make_shared<Impl>();
+  impl->path = path;
+  impl->scene.reset(importer.GetOrphanedScene());
+  const aiScene& scene = *impl->scene;
+  if (!scene.mRootNode) impl->fail("scene-empty", "the file has no scene nodes");
+
+  impl->flatten_nodes();
+  impl->bind_animation();
+  impl->check_meshes();
+
+  size_t triangles = 0;
+  for (const auto& entry : impl->nodes) {
+    for (unsigned k = 0; k < entry.node->mNumMeshes; ++k) {
+      const unsigned m = entry.node->mMeshes[k];
+      if (m >= scene.mNumMeshes) {
+        impl->fail("scene-index", "node " + in_quotes(entry.node->mName.C_Str()) +
+                                      " refers to mesh " + std::to_string(m) + " of " +
+                                      std::to_string(scene.mNumMeshes));
+      }
+      if (scene.mMeshes[m]->mPrimitiveTypes & aiPrimitiveType_TRIANGLE)
+        triangles += scene.mMeshes[m]->mNumFaces;
+    }
+  }
+  if (triangles == 0) {
+    impl->fail("scene-empty", "the file has no triangles (points and lines are not rendered)");
+  }
+  if (triangles > options.max_triangles) {
+    impl->fail("scene-too-large", std::to_string(triangles) + " triangles, over the limit of " +
+                                      std::to_string(options.max_triangles));
+  }
+
+  impl->load_materials(options);
+  impl->load_cameras();
+  impl->load_lights();
+
+  SceneFile file;
+  file.impl_ = std::move(impl);
+  return file;
+}
+
+const std::string& SceneFile::path() const {
+  return impl_->path;
+}
+
+double SceneFile::animation_duration() const {
+  return impl_->duration_seconds;
+}
+
+Scene SceneFile::evaluate(double seconds) const {
+  const Impl& impl = *impl_;
+  const aiScene& source = *impl.scene;
+  const double ticks = std::isfinite(seconds) ? seconds * impl.ticks_per_second : 0.0;
+
+  std::vector<Mat4> world(impl.nodes.size());
+  for (size_t i = 0; i < impl.nodes.size(); ++i) {
+    const auto& entry = impl.nodes[i];
+    const Mat4 local = entry.channel
+                           ? animated_local(*entry.channel, entry.node->mTransformation, ticks)
+                           : to_mat4(entry.node->mTransformation);
+    world[i] = entry.parent < 0 ? local : world[size_t(entry.parent)] * local;
+    if (!is_finite(world[i])) {
+      impl.fail("scene-nan", "node " + in_quotes(entry.node->mName.C_Str()) +
+                                 " has a non-finite world transform at " + std::to_string(seconds) +
+                                 " s");
+    }
+  }
+
+  Scene scene;
+  scene.materials = impl.materials;
+  scene.textures = impl.textures;
+  scene.warnings = impl.warnings;
+  bool any_position = false;
+  for (size_t i = 0; i < impl.nodes.size(); ++i) {
+    const aiNode& node = *impl.nodes[i].node;
+    const Mat4& to_world = world[i];
+    const NormalTransform normal_to_world = normal_transform(to_world);
+    for (unsigned k = 0; k < node.mNumMeshes; ++k) {
+      const unsigned index = node.mMeshes[k];
+      const aiMesh& am = *source.mMeshes[index];
+      if (!(am.mPrimitiveTypes & aiPrimitiveType_TRIANGLE)) continue;
+      Mesh mesh;
+      mesh.name = node.mName.length > 0 ? node.mName.C_Str() : mesh_label(am, index);
+      mesh.material = am.mMaterialIndex < source.mNumMaterials ? int(am.mMaterialIndex) + 1 : 0;
+      mesh.positions.resize(am.mNumVertices);
+      mesh.normals.resize(am.mNumVertices);
+      for (unsigned v = 0; v < am.mNumVertices; ++v) {
+        const Vec3 p = to_world.transform_point(to_vec3(am.mVertices[v]));
+        if (!is_finite(p)) {
+          impl.fail("scene-nan", "mesh " + in_quotes(mesh.name) + ": vertex " + std::to_string(v) +
+                                     " is not finite in world space " + describe(p) + " at " +
+                                     std::to_string(seconds) + " s");
+        }
+        mesh.positions[v] = p;
+        const Vec3 n = to_vec3(am.mNormals[v]);
+        const Vec3 world_n = normalize(normal_to_world.apply(n));
+        // Zero only on triangles a singular transform collapsed: they are never hit.
+        mesh.normals[v] = length(world_n) > 0 ? world_n : normalize(n);
+        if (any_position) {
+          scene.bounds_min = min(scene.bounds_min, p);
+          scene.bounds_max = max(scene.bounds_max, p);
+        } else {
+          scene.bounds_min = scene.bounds_max = p;
+          any_position = true;
+        }
+      }
+      if (const aiVector3D* uvs = am.mTextureCoords[0]) {
+        mesh.uvs.resize(am.mNumVertices);
+        for (unsigned v = 0; v < am.mNumVertices; ++v) mesh.uvs[v] = {uvs[v].x, uvs[v].y};
+      }
+      mesh.indices.reserve(size_t(am.mNumFaces) * 3);
+      for (unsigned f = 0; f < am.mNumFaces; ++f) {
+        const aiFace& face = am.mFaces[f];
+        if (face.mNumIndices != 3) continue;
+        mesh.indices.insert(mesh.indices.end(), face.mIndices, face.mIndices + 3);
+      }
+      scene.meshes.push_back(std::move(mesh));
+    }
+  }
+
+  for (const auto& entry : impl.cameras) {
+    Camera camera = entry.camera;
+    if (entry.node >= 0)
+      camera.camera_to_world = rigid(world[size_t(entry.node)] * camera.camera_to_world);
+    scene.cameras.push_back(std::move(camera));
+  }
+  for (const auto& entry : impl.lights) {
+    Light light = entry.light;
+    if (entry.node >= 0) {
+      const Mat4& to_world = world[size_t(entry.node)];
+      light.position = to_world.transform_point(light.position);
+      light.direction = to_world.transform_vector(light.direction);
+    }
+    light.direction = normalize(light.direction);
+    if (length(light.direction) == 0) light.direction = {0, 0, -1};
+    scene.lights.push_back(std::move(light));
+  }
+  return scene;
+}
+
+}  // namespace inkpass::render

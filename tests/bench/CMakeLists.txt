@@ -3,3 +3,7 @@ find_package(benchmark CONFIG REQUIRED)
 add_executable(inkpass_io_bench io_bench.cpp)
 target_link_libraries(inkpass_io_bench PRIVATE inkpass_io inkpass_core benchmark::benchmark
   OpenImageIO::OpenImageIO inkpass_warnings)
+
+add_executable(inkpass_render_bench render_bench.cpp)
+target_link_libraries(inkpass_render_bench PRIVATE inkpass_render inkpass_core benchmark::benchmark
+  inkpass_warnings)

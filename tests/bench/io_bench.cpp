@@ -15,16 +15,15 @@
 
 namespace {
 
-const std::vector<std::string> kChannels = {"R",       "G",       "B",   "A",   "light.R",
-                                            "light.G", "light.B", "Z",   "N.X", "N.Y",
-                                            "N.Z",     "UV.U",    "UV.V"};
+const std::vector<std::string> kChannels = {
+    "R", "G", "B", "A", "light.R", "light.G", "light.B", "Z", "N.X", "N.Y", "N.Z", "UV.U", "UV.V"};
 constexpr int kWidth = 1920, kHeight = 1080;
 
 std::string sample_path(inkpass::io::Compression compression) {
-  const std::string path = (std::filesystem::temp_directory_path() /
-                            (std::string("inkpass-bench-") + inkpass::io::to_string(compression) +
-                             ".exr"))
-                               .string();
+  const std::string path =
+      (std::filesystem::temp_directory_path() /
+       (std::string("inkpass-bench-") + inkpass::io::to_string(compression) + ".exr"))
+          .string();
   if (std::filesystem::exists(path)) return path;
   inkpass::Image image(kWidth, kHeight);
   for (size_t c = 0; c < kChannels.size(); ++c) {
@@ -42,7 +41,9 @@ std::string sample_path(inkpass::io::Compression compression) {
   return path;
 }
 
-void set_threads(benchmark::State& state) { inkpass::set_thread_count(int(state.range(0))); }
+void set_threads(benchmark::State& state) {
+  inkpass::set_thread_count(int(state.range(0)));
+}
 
 void BM_ReadExr_Inkpass(benchmark::State& state) {
   set_threads(state);
@@ -69,7 +70,8 @@ void BM_WriteExr_Inkpass(benchmark::State& state) {
   set_threads(state);
   const auto compression = inkpass::io::Compression(state.range(1));
   const inkpass::Image image = inkpass::io::read_image(sample_path(inkpass::io::Compression::zip));
-  const std::string out = (std::filesystem::temp_directory_path() / "inkpass-bench-out.exr").string();
+  const std::string out =
+      (std::filesystem::temp_directory_path() / "inkpass-bench-out.exr").string();
   inkpass::io::WriteOptions options;
   options.compression = compression;
   for (auto _ : state) inkpass::io::write_image(image, out, options);

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <bit>
 #include <cmath>
@@ -197,19 +198,19 @@ TEST(Cryptomatte, PixelBreaksTiesByIdAscending) {
 }
 
 TEST(Cryptomatte, PixelPreservesCoverageSums) {
-  // 64 samples of weight 1/64 over 5 objects: every sum is exact in float.
+  // 64 samples of weight 1/64 over 5 objects, interleaved: every sum is exact in float.
   const int counts[] = {30, 17, 9, 5, 3};
+  const auto id = [](int object) { return cryptomatte_id("object" + std::to_string(object)); };
   CryptomattePixel pixel;
-  for (int sample = 0, object = 0, left = counts[0]; sample < 64; ++sample) {
-    pixel.add(cryptomatte_id("object" + std::to_string(object)), 1.0f / 64);
-    if (--left == 0 && object < 4) left = counts[++object];
-  }
+  for (int round = 0; round < counts[0]; ++round)
+    for (int object = 0; object < 5; ++object)
+      if (round < counts[object]) pixel.add(id(object), 1.0f / 64);
   const auto ranks = resolved(pixel, 6);
   ASSERT_EQ(ranks.size(), 5u);
   float total = 0;
   for (int object = 0; object < 5; ++object) {
-    EXPECT_EQ(ranks[std::size_t(object)].first, cryptomatte_id("object" + std::to_string(object)));
-    EXPECT_EQ(ranks[std::size_t(object)].second, counts[object] / 64.0f);
+    EXPECT_EQ(ranks[std::size_t(object)].first, id(object));
+    EXPECT_EQ(ranks[std::size_t(object)].second, float(counts[object]) / 64);
     total += ranks[std::size_t(object)].second;
   }
   EXPECT_EQ(total, 1.0f);

@@ -1,0 +1,402 @@
+// inkpass render: a scene file (through Assimp) to one multichannel AOV EXR per frame,
+// ray cast with Embree (design.md, AOV channels; method.md §1 lighting, §4 inverted hull).
+
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "app/commands.h"
+#include "core/diagnostics.h"
+#include "io/frames.h"
+#include "io/image_io.h"
+#include "render/camera.h"
+#include "render/embree_scene.h"
+#include "render/renderer.h"
+#include "render/scene_loader.h"
+
+namespace inkpass::app {
+namespace {
+
+struct Options {
+  std::string scene;
+  std::string output;
+  std::string frames = "1";
+  double fps = 24;
+  std::string size = "640x480";
+  int spp = 1;
+  uint32_t seed = 0;
+  std::vector<std::string> aovs;
+  std::vector<float> camera_position, camera_lookat, camera_up;
+  float fov = 0;
+  float turntable = 0;
+  std::vector<float> ambient;
+  float shininess = -1, diffuse = -1, specular = -1, falloff_scale = -1;
+  bool no_shadows = false;
+  float hull_width = -1;
+  float hull_width_px = 2.5f;
+  std::vector<std::string> no_hull;
+  std::string overrides;
+  std::string isa;
+  std::string compression = "zip";
+  bool stats = false;
+};
+
+constexpr int kMaxSide = 16384;
+
+std::pair<int, int> parse_size(const std::string& text) {
+  int w = 0, h = 0;
+  char x = 0, extra = 0;
+  std::istringstream in(text);
+  if (!(in >> w >> x >> h) || (x != 'x' && x != 'X') || (in >> extra)) {
+    fail_usage("size", "bad --size '" + text + "'", "write it as WIDTHxHEIGHT, e.g. 1920x1080");
+  }
+  if (w < 1 || h < 1 || w > kMaxSide || h > kMaxSide) {
+    fail_usage("size", "--size " + text + " is out of range",
+               "each side must be 1 to " + std::to_string(kMaxSide) + " pixels");
+  }
+  return {w, h};
+}
+
+Vec3 to_vec3(const std::vector<float>& v) {
+  return {v[0], v[1], v[2]};
+}
+
+// The scene-override file: method.md §1 lighting parameters and per-object hull settings.
+//   { "lighting": { "ambient": [r,g,b], "shininess": m, "diffuse": s, "specular": s,
+//                   "falloff_scale": k, "shadows": true },
+//     "hull_width": w,
+//     "objects": { "Cube": { "hull": false }, "Sphere": { "hull_width": 0.02 } } }
+struct Overrides {
+  nlohmann::json json;
+  std::string path;
+};
+
+Overrides read_overrides(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) fail_usage("overrides", "cannot read the scene-override file '" + path + "'");
+  std::stringstream text;
+  text << in.rdbuf();
+  const std::string s = text.str();
+  try {
+    return {nlohmann::json::parse(s, nullptr, true, /*ignore_comments=*/true), path};
+  } catch (const nlohmann::json::parse_error& e) {
+    int line = 1, col = 1;
+    for (size_t i = 0; i + 1 < e.byte && i < s.size(); ++i) {
+      if (s[i] == '\n') {
+        ++line;
+        col = 1;
+      } else {
+        ++col;
+      }
+    }
+    throw Failure({Severity::error,
+                   "overrides-syntax",
+                   "not valid JSON: " + std::string(e.what()),
+                   {path, line, col},
+                   {}},
+                  ExitCode::usage);
+  }
+}
+
+template <typename T>
+T json_get(const Overrides& o, const nlohmann::json& j, const char* key, const std::string& where) {
+  try {
+    return j.at(key).get<T>();
+  } catch (const nlohmann::json::exception& e) {
+    throw Failure(
+        {Severity::error, "overrides-type", where + "." + key + ": " + e.what(), {o.path}, {}},
+        ExitCode::usage);
+  }
+}
+
+void apply_lighting(const Overrides& o, render::LightingSettings& l) {
+  if (!o.json.contains("lighting")) return;
+  const auto& j = o.json["lighting"];
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    const std::string& k = it.key();
+    if (k == "ambient") {
+      const auto v = json_get<std::vector<float>>(o, j, "ambient", "lighting");
+      if (v.size() != 3)
+        fail_usage("overrides-type", o.path + ": lighting.ambient needs 3 numbers");
+      l.ambient = {v[0], v[1], v[2]};
+    } else if (k == "shininess") {
+      l.shininess = json_get<float>(o, j, "shininess", "lighting");
+    } else if (k == "diffuse") {
+      l.diffuse = json_get<float>(o, j, "diffuse", "lighting");
+    } else if (k == "specular") {
+      l.specular = json_get<float>(o, j, "specular", "lighting");
+    } else if (k == "falloff_scale") {
+      l.falloff_scale = json_get<float>(o, j, "falloff_scale", "lighting");
+    } else if (k == "shadows") {
+      l.shadows = json_get<bool>(o, j, "shadows", "lighting");
+    } else {
+      throw Failure(
+          {Severity::error,
+           "overrides-unknown",
+           "unknown key lighting." + k,
+           {o.path},
+           "lighting takes ambient, shininess, diffuse, specular, falloff_scale, shadows"},
+          ExitCode::usage);
+    }
+  }
+}
+
+void apply_objects(const Overrides& o, render::Scene& scene) {
+  if (!o.json.contains("objects")) return;
+  for (auto it = o.json["objects"].begin(); it != o.json["objects"].end(); ++it) {
+    bool found = false;
+    for (auto& mesh : scene.meshes) {
+      if (mesh.name != it.key()) continue;
+      found = true;
+      if (it->contains("hull"))
+        mesh.in_hull = json_get<bool>(o, *it, "hull", "objects." + it.key());
+      if (it->contains("hull_width"))
+        mesh.hull_width = json_get<float>(o, *it, "hull_width", "objects." + it.key());
+    }
+    if (!found) {
+      std::string names;
+      for (const auto& m : scene.meshes) names += (names.empty() ? "" : ", ") + m.name;
+      throw Failure({Severity::error,
+                     "overrides-object",
+                     "the scene has no object '" + it.key() + "'",
+                     {o.path},
+                     "its objects are " + names},
+                    ExitCode::usage);
+    }
+  }
+}
+
+Metadata frame_metadata(const render::Camera& camera, float aspect, const Options& o,
+                        const render::RenderSettings& settings) {
+  auto to_exr = [](const Mat4& m) {  // OpenEXR's M44f multiplies row vectors: transpose
+    Matrix44 out;
+    const Mat4 t = m.transposed();
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) out[size_t(r * 4 + c)] = t.m[r][c];
+    return out;
+  };
+  Metadata md;
+  md["worldToCamera"] = to_exr(render::world_to_camera(camera));
+  md["worldToNDC"] = to_exr(render::world_to_ndc(camera, aspect));
+  md["chromaticities"] = Chromaticities{};  // Rec.709 primaries, D65
+  md["software"] = std::string("inkpass render");
+  md["inkpass/scene"] = o.scene;
+  md["inkpass/camera"] = camera.name;
+  md["inkpass/spp"] = settings.samples_per_pixel;
+  md["inkpass/seed"] = int(settings.seed);
+  md["inkpass/frame"] = settings.frame;
+  md["inkpass/cameraSpace"] =
+      std::string("right-handed, -Z forward, +Y up (glTF); matrices are row-vector (Imath)");
+  md["inkpass/aov/RGBA"] =
+      std::string("beauty = albedo * light, premultiplied, scene-linear Rec.709; no hit: 0");
+  md["inkpass/aov/albedo"] =
+      std::string("surface colour (material x texture), scene-linear; no hit: 0");
+  md["inkpass/aov/light"] =
+      std::string("Cbright of method.md 1 (Blinn-Phong, DFO, shadows, ambient); no hit: 0");
+  md["inkpass/aov/Z"] =
+      std::string("camera-space planar depth along the view axis, closest sample; no hit: 1e10");
+  md["inkpass/aov/N"] =
+      std::string("world-space unit shading normal facing the camera, closest sample; no hit: 0");
+  md["inkpass/aov/P"] = std::string("world-space position, closest sample; no hit: 0");
+  md["inkpass/aov/UV"] = std::string("first texture coordinates, closest sample; no hit: 0");
+  md["inkpass/aov/UVd"] =
+      std::string("UV change per pixel step in x and y (ray differentials); no hit: 0");
+  md["inkpass/aov/hull"] = std::string("inverted-hull outline coverage (method.md 4); no hit: 0");
+  md["inkpass/aov/CryptoObject"] =
+      std::string("Cryptomatte 1.2 object IDs (node names), 6 ranks; no hit: 0");
+  return md;
+}
+
+int run_render(const Options& o) {
+  const auto [width, height] = parse_size(o.size);
+  const float aspect = float(width) / float(height);
+  if (o.spp < 1 || o.spp > 4096) fail_usage("spp", "--spp must be 1 to 4096");
+  if (!(o.fps > 0) || !std::isfinite(o.fps)) fail_usage("fps", "--fps must be a positive number");
+  const std::vector<int> frames = io::parse_frame_spec(o.frames);
+  if (frames.empty()) fail_usage("frame-spec", "--frames '" + o.frames + "' names no frames");
+  if (frames.size() > 1 && !io::has_frame_token(o.output)) {
+    fail_usage("output-pattern",
+               "rendering " + std::to_string(frames.size()) + " frames to one file name '" +
+                   o.output + "'",
+               "put a frame token in -o, e.g. renders/shot.####.exr");
+  }
+  if (!io::has_frame_token(o.output) && o.output.size() < 4) fail_usage("output", "bad -o");
+
+  render::RenderSettings settings;
+  settings.width = width;
+  settings.height = height;
+  settings.samples_per_pixel = o.spp;
+  settings.seed = o.seed;
+  if (!o.aovs.empty()) {
+    settings.aovs.clear();
+    for (const auto& a : o.aovs) settings.aovs.insert(render::parse_aov(a));
+  }
+  Overrides overrides;
+  if (!o.overrides.empty()) overrides = read_overrides(o.overrides);
+  if (!overrides.json.is_null()) apply_lighting(overrides, settings.lighting);
+  // Command-line values win over the override file.
+  auto& L = settings.lighting;
+  if (o.ambient.size() == 1) L.ambient = {o.ambient[0], o.ambient[0], o.ambient[0]};
+  if (o.ambient.size() == 3) L.ambient = to_vec3(o.ambient);
+  if (o.shininess >= 0) L.shininess = o.shininess;
+  if (o.diffuse >= 0) L.diffuse = o.diffuse;
+  if (o.specular >= 0) L.specular = o.specular;
+  if (o.falloff_scale >= 0) L.falloff_scale = o.falloff_scale;
+  if (o.no_shadows) L.shadows = false;
+
+  render::CameraOverride camera_override;
+  if (!o.camera_position.empty()) camera_override.position = to_vec3(o.camera_position);
+  if (!o.camera_lookat.empty()) camera_override.look_at = to_vec3(o.camera_lookat);
+  if (!o.camera_up.empty()) camera_override.up = to_vec3(o.camera_up);
+  if (o.fov > 0) camera_override.vertical_fov_degrees = o.fov;
+
+  const render::SceneFile file = render::SceneFile::load(o.scene);
+  const bool animated = file.animation_duration() > 0;
+  io::WriteOptions write;
+  write.compression = io::parse_compression(o.compression);
+  for (const auto& c : render::aov_channels(settings.aovs)) {
+    write.channel_types[c.name] = c.is_float ? io::PixelType::float32 : io::PixelType::half;
+    if (c.is_data) write.data_channels.push_back(c.name);
+  }
+
+  std::unique_ptr<render::Scene> scene;
+  std::unique_ptr<render::RayScene> rays;
+  int done = 0;
+  Image image;  // reused from frame to frame
+  for (const int frame : frames) {
+    const double seconds = double(frame - 1) / o.fps;  // frame 1 is the animation's start
+    if (!scene || animated) {
+      rays.reset();
+      scene = std::make_unique<render::Scene>(file.evaluate(seconds));
+      for (const auto& w : scene->warnings)
+        if (done == 0 || animated) std::cerr << "inkpass: " << w.format() << "\n";
+      for (auto& mesh : scene->meshes)
+        if (std::find(o.no_hull.begin(), o.no_hull.end(), mesh.name) != o.no_hull.end())
+          mesh.in_hull = false;
+      if (!overrides.json.is_null()) apply_objects(overrides, *scene);
+      float hull_width = -1;  // world units for every mesh; < 0: from --hull-width-px
+      if (!overrides.json.is_null() && overrides.json.contains("hull_width"))
+        hull_width = json_get<float>(overrides, overrides.json, "hull_width", "");
+      if (o.hull_width >= 0) hull_width = o.hull_width;
+      // Widths in pixels become world offsets at each object's distance from the camera, so
+      // near and far objects get lines of about the same width.
+      const render::Camera first = render::choose_camera(*scene, aspect, camera_override);
+      for (auto& mesh : scene->meshes) {
+        if (mesh.hull_width >= 0) continue;
+        if (hull_width >= 0) {
+          mesh.hull_width = hull_width;
+          continue;
+        }
+        Vec3 lo = mesh.positions.front(), hi = lo;
+        for (const Vec3& p : mesh.positions) {
+          lo = min(lo, p);
+          hi = max(hi, p);
+        }
+        mesh.hull_width =
+            o.hull_width_px * render::pixel_footprint(first, height, (lo + hi) * 0.5f);
+      }
+      rays = std::make_unique<render::RayScene>(*scene, render::DeviceOptions{o.isa});
+    }
+    render::Camera camera = render::choose_camera(*scene, aspect, camera_override);
+    if (o.turntable != 0) {
+      const float step = o.turntable / float(frames.size());
+      camera = render::orbit_camera(camera, *scene, step * float(done));
+    }
+    settings.frame = frame;
+    render::RenderStats stats;
+    const auto start = std::chrono::steady_clock::now();
+    render::render_frame(*rays, camera, settings, image, &stats);
+    const double seconds_taken =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    image.metadata().merge(frame_metadata(camera, aspect, o, settings));
+    const std::string path = io::expand_frame_pattern(o.output, frame);
+    io::write_image(image, path, write);
+    ++done;
+    std::cout << "Saved: '" << path << "'\n";
+    std::cout << "Progress: " << done << "/" << frames.size() << " frames ("
+              << (100 * done / int(frames.size())) << "%)\n"
+              << std::flush;
+    if (o.stats) {
+      const double rays_total = double(stats.primary_rays + stats.shadow_rays + stats.hull_rays);
+      std::cerr << "inkpass: info[render-stats]: frame " << frame << ": " << seconds_taken * 1000
+                << " ms, " << stats.primary_rays << " primary + " << stats.shadow_rays
+                << " shadow + " << stats.hull_rays << " hull rays, "
+                << rays_total / seconds_taken / 1e6 << " Mrays/s\n";
+    }
+  }
+  return int(ExitCode::ok);
+}
+
+}  // namespace
+
+Subcommand add_render_command(CLI::App& root) {
+  auto o = std::make_shared<Options>();
+  CLI::App* cli = root.add_subcommand("render", "Render a scene file to AOV EXRs (one per frame)");
+  cli->add_option("scene", o->scene, "Scene file: glTF (.gltf/.glb), OBJ, PLY, FBX, ...")
+      ->required();
+  cli->add_option("-o,--output", o->output,
+                  "Output EXR, with a frame token for sequences (shot.####.exr)")
+      ->required();
+  cli->add_option("--frames", o->frames, "Frames: 1-24, 1-100x2, 1,5,9 (frame 1 = animation start)")
+      ->capture_default_str();
+  cli->add_option("--fps", o->fps, "Frames per second for sampling animation")
+      ->capture_default_str();
+  cli->add_option("--size", o->size, "Image size WIDTHxHEIGHT")->capture_default_str();
+  cli->add_option("--spp", o->spp, "Stratified samples per pixel")->capture_default_str();
+  cli->add_option("--seed", o->seed, "Seed of the per-pixel sample generator")
+      ->capture_default_str();
+  cli->add_option("--aovs", o->aovs,
+                  "AOVs to write (default all but light_components): beauty, albedo, light, "
+                  "light_components, depth, normal, position, uv, uvd, id, hull")
+      ->delimiter(',');
+  cli->add_option("--camera-position", o->camera_position, "Camera position x,y,z")
+      ->delimiter(',')
+      ->expected(3);
+  cli->add_option("--camera-lookat", o->camera_lookat, "Point the camera looks at x,y,z")
+      ->delimiter(',')
+      ->expected(3);
+  cli->add_option("--camera-up", o->camera_up, "Camera up vector x,y,z (default 0,1,0)")
+      ->delimiter(',')
+      ->expected(3);
+  cli->add_option("--fov", o->fov, "Vertical field of view in degrees")
+      ->check(CLI::Range(1.0f, 179.0f));
+  cli->add_option("--turntable", o->turntable,
+                  "Orbit the camera this many degrees over the frames");
+  cli->add_option("--ambient", o->ambient, "Ambient light Lamb: one value or r,g,b")
+      ->delimiter(',');
+  cli->add_option("--shininess", o->shininess, "Blinn-Phong exponent m")
+      ->check(CLI::NonNegativeNumber);
+  cli->add_option("--diffuse", o->diffuse, "Diffuse scale of every light")
+      ->check(CLI::NonNegativeNumber);
+  cli->add_option("--specular", o->specular, "Specular scale of every light")
+      ->check(CLI::NonNegativeNumber);
+  cli->add_option("--falloff-scale", o->falloff_scale,
+                  "k of the fall-off min(k/r^2, 1) for all point/spot lights (default: each "
+                  "light's intensity)")
+      ->check(CLI::NonNegativeNumber);
+  cli->add_flag("--no-shadows", o->no_shadows, "Do not trace shadow rays");
+  cli->add_option("--hull-width", o->hull_width,
+                  "Inverted-hull offset in scene units, for every object")
+      ->check(CLI::NonNegativeNumber);
+  cli->add_option("--hull-width-px", o->hull_width_px,
+                  "Inverted-hull offset in pixels at each object's distance (when no --hull-width)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cli->add_option("--no-hull", o->no_hull, "Objects left out of the inverted-hull outline")
+      ->delimiter(',');
+  cli->add_option("--overrides", o->overrides,
+                  "Scene-override JSON file (lighting, per-object hull)")
+      ->check(CLI::ExistingFile);
+  cli->add_option("--embree-isa", o->isa,
+                  "Fix Embree's ISA (e.g. sse4.2, for goldens); env INKPASS_EMBREE_ISA");
+  cli->add_option("--compression", o->compression, "EXR compression: zip, zips, piz, none, rle")
+      ->capture_default_str();
+  cli->add_flag("--stats", o->stats, "Print time and rays per second for each frame");
+  return {cli, [o] { return run_render(*o); }};
+}
+
+}  // namespace inkpass::app

@@ -1,0 +1,177 @@
+// Renderer throughput at 1920x1080, 1 spp, on a scene of more than a million triangles
+// (a 12x12 field of finely tessellated spheres on a ground plane). In one run:
+//   BM_BareTraversal: the same primary, shadow and hull rays the render shoots, traced
+//     through Embree with no shading (hit points and light directions precomputed);
+//   BM_FullAovRender: render_frame with every default AOV.
+// Both report rays per second (items/s). Run: build/release/tests/bench/inkpass_render_bench
+
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <vector>
+
+#include "core/parallel.h"
+#include "render/camera.h"
+#include "render/embree_scene.h"
+#include "render/renderer.h"
+
+namespace {
+using namespace inkpass;
+using namespace inkpass::render;
+
+constexpr int kWidth = 1920, kHeight = 1080;
+constexpr float kPi = 3.14159265f;
+
+Mesh sphere(Vec3 c, float r, int seg, int rings, const std::string& name) {
+  Mesh m;
+  m.name = name;
+  for (int i = 0; i <= rings; ++i)
+    for (int j = 0; j <= seg; ++j) {
+      const float t = kPi * float(i) / float(rings), p = 2 * kPi * float(j) / float(seg);
+      const Vec3 n{std::sin(t) * std::cos(p), std::cos(t), std::sin(t) * std::sin(p)};
+      m.positions.push_back(c + n * r);
+      m.normals.push_back(n);
+      m.uvs.push_back({float(j) / float(seg), float(i) / float(rings)});
+    }
+  for (int i = 0; i < rings; ++i)
+    for (int j = 0; j < seg; ++j) {
+      const uint32_t a = uint32_t(i * (seg + 1) + j), b = a + uint32_t(seg + 1);
+      m.indices.insert(m.indices.end(), {a, b, a + 1, a + 1, b, b + 1});
+    }
+  m.hull_width = 0.01f;
+  return m;
+}
+
+struct Fixture {
+  Scene scene;
+  std::unique_ptr<RayScene> rays;
+  Camera camera;
+  size_t triangles = 0;
+
+  Fixture() {
+    for (int i = 0; i < 12; ++i)
+      for (int j = 0; j < 12; ++j)  // 12*12 spheres x 7200 triangles = 1.04M
+        scene.meshes.push_back(sphere({float(i) - 5.5f, 0.45f, float(j) - 5.5f}, 0.42f, 80, 45,
+                                      "s" + std::to_string(i * 12 + j)));
+    Mesh ground;
+    ground.name = "ground";
+    ground.positions = {{-8, 0, -8}, {8, 0, -8}, {-8, 0, 8}, {8, 0, 8}};
+    ground.normals = {{0, 1, 0}, {0, 1, 0}, {0, 1, 0}, {0, 1, 0}};
+    ground.uvs = {{0, 0}, {1, 0}, {0, 1}, {1, 1}};
+    ground.indices = {0, 2, 1, 1, 2, 3};
+    ground.in_hull = false;
+    scene.meshes.push_back(ground);
+    scene.materials.push_back({});
+    scene.bounds_min = {-8, 0, -8};
+    scene.bounds_max = {8, 1, 8};
+    for (const auto& m : scene.meshes) triangles += m.indices.size() / 3;
+    Light key;
+    key.type = Light::Type::directional;
+    key.direction = normalize(Vec3{0.4f, -1, -0.3f});
+    scene.lights = {key};
+    rays = std::make_unique<RayScene>(scene, DeviceOptions{});
+    camera = look_at_camera({0, 7, 11}, {0, 0, 0}, {0, 1, 0}, 0.7f);
+  }
+};
+
+Fixture& fixture() {
+  static Fixture f;
+  return f;
+}
+
+Vec3 primary_direction(const Camera& c, int x, int y) {
+  const auto& m = c.camera_to_world.m;
+  const float ty = std::tan(0.5f * c.vertical_fov), tx = ty * float(kWidth) / float(kHeight);
+  const float sx = (2.0f * (float(x) + 0.5f) / kWidth - 1) * tx;
+  const float sy = (1 - 2.0f * (float(y) + 0.5f) / kHeight) * ty;
+  return Vec3{-m[0][2], -m[1][2], -m[2][2]} + Vec3{m[0][0], m[1][0], m[2][0]} * sx +
+         Vec3{m[0][1], m[1][1], m[2][1]} * sy;
+}
+
+void BM_BareTraversal(benchmark::State& state) {
+  inkpass::set_thread_count(int(state.range(0)));
+  Fixture& f = fixture();
+  const Vec3 origin{f.camera.camera_to_world.m[0][3], f.camera.camera_to_world.m[1][3],
+                    f.camera.camera_to_world.m[2][3]};
+  const Vec3 to_light = -f.scene.lights[0].direction;
+  const int blocks_x = kWidth / 4, blocks_y = kHeight / 4;
+  // Precompute the shadow rays from the primary hits, as the render would shoot them.
+  std::vector<Ray> shadow(size_t(kWidth) * kHeight);
+  std::vector<char> has_shadow(shadow.size(), 0);
+  inkpass::parallel_rows(0, blocks_y, 4, [&](int b0, int b1) {
+    for (int by = b0; by < b1; ++by)
+      for (int bx = 0; bx < blocks_x; ++bx) {
+        Ray r[16];
+        SurfaceHit h[16];
+        for (int k = 0; k < 16; ++k)
+          r[k] = {origin, primary_direction(f.camera, bx * 4 + k % 4, by * 4 + k / 4), 0,
+                  std::numeric_limits<float>::infinity()};
+        f.rays->intersect(r, 16, h);
+        for (int k = 0; k < 16; ++k) {
+          const size_t i = size_t(by * 4 + k / 4) * kWidth + size_t(bx * 4 + k % 4);
+          if (!h[k].hit) continue;
+          has_shadow[i] = 1;
+          shadow[i] = {origin + r[k].direction * (h[k].t * 0.9999f), to_light, 0,
+                       std::numeric_limits<float>::infinity()};
+        }
+      }
+  });
+  std::atomic<uint64_t> total{0};
+  for (auto _ : state) {
+    inkpass::parallel_rows(0, blocks_y, 4, [&](int b0, int b1) {
+      uint64_t n = 0;
+      for (int by = b0; by < b1; ++by)
+        for (int bx = 0; bx < blocks_x; ++bx) {
+          Ray r[16], s[16];
+          SurfaceHit h[16];
+          float hull[16];
+          bool blocked[16];
+          int ns = 0;
+          for (int k = 0; k < 16; ++k) {
+            r[k] = {origin, primary_direction(f.camera, bx * 4 + k % 4, by * 4 + k / 4), 0,
+                    std::numeric_limits<float>::infinity()};
+            const size_t i = size_t(by * 4 + k / 4) * kWidth + size_t(bx * 4 + k % 4);
+            if (has_shadow[i]) s[ns++] = shadow[i];
+          }
+          f.rays->intersect(r, 16, h);
+          f.rays->hull_back_faces(r, 16, hull);
+          if (ns) f.rays->occluded(s, ns, blocked);
+          n += 32 + uint64_t(ns);
+          benchmark::DoNotOptimize(h);
+          benchmark::DoNotOptimize(hull);
+          benchmark::DoNotOptimize(blocked);
+        }
+      total += n;
+    });
+  }
+  state.SetItemsProcessed(int64_t(total.load()));
+  state.counters["triangles"] = double(f.triangles);
+}
+
+void BM_FullAovRender(benchmark::State& state) {
+  inkpass::set_thread_count(int(state.range(0)));
+  Fixture& f = fixture();
+  RenderSettings settings;
+  settings.width = kWidth;
+  settings.height = kHeight;
+  uint64_t rays = 0;
+  Image image;
+  render_frame(*f.rays, f.camera, settings, image);  // allocate (and fault in) the planes once
+  for (auto _ : state) {
+    RenderStats stats;
+    render_frame(*f.rays, f.camera, settings, image, &stats);
+    benchmark::DoNotOptimize(image.channels().front().plane.data());
+    rays += stats.primary_rays + stats.shadow_rays + stats.hull_rays;
+  }
+  state.SetItemsProcessed(int64_t(rays));
+  state.counters["triangles"] = double(f.triangles);
+}
+
+BENCHMARK(BM_BareTraversal)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(3);
+BENCHMARK(BM_FullAovRender)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(5);
+
+}  // namespace
+
+BENCHMARK_MAIN();
