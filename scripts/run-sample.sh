@@ -10,11 +10,12 @@ cmake --build --preset release -j "$(nproc)" --target inkpass
 inkpass=build/release/src/app/inkpass
 mkdir -p out/sample
 
-# Until the renderer lands, the sample is a synthetic AOV file: a grey ramp with a
-# 0.18 mid-grey patch, written by oiiotool, shown through the OCIO display transform.
-oiiotool --pattern constant:color=0.18,0.18,0.18 64x32 3 \
-  --pattern fill:topleft=0,0,0:topright=1,1,1:bottomleft=0,0,0:bottomright=1,1,1 256x64 3 \
-  --paste +96+16 \
-  -d float -o out/sample/ramp.exr
-"$inkpass" info out/sample/ramp.exr
-"$inkpass" convert out/sample/ramp.exr out/sample/ramp.png
+# Render the bundled still life (every AOV) and look at its layers. The compositor (issue 4)
+# will turn these into the hand-drawn look; until then the preview is the beauty pass and
+# the inverted-hull outline mask.
+"$inkpass" render samples/scenes/still_life.gltf -o out/sample/still_life.####.exr \
+  --size 960x720 --spp 4 --frames 1
+"$inkpass" info out/sample/still_life.0001.exr
+"$inkpass" convert out/sample/still_life.0001.exr out/sample/beauty.png
+"$inkpass" convert out/sample/still_life.0001.exr out/sample/hull.png --channels hull.A --data
+echo "Open out/sample/beauty.png and out/sample/hull.png"

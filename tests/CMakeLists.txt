@@ -3,6 +3,8 @@ include(GoogleTest)
 
 add_executable(inkpass_tests
   support/test_support.cpp
+  golden/golden.cpp
+  golden/render_golden_test.cpp
   core/compare_test.cpp
   core/image_test.cpp
   core/parallel_test.cpp
@@ -16,6 +18,7 @@ add_executable(inkpass_tests
   render/scene_loader_test.cpp
   app/cli_test.cpp
   app/diff_cli_test.cpp
+  app/render_cli_test.cpp
 )
 target_include_directories(inkpass_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 # Some tests write files with OpenEXR and OIIO directly, as other tools would.

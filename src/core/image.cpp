@@ -1,5 +1,7 @@
 #include "core/image.h"
 
+#include <sys/mman.h>
+
 #include <algorithm>
 #include <cstdlib>
 #include <cstring>
@@ -8,8 +10,21 @@
 
 namespace inkpass {
 
-void Plane::AlignedFree::operator()(float* p) const {
-  std::free(p);
+namespace {
+// Planes of a megabyte or more (a 512x512 float plane) are mapped straight from the kernel:
+// fresh anonymous pages are already zero, so no memset, and with transparent huge pages
+// (Debian's default mode is "madvise") a 1080p plane faults in 4 times instead of 2025.
+// Measured on a 13-channel 1080p EXR read: memset and page faults were half the read time.
+constexpr size_t kMapThreshold = size_t(1) << 20;
+constexpr size_t kHugePage = size_t(2) << 20;
+}  // namespace
+
+void PlaneMemory::operator()(float* p) const {
+  if (mapped_bytes > 0) {
+    ::munmap(p, mapped_bytes);
+  } else {
+    std::free(p);
+  }
 }
 
 Plane::Plane(int width, int height) : width_(width), height_(height) {
@@ -19,6 +34,14 @@ Plane::Plane(int width, int height) : width_(width), height_(height) {
       kRowAlignFloats);
   // Always allocate at least one row, so row(0) of an empty plane is still valid memory.
   const size_t bytes = size_t(stride_) * size_t(std::max(height, 1)) * sizeof(float);
+  if (bytes >= kMapThreshold) {
+    const size_t mapped = (bytes + kHugePage - 1) / kHugePage * kHugePage;
+    void* p = ::mmap(nullptr, mapped, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (p == MAP_FAILED) throw std::bad_alloc();
+    ::madvise(p, mapped, MADV_HUGEPAGE);  // a hint: failure only costs speed
+    data_ = std::unique_ptr<float[], PlaneMemory>(static_cast<float*>(p), PlaneMemory{mapped});
+    return;
+  }
   void* p = std::aligned_alloc(64, bytes);  // bytes is a multiple of 64 by construction
   if (!p) throw std::bad_alloc();
   std::memset(p, 0, bytes);

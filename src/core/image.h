@@ -19,6 +19,12 @@ namespace inkpass {
 // Floats per row are rounded up to this (64 bytes: one AVX-512 vector, one cache line).
 inline constexpr int kRowAlignFloats = 16;
 
+// Frees a plane's block: munmap for the large ones that came from mmap, free otherwise.
+struct PlaneMemory {
+  size_t mapped_bytes = 0;  // > 0: the block came from mmap and is that long
+  void operator()(float* p) const;
+};
+
 class Plane {
  public:
   Plane() = default;
@@ -45,13 +51,10 @@ class Plane {
   void fill(float value);
 
  private:
-  struct AlignedFree {
-    void operator()(float* p) const;
-  };
   int width_ = 0;
   int height_ = 0;
   std::ptrdiff_t stride_ = 0;
-  std::unique_ptr<float[], AlignedFree> data_;
+  std::unique_ptr<float[], PlaneMemory> data_;
 };
 
 // "light.R" -> "light"; "Z" -> "". A channel name's layer is everything before the last dot.

@@ -17,8 +17,10 @@ struct Texture {
   int height = 0;
   std::vector<float> rgba;  // scene-linear, unpremultiplied, 4 floats per texel, rows top-down
 
-  // Bilinear lookup with wrap-around (glTF's default REPEAT); v = 0 is the top row, as glTF
-  // and Assimp (with aiProcess_FlipUVs off: see scene_loader.cpp) define it.
+  // Bilinear lookup with wrap-around (glTF's default REPEAT), texel centres at (i + 0.5) / size.
+  // v = 0 is the BOTTOM row of the image (OpenGL's convention, which Assimp gives every format:
+  // its glTF importer flips glTF's top-down v; see scene_loader.cpp). A non-finite uv returns
+  // texel 0; an empty texture returns white.
   Vec3 sample_rgb(Vec2 uv) const;
 };
 
@@ -32,7 +34,7 @@ struct Mesh {
   std::string name;               // the object name Cryptomatte hashes (node name)
   std::vector<Vec3> positions;    // world space
   std::vector<Vec3> normals;      // world space, unit length, one per position
-  std::vector<Vec2> uvs;          // first UV set, one per position; empty: the mesh has none
+  std::vector<Vec2> uvs;          // first UV set, one per position (v up: see Texture); empty: none
   std::vector<uint32_t> indices;  // triangles, 3 per face, all < positions.size()
   int material = 0;               // index into Scene::materials
   bool in_hull = true;            // drawn by the inverted-hull outline (hull.A)
@@ -41,7 +43,8 @@ struct Mesh {
 
 struct Camera {
   std::string name;
-  // Camera space as glTF: looking down -Z, +Y up, +X right.
+  // Camera space as glTF: looking down -Z, +Y up, +X right. Rigid: a scaled node's scale is
+  // removed.
   Mat4 camera_to_world;
   float vertical_fov = 0.6911f;  // radians (39.6 degrees, Blender's 50 mm default)
   float near_clip = 0.0f;
@@ -64,7 +67,7 @@ struct Scene {
   std::vector<Mesh> meshes;
   std::vector<Material> materials;  // never empty: index 0 is the default grey
   std::vector<Texture> textures;
-  std::vector<Camera> cameras;
+  std::vector<Camera> cameras;  // in the file's node order, depth first: [0] is the default
   std::vector<Light> lights;
   Vec3 bounds_min, bounds_max;       // of all mesh positions
   std::vector<Diagnostic> warnings;  // recoverable problems (e.g. a missing texture)

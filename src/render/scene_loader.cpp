@@ -5,10 +5,11 @@
 //  - glTF cameras: mHorizontalFOV is yfov * aspectRatio (yfov alone when the file gives no
 //    ratio), a missing zfar reads as 100, and mPosition repeats the camera node's own
 //    translation (assimp PR #2986, reverted after 5.2 by #5055) that the node already applies.
-//  - Other formats: mHorizontalFOV is the FULL horizontal angle (the Collada and FBX importers
-//    copy xfov and FieldOfView unchanged), although camera.h documents the half angle.
+//  - Other formats: mHorizontalFOV is the FULL horizontal angle (the FBX importer copies
+//    FieldOfView, the Collada one xfov: 49.13 degrees in models/Collada/cameras.dae reads as
+//    0.8576), although camera.h documents the half angle.
 //  - Lights: the intensity is multiplied into the colours. glTF spot cones arrive as
-//    KHR_lights_punctual's half angles; Collada and FBX copy their full cone angles.
+//    KHR_lights_punctual's half angles; the FBX importer copies FBX's full cone angles.
 //  - UVs: the glTF importer flips v (v = 1 - v_gltf), so every format arrives with v = 0 at
 //    the bottom of the image (OpenGL's convention); aiProcess_FlipUVs would undo that only for
 //    glTF.
@@ -17,6 +18,8 @@
 //  - mTicksPerSecond 0 means 25 ticks per second, as Assimp's own viewer plays it.
 //  - Assimp leaves NaN and Inf in place (only aiProcess_FindInvalidData would "repair" them,
 //    silently): they are checked here and rejected.
+//  - Some readers trust the counts in a file's header (OFF, PLY): only the formats design.md
+//    names are enabled, and PLY counts are checked against the file size first.
 
 #include "render/scene_loader.h"
 
@@ -297,7 +300,9 @@ class TextureLoader {
   Texture decode(const std::string& reference) const {
     io::ReadOptions read;
     // Before decoding: up to 4 float channels of max_texture_pixels.
-    read.limits.max_bytes = options_.max_texture_pixels * 4 * sizeof(float);
+    constexpr size_t kTexelBytes = 4 * sizeof(float);
+    read.limits.max_bytes =
+        std::min(options_.max_texture_pixels, SIZE_MAX / kTexelBytes) * kTexelBytes;
     std::string name;
     Image image;
     if (const auto [embedded, index] = scene_.GetEmbeddedTextureAndIndex(reference.c_str());
@@ -408,14 +413,15 @@ void check_ply_counts(const std::string& path) {
       if (ec || header < 0) return;
       uint64_t left = size - uint64_t(header) + 1;  // the last line may lack its newline
       for (const auto& e : elements) {
-        if (e.min_bytes == 0) continue;
-        if (e.count > left / e.min_bytes) {
+        // An element without properties still costs Assimp a record: at least a byte, then.
+        const uint64_t min_bytes = std::max<uint64_t>(e.min_bytes, 1);
+        if (e.count > left / min_bytes) {
           fail_malformed(path, "scene-truncated",
                          "the header declares " + std::to_string(e.count) + " '" + e.name +
                              "' elements, more than the file's " + std::to_string(size) +
                              " bytes can hold");
         }
-        left -= e.count * e.min_bytes;
+        left -= e.count * min_bytes;
       }
       return;
     }

@@ -1,7 +1,8 @@
 #pragma once
-// Scene files through Assimp 5.2: glTF 2.0 (.gltf/.glb) first-class, OBJ+MTL, PLY, FBX and
-// whatever else Assimp reads. A SceneFile holds the imported file and evaluates it at any
-// time (node and camera animations), so a frame range imports once.
+// Scene files through Assimp 5.2: glTF 2.0 (.gltf/.glb) first-class, OBJ+MTL, PLY and FBX
+// (recognised by extension; Assimp's other parsers stay off: untrusted input). A SceneFile
+// holds the imported file and evaluates it at any time (node and camera animations of the
+// first animation), so a frame range imports once.
 
 #include <memory>
 #include <string>
@@ -26,7 +27,9 @@ class SceneFile {
   const std::string& path() const;
   // Length of the longest animation, in seconds; 0 when the file has none.
   double animation_duration() const;
-  // The scene at `seconds` from the animation start (clamped to the animation's range).
+  // The scene at `seconds` from the animation start (clamped to the animation's range; NaN
+  // is 0). Throws Failure (malformed_input, "scene-nan") when the animated transforms
+  // overflow to non-finite positions.
   Scene evaluate(double seconds) const;
 
   struct Impl;

@@ -54,6 +54,22 @@ void BM_ReadExr_Inkpass(benchmark::State& state) {
 
 void BM_ReadExr_OiioReadImage(benchmark::State& state) {
   set_threads(state);
+  OIIO::attribute("threads", int(state.range(0)));  // after configure_codec_threads
+  OIIO::attribute("exr_threads", int(state.range(0)));
+  const std::string path = sample_path(inkpass::io::Compression::zip);
+  for (auto _ : state) {
+    // A fresh buffer per frame, as a reader that returns an image must allocate one.
+    std::vector<float> pixels(size_t(kWidth) * kHeight * kChannels.size());
+    auto in = OIIO::ImageInput::open(path);
+    in->read_image(0, 0, 0, int(kChannels.size()), OIIO::TypeDesc::FLOAT, pixels.data());
+    benchmark::DoNotOptimize(pixels.data());
+  }
+  state.SetItemsProcessed(state.iterations() * kWidth * kHeight);
+}
+
+// OIIO decoding into one buffer allocated before the loop: its best case, no allocation.
+void BM_ReadExr_OiioReadImageReusedBuffer(benchmark::State& state) {
+  set_threads(state);
   OIIO::attribute("threads", int(state.range(0)));
   OIIO::attribute("exr_threads", int(state.range(0)));
   const std::string path = sample_path(inkpass::io::Compression::zip);
@@ -92,6 +108,11 @@ void BM_MemcpyDecodedSize(benchmark::State& state) {
 
 BENCHMARK(BM_ReadExr_Inkpass)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_ReadExr_OiioReadImage)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_ReadExr_OiioReadImageReusedBuffer)
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK(BM_WriteExr_Inkpass)
     ->Args({2, int(inkpass::io::Compression::zip)})
     ->Args({2, int(inkpass::io::Compression::zips)})

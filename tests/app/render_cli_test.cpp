@@ -1,0 +1,110 @@
+// inkpass render from the command line: the sample scene, frame sequences, and bad input
+// (scene files, sizes, options) with their exit codes and messages.
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "io/image_io.h"
+#include "support/test_support.h"
+
+namespace inkpass {
+namespace {
+
+const std::string kSample = std::string(INKPASS_SOURCE_DIR) + "/samples/scenes/still_life.gltf";
+
+TEST(RenderCli, SampleSceneWritesEveryAov) {
+  test::ScratchDir dir;
+  const auto r = test::run_inkpass({"render", kSample, "-o", dir.file("still.exr"), "--size", "64x48"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("Saved: '" + dir.file("still.exr") + "'"), std::string::npos) << r.out;
+  const io::ImageHeader h = io::read_header(dir.file("still.exr"));
+  EXPECT_EQ(h.width, 64);
+  EXPECT_EQ(h.height, 48);
+  std::vector<std::string> names;
+  for (const auto& c : h.channels) names.push_back(c.name);
+  for (const char* want : {"R", "G", "B", "A", "albedo.R", "light.G", "Z", "N.X", "P.Z", "UV.U",
+                           "UVd.dVdy", "hull.A", "CryptoObject00.R", "CryptoObject02.A"})
+    EXPECT_NE(std::find(names.begin(), names.end(), want), names.end()) << want;
+  for (const auto& c : h.channels) {
+    const bool is_float = c.name == "Z" || c.name.rfind("P.", 0) == 0 || c.name.rfind("UV", 0) == 0 ||
+                          c.name.rfind("Crypto", 0) == 0;
+    EXPECT_EQ(c.type, is_float ? io::PixelType::float32 : io::PixelType::half) << c.name;
+  }
+  EXPECT_TRUE(h.metadata.count("worldToCamera"));
+  EXPECT_TRUE(h.metadata.count("worldToNDC"));
+  EXPECT_TRUE(h.metadata.count("cryptomatte/3ae39a5/manifest"));
+}
+
+TEST(RenderCli, FrameSequenceFollowsThePattern) {
+  test::ScratchDir dir;
+  const auto r = test::run_inkpass({"render", kSample, "-o", dir.file("shot.####.exr"), "--size",
+                                    "16x16", "--frames", "1-5x2", "--aovs", "beauty,depth"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(dir.entries(), (std::vector<std::string>{"shot.0001.exr", "shot.0003.exr", "shot.0005.exr"}));
+  EXPECT_NE(r.out.find("Progress: 3/3 frames (100%)"), std::string::npos) << r.out;
+  const auto h = io::read_header(dir.file("shot.0003.exr"));
+  EXPECT_EQ(h.channels.size(), 5u);  // R G B A Z
+}
+
+TEST(RenderCli, AnimationMovesTheTorus) {
+  test::ScratchDir dir;
+  const auto r = test::run_inkpass({"render", kSample, "-o", dir.file("a.####.exr"), "--size", "48x48",
+                                    "--frames", "1,13", "--aovs", "depth"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto diff = test::run_inkpass({"diff", dir.file("a.0001.exr"), dir.file("a.0013.exr")});
+  EXPECT_EQ(diff.exit_code, 2) << "half a turn later the depth differs: " << diff.out;
+}
+
+TEST(RenderCli, TurntableOrbitsTheCamera) {
+  test::ScratchDir dir;
+  const auto r = test::run_inkpass({"render", kSample, "-o", dir.file("t.#.exr"), "--size", "24x24",
+                                    "--frames", "1-4", "--turntable", "360", "--aovs", "beauty"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(test::run_inkpass({"diff", dir.file("t.0001.exr"), dir.file("t.0002.exr")}).exit_code, 2);
+}
+
+TEST(RenderCli, OutputIsIdenticalForAnyThreadCount) {
+  test::ScratchDir dir;
+  for (const char* threads : {"1", "2"}) {
+    const auto r = test::run_inkpass({"render", kSample, "-o", dir.file(std::string("t") + threads + ".exr"),
+                                      "--size", "40x30", "--spp", "4", "--threads", threads});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+  }
+  const auto d = test::run_inkpass({"diff", dir.file("t1.exr"), dir.file("t2.exr"), "--fail", "0", "--warn", "0"});
+  EXPECT_EQ(d.exit_code, 0) << d.out;
+}
+
+struct BadRender {
+  std::vector<std::string> args;
+  int exit_code;
+  std::string message;
+};
+
+class RenderCliBadInput : public ::testing::TestWithParam<BadRender> {};
+
+TEST_P(RenderCliBadInput, FailsCleanlyWithAMessage) {
+  test::ScratchDir dir;
+  std::vector<std::string> args = {"render"};
+  for (const auto& a : GetParam().args) args.push_back(a == "OUT" ? dir.file("o.####.exr") : a);
+  const auto r = test::run_inkpass(args);
+  EXPECT_EQ(r.exit_code, GetParam().exit_code) << r.err;
+  EXPECT_NE(r.err.find(GetParam().message), std::string::npos) << r.err;
+  EXPECT_TRUE(dir.entries().empty()) << "no partial output";
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Cases, RenderCliBadInput,
+    ::testing::Values(
+        BadRender{{kSample, "-o", "OUT", "--size", "100000x100000"}, 2, "out of range"},
+        BadRender{{kSample, "-o", "OUT", "--size", "0x10"}, 2, "out of range"},
+        BadRender{{kSample, "-o", "OUT", "--size", "big"}, 2, "bad --size 'big'"},
+        BadRender{{kSample, "-o", "OUT", "--spp", "0"}, 2, "--spp"},
+        BadRender{{kSample, "-o", "OUT", "--frames", "1-"}, 2, "bad frame spec"},
+        BadRender{{kSample, "-o", "OUT", "--aovs", "beuaty"}, 2, "unknown AOV 'beuaty'"},
+        BadRender{{kSample, "-o", "single.exr", "--frames", "1-2"}, 2, "frame token"},
+        BadRender{{"/no/such/scene.gltf", "-o", "OUT"}, 3, "/no/such/scene.gltf"},
+        BadRender{{"/usr/share/assimp/models/invalid/empty.obj", "-o", "OUT"}, 3, "empty.obj"}));
+
+}  // namespace
+}  // namespace inkpass
