@@ -15,6 +15,7 @@ add_executable(inkpass_tests
   io/frames_test.cpp
   render/cryptomatte_test.cpp
   render/renderer_test.cpp
+  render/testmodels_render_test.cpp
   render/scene_loader_test.cpp
   app/cli_test.cpp
   app/diff_cli_test.cpp

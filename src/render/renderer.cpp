@@ -150,6 +150,7 @@ std::vector<AovChannelInfo> aov_channels(const std::set<Aov>& aovs) {
   if (aovs.count(Aov::light_components)) {
     add({"light_diffuse.R", "light_diffuse.G", "light_diffuse.B"}, false, false);
     add({"light_specular.R", "light_specular.G", "light_specular.B"}, false, false);
+    add({"light_ambient.R", "light_ambient.G", "light_ambient.B"}, false, false);
   }
   if (aovs.count(Aov::depth)) add({"Z"}, true, true);
   if (aovs.count(Aov::normal)) add({"N.X", "N.Y", "N.Z"}, false, true);
@@ -225,6 +226,7 @@ void render_frame(const RayScene& rays, const Camera& camera, const RenderSettin
   Plane* lit[3] = {plane("light.R"), plane("light.G"), plane("light.B")};
   Plane* dif[3] = {plane("light_diffuse.R"), plane("light_diffuse.G"), plane("light_diffuse.B")};
   Plane* spe[3] = {plane("light_specular.R"), plane("light_specular.G"), plane("light_specular.B")};
+  Plane* amb[3] = {plane("light_ambient.R"), plane("light_ambient.G"), plane("light_ambient.B")};
   Plane *Z = plane("Z"), *NX = plane("N.X"), *NY = plane("N.Y"), *NZ = plane("N.Z");
   Plane *PX = plane("P.X"), *PY = plane("P.Y"), *PZ = plane("P.Z");
   Plane *U = plane("UV.U"), *V = plane("UV.V");
@@ -427,6 +429,7 @@ void render_frame(const RayScene& rays, const Camera& camera, const RenderSettin
           put3(lit, a.light);
           put3(dif, a.diffuse);
           put3(spe, a.specular);
+          put3(amb, L.ambient * a.coverage);
           if (HULL) HULL->at(x, y) = a.hull * inv;
           if (want_id) write_cryptomatte_pixel(*crypto, x, y, ids[size_t(k)]);
           const Shaded& n = a.nearest;  // no hit: the no-hit values (Shaded's defaults)

@@ -167,7 +167,15 @@ TEST(Renderer, LightOfATiltedPlaneFollowsMethodSection1) {
   EXPECT_NEAR(img.plane("light.R").at(16, 16), expected_r, 2e-3f);
   EXPECT_NEAR(img.plane("light.G").at(16, 16),
               dfo * 0.5f * (nl + 0.5f * std::pow(nl, 20.0f)) + 0.05f, 2e-3f);
-  // Beauty = albedo * light.
+  // Beauty = albedo * light, and the components add up to light.
+  RenderSettings parts = settings;
+  parts.aovs = {Aov::light, Aov::light_components};
+  const Image split = render_frame(rays, kCamera, parts);
+  EXPECT_NEAR(split.plane("light_diffuse.R").at(16, 16) +
+                  split.plane("light_specular.R").at(16, 16) +
+                  split.plane("light_ambient.R").at(16, 16),
+              split.plane("light.R").at(16, 16), 1e-6f);
+  EXPECT_NEAR(split.plane("light_diffuse.R").at(16, 16), dfo * nl, 2e-3f);
   EXPECT_NEAR(img.plane("R").at(16, 16), 0.5f * img.plane("light.R").at(16, 16), 2e-3f);
 }
 

@@ -1,0 +1,61 @@
+// Real input nobody here wrote: every glTF 2, OBJ and PLY model of Debian's assimp-testmodels
+// that the loader accepts must render, with every value of every AOV finite. (Which ones the
+// loader refuses, and why, is scene_loader_test's business.)
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+
+#include "core/diagnostics.h"
+#include "render/camera.h"
+#include "render/embree_scene.h"
+#include "render/renderer.h"
+#include "render/scene_loader.h"
+
+namespace inkpass::render {
+namespace {
+namespace fs = std::filesystem;
+
+TEST(TestModelsRender, EveryLoadableModelRendersFiniteAovs) {
+  const fs::path root = "/usr/share/assimp/models";
+  if (!fs::exists(root)) GTEST_SKIP() << "assimp-testmodels is not installed";
+  int rendered = 0, refused = 0;
+  for (const char* folder : {"glTF2", "OBJ", "PLY"}) {
+    for (const auto& entry : fs::recursive_directory_iterator(root / folder)) {
+      std::string ext = entry.path().extension().string();
+      std::transform(ext.begin(), ext.end(), ext.begin(),
+                     [](unsigned char c) { return std::tolower(c); });
+      if (ext != ".gltf" && ext != ".glb" && ext != ".obj" && ext != ".ply") continue;
+      const std::string path = entry.path().string();
+      SceneFile file;
+      try {
+        file = SceneFile::load(path);
+      } catch (const Failure& f) {
+        EXPECT_EQ(f.exit_code(), ExitCode::malformed_input) << f.what();
+        ++refused;
+        continue;
+      }
+      SCOPED_TRACE(path);
+      const Scene scene = file.evaluate(0);
+      ASSERT_FALSE(scene.meshes.empty());
+      const RayScene rays(scene, {});
+      RenderSettings settings;
+      settings.width = 24;
+      settings.height = 18;
+      settings.samples_per_pixel = 2;
+      const Camera camera = choose_camera(scene, 24.0f / 18.0f, {});
+      const Image image = render_frame(rays, camera, settings);
+      for (const auto& c : image.channels())
+        for (int y = 0; y < image.height(); ++y)
+          for (int x = 0; x < image.width(); ++x)
+            ASSERT_TRUE(std::isfinite(c.plane.at(x, y))) << c.name << " at " << x << "," << y;
+      ++rendered;
+    }
+  }
+  EXPECT_GT(rendered, 40) << "refused " << refused;
+  std::cout << "rendered " << rendered << " models, the loader refused " << refused << "\n";
+}
+
+}  // namespace
+}  // namespace inkpass::render
