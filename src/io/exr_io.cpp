@@ -27,6 +27,7 @@
 #include <set>
 
 #include "core/diagnostics.h"
+#include "core/parallel.h"
 #include "io/formats.h"
 
 namespace inkpass::io::detail {
@@ -111,6 +112,10 @@ Region to_region(const Imath::Box2i& box, const Imath::Box2i& origin) {
   return {box.min.x - origin.min.x, box.min.y - origin.min.y, box.max.x + 1 - origin.min.x,
           box.max.y + 1 - origin.min.y};
 }
+
+// Rows per parallel decode task: a multiple of every scanline block size but DWAB's (zip 16,
+// piz/pxr24/b44/dwaa 32), so no block is decoded twice.
+constexpr int kDecodeRowsPerTask = 128;
 
 void apply_limits(const ReadLimits& limits) {
   // Process-wide in OpenEXR; every reader here uses the same limits object in practice.
@@ -379,7 +384,21 @@ Image read_exr(const std::string& path, const ReadOptions& options) {
       if (!part.isComplete()) {
         fail_exr(path, "exr-truncated", "the file is truncated (some pixel blocks are missing)");
       }
-      part.readPixels(dw.min.y, dw.max.y);
+      const int rows = dw.max.y - dw.min.y + 1;
+      if (part.header().hasTileDescription() || rows < 2 * kDecodeRowsPerTask ||
+          thread_count() < 2) {
+        part.readPixels(dw.min.y, dw.max.y);
+      } else {
+        // OpenEXR's own pool gave no speed-up here (1080p, 13 channels, zip: the same time
+        // with 1 or 2 threads), so strips of rows are decoded in parallel by TBB, each through
+        // its own file handle (one InputFile serialises its reads).
+        parallel_rows(dw.min.y, dw.max.y + 1, kDecodeRowsPerTask, [&](int y0, int y1) {
+          Imf::MultiPartInputFile strip_file(path.c_str(), 0, true);
+          Imf::InputPart strip(strip_file, part_plan.index);
+          strip.setFrameBuffer(fb);
+          strip.readPixels(y0, y1 - 1);
+        });
+      }
     } catch (const Failure&) {
       throw;
     } catch (const std::exception& e) {

@@ -15,7 +15,8 @@ const std::string kSample = std::string(INKPASS_SOURCE_DIR) + "/samples/scenes/s
 
 TEST(RenderCli, SampleSceneWritesEveryAov) {
   test::ScratchDir dir;
-  const auto r = test::run_inkpass({"render", kSample, "-o", dir.file("still.exr"), "--size", "64x48"});
+  const auto r =
+      test::run_inkpass({"render", kSample, "-o", dir.file("still.exr"), "--size", "64x48"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("Saved: '" + dir.file("still.exr") + "'"), std::string::npos) << r.out;
   const io::ImageHeader h = io::read_header(dir.file("still.exr"));
@@ -27,8 +28,8 @@ TEST(RenderCli, SampleSceneWritesEveryAov) {
                            "UVd.dVdy", "hull.A", "CryptoObject00.R", "CryptoObject02.A"})
     EXPECT_NE(std::find(names.begin(), names.end(), want), names.end()) << want;
   for (const auto& c : h.channels) {
-    const bool is_float = c.name == "Z" || c.name.rfind("P.", 0) == 0 || c.name.rfind("UV", 0) == 0 ||
-                          c.name.rfind("Crypto", 0) == 0;
+    const bool is_float = c.name == "Z" || c.name.rfind("P.", 0) == 0 ||
+                          c.name.rfind("UV", 0) == 0 || c.name.rfind("Crypto", 0) == 0;
     EXPECT_EQ(c.type, is_float ? io::PixelType::float32 : io::PixelType::half) << c.name;
   }
   EXPECT_TRUE(h.metadata.count("worldToCamera"));
@@ -41,7 +42,8 @@ TEST(RenderCli, FrameSequenceFollowsThePattern) {
   const auto r = test::run_inkpass({"render", kSample, "-o", dir.file("shot.####.exr"), "--size",
                                     "16x16", "--frames", "1-5x2", "--aovs", "beauty,depth"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_EQ(dir.entries(), (std::vector<std::string>{"shot.0001.exr", "shot.0003.exr", "shot.0005.exr"}));
+  EXPECT_EQ(dir.entries(),
+            (std::vector<std::string>{"shot.0001.exr", "shot.0003.exr", "shot.0005.exr"}));
   EXPECT_NE(r.out.find("Progress: 3/3 frames (100%)"), std::string::npos) << r.out;
   const auto h = io::read_header(dir.file("shot.0003.exr"));
   EXPECT_EQ(h.channels.size(), 5u);  // R G B A Z
@@ -49,8 +51,8 @@ TEST(RenderCli, FrameSequenceFollowsThePattern) {
 
 TEST(RenderCli, AnimationMovesTheTorus) {
   test::ScratchDir dir;
-  const auto r = test::run_inkpass({"render", kSample, "-o", dir.file("a.####.exr"), "--size", "48x48",
-                                    "--frames", "1,13", "--aovs", "depth"});
+  const auto r = test::run_inkpass({"render", kSample, "-o", dir.file("a.####.exr"), "--size",
+                                    "48x48", "--frames", "1,13", "--aovs", "depth"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto diff = test::run_inkpass({"diff", dir.file("a.0001.exr"), dir.file("a.0013.exr")});
   EXPECT_EQ(diff.exit_code, 2) << "half a turn later the depth differs: " << diff.out;
@@ -61,17 +63,20 @@ TEST(RenderCli, TurntableOrbitsTheCamera) {
   const auto r = test::run_inkpass({"render", kSample, "-o", dir.file("t.#.exr"), "--size", "24x24",
                                     "--frames", "1-4", "--turntable", "360", "--aovs", "beauty"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_EQ(test::run_inkpass({"diff", dir.file("t.0001.exr"), dir.file("t.0002.exr")}).exit_code, 2);
+  EXPECT_EQ(test::run_inkpass({"diff", dir.file("t.0001.exr"), dir.file("t.0002.exr")}).exit_code,
+            2);
 }
 
 TEST(RenderCli, OutputIsIdenticalForAnyThreadCount) {
   test::ScratchDir dir;
   for (const char* threads : {"1", "2"}) {
-    const auto r = test::run_inkpass({"render", kSample, "-o", dir.file(std::string("t") + threads + ".exr"),
-                                      "--size", "40x30", "--spp", "4", "--threads", threads});
+    const auto r =
+        test::run_inkpass({"render", kSample, "-o", dir.file(std::string("t") + threads + ".exr"),
+                           "--size", "40x30", "--spp", "4", "--threads", threads});
     ASSERT_EQ(r.exit_code, 0) << r.err;
   }
-  const auto d = test::run_inkpass({"diff", dir.file("t1.exr"), dir.file("t2.exr"), "--fail", "0", "--warn", "0"});
+  const auto d = test::run_inkpass(
+      {"diff", dir.file("t1.exr"), dir.file("t2.exr"), "--fail", "0", "--warn", "0"});
   EXPECT_EQ(d.exit_code, 0) << d.out;
 }
 
