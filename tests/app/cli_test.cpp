@@ -1,6 +1,7 @@
 // The command line contract: --help and --version everywhere, exit 2 for usage errors.
 
 #include <gtest/gtest.h>
+#include <stdlib.h>
 
 #include "inkpass/version.h"
 #include "io/image_io.h"
@@ -75,6 +76,31 @@ TEST(Cli, ConvertWritesAViewablePngOfALayer) {
   const auto bad = test::run_inkpass({"convert", in, dir.file("x.png"), "--layer", "albedo"});
   EXPECT_EQ(bad.exit_code, 3);
   EXPECT_NE(bad.err.find("no layer 'albedo'"), std::string::npos) << bad.err;
+}
+
+TEST(Cli, ColorConfigLookupOrder) {
+  test::ScratchDir dir;
+  const auto in = dir.file("grey.exr");
+  Image image(4, 4);
+  for (const char* c : {"R", "G", "B"}) image.add_channel(c).fill(0.18f);
+  io::write_image(image, in);
+  // --colorconfig first: a missing file is named in the error.
+  auto r =
+      test::run_inkpass({"convert", in, dir.file("a.png"), "--colorconfig", dir.file("none.ocio")});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("none.ocio"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--colorconfig"), std::string::npos) << r.err;
+  // Then $OCIO.
+  ::setenv("OCIO", dir.file("env.ocio").c_str(), 1);
+  r = test::run_inkpass({"convert", in, dir.file("b.png")});
+  ::unsetenv("OCIO");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("env.ocio"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("$OCIO"), std::string::npos) << r.err;
+  // Then the bundled config.
+  r = test::run_inkpass({"convert", in, dir.file("c.png")});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(dir.entries(), (std::vector<std::string>{"c.png", "grey.exr"}));
 }
 
 TEST(Cli, InfoDescribesLayers) {

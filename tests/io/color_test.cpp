@@ -44,6 +44,12 @@ TEST(ColorIo, BundledConfigIsFoundAndNamed) {
   EXPECT_EQ(info.default_display, "sRGB");
 }
 
+TEST(ColorIo, BundledConfigPassesOciocheck) {
+  const std::string config = std::string(INKPASS_SOURCE_DIR) + "/samples/ocio/config.ocio";
+  if (std::system("command -v ociocheck > /dev/null") != 0) GTEST_SKIP() << "no ociocheck";
+  EXPECT_EQ(std::system(("ociocheck --iconfig " + config + " > /dev/null 2>&1").c_str()), 0);
+}
+
 TEST(ColorIo, MidGreyIs118InAnSrgbPng) {
   test::ScratchDir dir;
   io::write_image(flat_rgb(0.18f, 0.18f, 0.18f), dir.file("grey.png"));
