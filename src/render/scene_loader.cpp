@@ -370,43 +370,66 @@ void keep_supported_importers(Assimp::Importer& importer) {
   }
 }
 
+// Bytes of a PLY scalar type; 0 for a name that is none.
 size_t ply_type_size(const std::string& type) {
-  if (type == "char" || type == "uchar" || type == "int8" || type == "uint8") return 1;
-  if (type == "short" || type == "ushort" || type == "int16" || type == "uint16") return 2;
-  if (type == "double" || type == "float64") return 8;
-  return 4;
+  static const std::unordered_map<std::string, size_t> sizes = {
+      {"char", 1},  {"uchar", 1},   {"int8", 1},   {"uint8", 1},  {"short", 2}, {"ushort", 2},
+      {"int16", 2}, {"uint16", 2},  {"int", 4},    {"uint", 4},   {"int32", 4}, {"uint32", 4},
+      {"float", 4}, {"float32", 4}, {"double", 8}, {"float64", 8}};
+  const auto it = sizes.find(type);
+  return it == sizes.end() ? 0 : it->second;
 }
 
-// Assimp 5.2.5's PLY reader sizes its arrays from the header's element counts: a few bytes
-// claiming a billion vertices run for minutes through gigabytes. Counts the file cannot hold
-// are rejected first (every value takes at least 2 bytes in ASCII: a digit and a separator).
-void check_ply_counts(const std::string& path) {
+// Assimp 5.2.5's PLY reader trusts its header: element counts size its arrays (a few bytes
+// claiming a billion vertices run for minutes through gigabytes) and a damaged header line
+// can make it loop forever or crash. So the header is checked here first: its grammar, and
+// counts the file can hold (a value takes at least 2 bytes in ASCII: a digit, a separator).
+void check_ply_header(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   std::string line;
   if (!std::getline(in, line) || line.rfind("ply", 0) != 0) return;  // Assimp says what is wrong
+  auto bad = [&](const std::string& why) {
+    fail_malformed(path, "scene-unreadable", "malformed PLY header: " + why);
+  };
   struct Element {
     std::string name;
     uint64_t count = 0;
     uint64_t min_bytes = 0;  // per element
   };
   std::vector<Element> elements;
-  bool binary = false;
-  for (int lines = 0; lines < 100000 && std::getline(in, line); ++lines) {
+  std::string format;
+  for (int number = 2; number < 100000 && std::getline(in, line); ++number) {
     std::istringstream words(line);
-    std::string keyword, type;
+    std::string keyword, type, name, rest;
     words >> keyword;
+    const std::string where = "line " + std::to_string(number);
     if (keyword == "format") {
-      words >> type;
-      binary = type != "ascii";
+      words >> format >> rest;
+      if (format != "ascii" && format != "binary_little_endian" && format != "binary_big_endian")
+        bad(where + ": unknown format '" + format + "'");
     } else if (keyword == "element") {
-      Element element;
-      words >> element.name >> element.count;
-      elements.push_back(element);
-    } else if (keyword == "property" && !elements.empty()) {
+      std::string count;
+      words >> name >> count;
+      if (name.empty() || count.empty() || count.size() > 19 ||
+          count.find_first_not_of("0123456789") != std::string::npos)
+        bad(where + ": expected 'element <name> <count>'");
+      elements.push_back({name, std::stoull(count), 0});
+    } else if (keyword == "property") {
+      if (elements.empty()) bad(where + ": a property before any element");
       words >> type;
-      if (type == "list") words >> type;  // the count's type: a list may be empty
-      elements.back().min_bytes += binary ? ply_type_size(type) : 2;
+      size_t bytes = ply_type_size(type);
+      if (type == "list") {
+        std::string item;
+        words >> type >> item;
+        bytes = ply_type_size(type);  // the count's: a list may be empty
+        if (ply_type_size(item) == 0) bytes = 0;
+      }
+      words >> name;
+      if (bytes == 0 || name.empty())
+        bad(where + ": expected 'property [list <type>] <type> <name>'");
+      elements.back().min_bytes += format == "ascii" ? 2 : bytes;
     } else if (keyword == "end_header") {
+      if (format.empty()) bad("no format line");
       std::error_code ec;
       const auto size = std::filesystem::file_size(path, ec);
       const auto header = in.tellg();
@@ -425,7 +448,9 @@ void check_ply_counts(const std::string& path) {
       }
       return;
     }
+    // Other lines are skipped, as Assimp does (Blender 2.47 wrote a comment without "comment").
   }
+  bad("no end_header");
 }
 
 // Whether any mesh has faces of three or more corners (before triangulation).
@@ -754,7 +779,7 @@ SceneFile SceneFile::load(const std::string& path, const LoadOptions& options) {
   if (!has_supported_extension(path)) {
     fail_malformed(path, "scene-format", "not a scene format inkpass reads", kFormatsHint);
   }
-  check_ply_counts(path);
+  check_ply_header(path);
 
   Assimp::Importer importer;
   keep_supported_importers(importer);

@@ -5,5 +5,6 @@ target_link_libraries(inkpass_io_bench PRIVATE inkpass_io inkpass_core benchmark
   OpenImageIO::OpenImageIO inkpass_warnings)
 
 add_executable(inkpass_render_bench render_bench.cpp)
+target_include_directories(inkpass_render_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(inkpass_render_bench PRIVATE inkpass_render inkpass_core benchmark::benchmark
   inkpass_warnings)

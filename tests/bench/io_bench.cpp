@@ -52,34 +52,30 @@ void BM_ReadExr_Inkpass(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * kWidth * kHeight);
 }
 
-void BM_ReadExr_OiioReadImage(benchmark::State& state) {
+// OIIO's read_image into interleaved float: with a fresh buffer per frame (as a reader that
+// returns an image must allocate one), or with one buffer reused (its best case).
+void read_with_oiio(benchmark::State& state, bool reuse_buffer) {
   set_threads(state);
   OIIO::attribute("threads", int(state.range(0)));  // after configure_codec_threads
   OIIO::attribute("exr_threads", int(state.range(0)));
   const std::string path = sample_path(inkpass::io::Compression::zip);
+  const size_t values = size_t(kWidth) * kHeight * kChannels.size();
+  std::vector<float> reused(reuse_buffer ? values : 0);
   for (auto _ : state) {
-    // A fresh buffer per frame, as a reader that returns an image must allocate one.
-    std::vector<float> pixels(size_t(kWidth) * kHeight * kChannels.size());
+    std::vector<float> fresh(reuse_buffer ? 0 : values);
+    float* pixels = reuse_buffer ? reused.data() : fresh.data();
     auto in = OIIO::ImageInput::open(path);
-    in->read_image(0, 0, 0, int(kChannels.size()), OIIO::TypeDesc::FLOAT, pixels.data());
-    benchmark::DoNotOptimize(pixels.data());
+    in->read_image(0, 0, 0, int(kChannels.size()), OIIO::TypeDesc::FLOAT, pixels);
+    benchmark::DoNotOptimize(pixels);
   }
   state.SetItemsProcessed(state.iterations() * kWidth * kHeight);
 }
 
-// OIIO decoding into one buffer allocated before the loop: its best case, no allocation.
+void BM_ReadExr_OiioReadImage(benchmark::State& state) {
+  read_with_oiio(state, false);
+}
 void BM_ReadExr_OiioReadImageReusedBuffer(benchmark::State& state) {
-  set_threads(state);
-  OIIO::attribute("threads", int(state.range(0)));
-  OIIO::attribute("exr_threads", int(state.range(0)));
-  const std::string path = sample_path(inkpass::io::Compression::zip);
-  std::vector<float> pixels(size_t(kWidth) * kHeight * kChannels.size());
-  for (auto _ : state) {
-    auto in = OIIO::ImageInput::open(path);
-    in->read_image(0, 0, 0, int(kChannels.size()), OIIO::TypeDesc::FLOAT, pixels.data());
-    benchmark::DoNotOptimize(pixels.data());
-  }
-  state.SetItemsProcessed(state.iterations() * kWidth * kHeight);
+  read_with_oiio(state, true);
 }
 
 void BM_WriteExr_Inkpass(benchmark::State& state) {

@@ -16,33 +16,13 @@
 #include "render/camera.h"
 #include "render/embree_scene.h"
 #include "render/renderer.h"
+#include "support/meshes.h"
 
 namespace {
 using namespace inkpass;
 using namespace inkpass::render;
 
 constexpr int kWidth = 1920, kHeight = 1080;
-constexpr float kPi = 3.14159265f;
-
-Mesh sphere(Vec3 c, float r, int seg, int rings, const std::string& name) {
-  Mesh m;
-  m.name = name;
-  for (int i = 0; i <= rings; ++i)
-    for (int j = 0; j <= seg; ++j) {
-      const float t = kPi * float(i) / float(rings), p = 2 * kPi * float(j) / float(seg);
-      const Vec3 n{std::sin(t) * std::cos(p), std::cos(t), std::sin(t) * std::sin(p)};
-      m.positions.push_back(c + n * r);
-      m.normals.push_back(n);
-      m.uvs.push_back({float(j) / float(seg), float(i) / float(rings)});
-    }
-  for (int i = 0; i < rings; ++i)
-    for (int j = 0; j < seg; ++j) {
-      const uint32_t a = uint32_t(i * (seg + 1) + j), b = a + uint32_t(seg + 1);
-      m.indices.insert(m.indices.end(), {a, b, a + 1, a + 1, b, b + 1});
-    }
-  m.hull_width = 0.01f;
-  return m;
-}
 
 struct Fixture {
   Scene scene;
@@ -53,8 +33,10 @@ struct Fixture {
   Fixture() {
     for (int i = 0; i < 12; ++i)
       for (int j = 0; j < 12; ++j)  // 12*12 spheres x 7200 triangles = 1.04M
-        scene.meshes.push_back(sphere({float(i) - 5.5f, 0.45f, float(j) - 5.5f}, 0.42f, 80, 45,
-                                      "s" + std::to_string(i * 12 + j)));
+        scene.meshes.push_back(inkpass::test::uv_sphere("s" + std::to_string(i * 12 + j),
+                                                        {float(i) - 5.5f, 0.45f, float(j) - 5.5f},
+                                                        0.42f, 80, 45));
+    for (auto& m : scene.meshes) m.hull_width = 0.01f;
     Mesh ground;
     ground.name = "ground";
     ground.positions = {{-8, 0, -8}, {8, 0, -8}, {-8, 0, 8}, {8, 0, 8}};

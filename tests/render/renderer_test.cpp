@@ -12,33 +12,15 @@
 #include "render/cryptomatte.h"
 #include "render/embree_scene.h"
 #include "render/shading.h"
+#include "support/meshes.h"
 
 namespace inkpass::render {
 namespace {
 
 constexpr float kPi = 3.14159265358979f;
 
-Mesh uv_sphere(const std::string& name, Vec3 centre, float radius, int segments = 192,
-               int rings = 96) {
-  Mesh m;
-  m.name = name;
-  for (int r = 0; r <= rings; ++r) {
-    const float theta = kPi * float(r) / float(rings);
-    for (int s = 0; s <= segments; ++s) {
-      const float phi = 2 * kPi * float(s) / float(segments);
-      const Vec3 n{std::sin(theta) * std::cos(phi), std::cos(theta),
-                   std::sin(theta) * std::sin(phi)};
-      m.positions.push_back(centre + n * radius);
-      m.normals.push_back(n);
-      m.uvs.push_back({float(s) / float(segments), float(r) / float(rings)});
-    }
-  }
-  for (int r = 0; r < rings; ++r)
-    for (int s = 0; s < segments; ++s) {
-      const uint32_t a = uint32_t(r * (segments + 1) + s), b = a + uint32_t(segments + 1);
-      m.indices.insert(m.indices.end(), {a, b, a + 1, a + 1, b, b + 1});
-    }
-  return m;
+Mesh uv_sphere(const std::string& name, Vec3 centre, float radius) {
+  return test::uv_sphere(name, centre, radius, 192, 96);
 }
 
 // A square of side `size` through `centre`, spanned by unit vectors e0, e1; UV = (s, t) * uv_scale.
