@@ -9,7 +9,8 @@
 //    FieldOfView, the Collada one xfov: 49.13 degrees in models/Collada/cameras.dae reads as
 //    0.8576), although camera.h documents the half angle.
 //  - Lights: the intensity is multiplied into the colours. glTF spot cones arrive as
-//    KHR_lights_punctual's half angles; the FBX importer copies FBX's full cone angles.
+//    KHR_lights_punctual's half angles; the FBX and Collada importers copy their formats' full
+//    cone angles.
 //  - UVs: the glTF importer flips v (v = 1 - v_gltf), so every format arrives with v = 0 at
 //    the bottom of the image (OpenGL's convention); aiProcess_FlipUVs would undo that only for
 //    glTF.
@@ -18,8 +19,8 @@
 //  - mTicksPerSecond 0 means 25 ticks per second, as Assimp's own viewer plays it.
 //  - Assimp leaves NaN and Inf in place (only aiProcess_FindInvalidData would "repair" them,
 //    silently): they are checked here and rejected.
-//  - Some readers trust the counts in a file's header (OFF, PLY): only the formats design.md
-//    names are enabled, and PLY counts are checked against the file size first.
+//  - Some readers trust the counts in a file's header (OFF, PLY): only glTF, OBJ, PLY, FBX and
+//    Collada are enabled, and a PLY header is checked against the file size first.
 
 #include "render/scene_loader.h"
 
@@ -315,8 +316,15 @@ class TextureLoader {
     } else {
       std::string relative = reference;
       std::replace(relative.begin(), relative.end(), '\\', '/');
+      const std::filesystem::path folder = std::filesystem::path(scene_path_).parent_path();
       std::filesystem::path file(relative);
-      if (file.is_relative()) file = std::filesystem::path(scene_path_).parent_path() / file;
+      if (file.is_relative()) file = folder / file;
+      // Files carry their author's absolute paths ("D:\textures\wood.jpg"): the scene's
+      // folder is the next place to look, as Blender's importers do.
+      std::error_code ec;
+      if (!std::filesystem::exists(file, ec) &&
+          std::filesystem::exists(folder / file.filename(), ec))
+        file = folder / file.filename();
       name = file.lexically_normal().string();
       image = io::read_image(name, read);
     }
@@ -340,9 +348,11 @@ class TextureLoader {
 
 // Assimp has ~48 importers, each a parser of untrusted bytes of varying care: 5.2.5's OFF
 // reader allocates whatever vertex count a header claims (invalid/OutOfMemory.off: 16 GB and
-// 86 s before it fails). inkpass reads the formats design.md names.
-constexpr std::string_view kFormats[] = {"gltf", "glb", "obj", "ply", "fbx"};
-constexpr const char* kFormatsHint = "inkpass reads glTF 2.0 (.gltf, .glb), OBJ, PLY and FBX";
+// 86 s before it fails). inkpass reads the formats design.md names, and Collada (its sample
+// models include the Duck as .dae).
+constexpr std::string_view kFormats[] = {"gltf", "glb", "obj", "ply", "fbx", "dae"};
+constexpr const char* kFormatsHint =
+    "inkpass reads glTF 2.0 (.gltf, .glb), OBJ, PLY, FBX and Collada (.dae)";
 
 bool has_supported_extension(const std::string& path) {
   std::string extension = std::filesystem::path(path).extension().string();
@@ -485,6 +495,9 @@ struct SceneFile::Impl {
   std::string path;
   std::unique_ptr<aiScene> scene;
   std::vector<Node> nodes;  // depth first, parents before children
+  // The first node of each name in that order, as aiNode::FindNode finds it: animation
+  // channels, cameras and lights name their node.
+  std::unordered_map<std::string_view, int> node_by_name;
   std::vector<Material> materials;
   std::vector<Texture> textures;
   std::vector<CameraSource> cameras;
@@ -493,6 +506,10 @@ struct SceneFile::Impl {
   double duration_seconds = 0;
   double ticks_per_second = 25;  // of the first animation
 
+  int find_node(const aiString& name) const {
+    const auto it = node_by_name.find(name.C_Str());
+    return it == node_by_name.end() ? -1 : it->second;
+  }
   [[noreturn]] void fail(std::string code, std::string message) const {
     fail_malformed(path, std::move(code), std::move(message));
   }
@@ -512,6 +529,7 @@ void SceneFile::Impl::flatten_nodes() {
     stack.pop_back();
     const int index = int(nodes.size());
     nodes.push_back({node, parent, nullptr});
+    node_by_name.emplace(node->mName.C_Str(), index);
     if (!is_finite(to_mat4(node->mTransformation))) {
       fail("scene-nan", "node " + in_quotes(node->mName.C_Str()) + " has a non-finite transform");
     }
@@ -528,10 +546,6 @@ void SceneFile::Impl::bind_animation() {
     if (a == 0) ticks_per_second = tps;
   }
   if (scene->mNumAnimations == 0) return;
-  // Channels name their node; the first node of that name in depth-first order, as
-  // aiNode::FindNode finds it.
-  std::unordered_map<std::string_view, int> by_name;
-  for (size_t i = 0; i < nodes.size(); ++i) by_name.emplace(nodes[i].node->mName.C_Str(), int(i));
   const aiAnimation& first = *scene->mAnimations[0];
   for (unsigned c = 0; c < first.mNumChannels; ++c) {
     const aiNodeAnim& channel = *first.mChannels[c];
@@ -553,8 +567,8 @@ void SceneFile::Impl::bind_animation() {
           !std::isfinite(q.z) || !std::isfinite(channel.mRotationKeys[k].mTime))
         bad();
     }
-    if (auto it = by_name.find(node_name); it != by_name.end())
-      nodes[size_t(it->second)].channel = &channel;
+    if (const int node = find_node(channel.mNodeName); node >= 0)
+      nodes[size_t(node)].channel = &channel;
   }
 }
 
@@ -568,9 +582,11 @@ void SceneFile::Impl::check_meshes() {
       fail("scene-nan", "mesh " + label + ": vertex " + std::to_string(v) + " has a non-finite " +
                             what + " " + describe(value));
     };
+    // Positions first: normals generated from a bad position are bad too.
+    for (unsigned v = 0; v < mesh.mNumVertices; ++v)
+      if (!is_finite(mesh.mVertices[v])) bad(v, "position", to_vec3(mesh.mVertices[v]));
     const aiVector3D* uvs = mesh.mTextureCoords[0];
     for (unsigned v = 0; v < mesh.mNumVertices; ++v) {
-      if (!is_finite(mesh.mVertices[v])) bad(v, "position", to_vec3(mesh.mVertices[v]));
       if (!is_finite(mesh.mNormals[v])) bad(v, "normal", to_vec3(mesh.mNormals[v]));
       if (uvs && !(std::isfinite(uvs[v].x) && std::isfinite(uvs[v].y)))
         bad(v, "texture coordinate", to_vec3(uvs[v]));
@@ -655,15 +671,13 @@ void SceneFile::Impl::load_cameras() {
         break;
       }
   }
-  std::unordered_map<std::string_view, int> by_name;
-  for (size_t i = 0; i < nodes.size(); ++i) by_name.emplace(nodes[i].node->mName.C_Str(), int(i));
 
   for (unsigned i = 0; i < scene->mNumCameras; ++i) {
     const aiCamera& source = *scene->mCameras[i];
     CameraSource entry;
     Camera& camera = entry.camera;
     camera.name = source.mName.length > 0 ? source.mName.C_Str() : "camera " + std::to_string(i);
-    if (auto it = by_name.find(source.mName.C_Str()); it != by_name.end()) entry.node = it->second;
+    entry.node = find_node(source.mName);
     if (!is_finite(source.mPosition) || !is_finite(source.mLookAt) || !is_finite(source.mUp) ||
         !std::isfinite(source.mHorizontalFOV) || !std::isfinite(source.mAspect) ||
         !std::isfinite(source.mClipPlaneNear) || !std::isfinite(source.mClipPlaneFar)) {
@@ -723,8 +737,6 @@ void SceneFile::Impl::load_cameras() {
 
 void SceneFile::Impl::load_lights() {
   const bool gltf = imported_as_gltf2(*scene);
-  std::unordered_map<std::string_view, int> by_name;
-  for (size_t i = 0; i < nodes.size(); ++i) by_name.emplace(nodes[i].node->mName.C_Str(), int(i));
   for (unsigned i = 0; i < scene->mNumLights; ++i) {
     const aiLight& source = *scene->mLights[i];
     LightSource entry;
@@ -765,7 +777,7 @@ void SceneFile::Impl::load_lights() {
     }
     light.position = to_vec3(source.mPosition);
     light.direction = to_vec3(source.mDirection);
-    if (auto it = by_name.find(source.mName.C_Str()); it != by_name.end()) entry.node = it->second;
+    entry.node = find_node(source.mName);
     lights.push_back(std::move(entry));
   }
 }
@@ -788,7 +800,12 @@ SceneFile SceneFile::load(const std::string& path, const LoadOptions& options) {
   auto fail_import = [&] {
     const std::string error = importer.GetErrorString();
     fail_malformed(
-        path, error.find("out of range") != std::string::npos ? "scene-index" : "scene-unreadable",
+        path,
+        // aiProcess_ValidateDataStructure's words for a face corner past the vertices.
+        error.find("::mIndices[") != std::string::npos &&
+                error.find("out of range") != std::string::npos
+            ? "scene-index"
+            : "scene-unreadable",
         "Assimp cannot import it: " + (error.empty() ? std::string("unknown error") : error));
   };
   // Imported raw first: a file of points or lines is "empty" to inkpass, which the

@@ -358,6 +358,16 @@ TEST(SceneLoader, MissingTextureIsAWarningNotAFailure) {
   EXPECT_NE(warning.message.find("nothere.png"), std::string::npos) << warning.message;
 }
 
+TEST(SceneLoader, TextureWithAForeignAbsolutePathIsFoundBesideTheScene) {
+  test::ScratchDir dir;
+  write_quad_png(dir.file("quad.png"));
+  const std::string path =
+      textured_quad("D:\\artist\\textures\\quad.png").write(dir.file("t.gltf"));
+  const Scene scene = SceneFile::load(path).evaluate(0);
+  expect_quad_texture(scene);
+  EXPECT_EQ(scene.textures.at(0).name, dir.file("quad.png"));
+}
+
 TEST(SceneLoader, TextureOverThePixelCapIsAWarning) {
   test::ScratchDir dir;
   write_quad_png(dir.file("quad.png"));
@@ -610,7 +620,7 @@ TEST(SceneLoader, RandomBytesAreMalformed) {
   EXPECT_GT(failure.diagnostic().message.size(), prefix.size() + 10) << failure.what();
 }
 
-TEST(SceneLoader, OnlyTheDesignsFormatsAreRead) {
+TEST(SceneLoader, OnlyTheListedFormatsAreRead) {
   test::ScratchDir dir;
   // A valid OFF cube: Assimp reads it, inkpass does not pass it to Assimp's OFF parser.
   test::write_bytes(dir.file("cube.off"), "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
@@ -762,7 +772,9 @@ TEST(SceneLoaderModels, GltfObjPlyLoadOrFailCleanly) {
   if (!fs::is_directory(kModels)) GTEST_SKIP() << kModels << " is absent (assimp-testmodels)";
   std::vector<fs::path> files = models_under(kModels / "glTF2", {".gltf", ".glb"});
   for (const auto& more :
-       {models_under(kModels / "OBJ", {".obj"}), models_under(kModels / "PLY", {".ply"})})
+       {models_under(kModels / "OBJ", {".obj"}), models_under(kModels / "PLY", {".ply"}),
+        models_under(kModels / "FBX", {".fbx", ".FBX"}),
+        models_under(kModels / "Collada", {".dae", ".DAE"})})
     files.insert(files.end(), more.begin(), more.end());
   ASSERT_GT(files.size(), 50u);
 
@@ -804,6 +816,9 @@ TEST(SceneLoaderModels, GltfObjPlyLoadOrFailCleanly) {
       // UTF-16 text: Assimp 5.2.5's BaseImporter::ConvertToUTF8 converts it and drops the
       // result, so the OBJ reader sees no line it knows. An Assimp bug.
       {"OBJ/box_UTF16BE.obj", "scene-empty"},
+      // A binary FBX whose tokenizer Assimp 5.2.5 rejects ("block offset is out of range"):
+      // an Assimp limitation.
+      {"FBX/transparentTest.fbx", "scene-unreadable"},
   };
   std::map<std::string, std::string> failures;
   for (const auto& file : files) {
@@ -859,6 +874,44 @@ TEST(SceneLoaderModels, GlbEmbeddedTextureAndCamera) {
   ASSERT_EQ(engine_scene.cameras.size(), 1u);
   EXPECT_NEAR(engine_scene.cameras[0].vertical_fov, 0.314346f, 1e-6f);
   EXPECT_EQ(engine_scene.cameras[0].far_clip, 1e6f);
+}
+
+TEST(SceneLoaderModels, FbxCameraUsesTheFullHorizontalAngle) {
+  const fs::path path = kModels / "FBX/global_settings.fbx";
+  if (!fs::exists(path)) GTEST_SKIP() << "no assimp-testmodels";
+  const Scene scene = SceneFile::load(path.string()).evaluate(0);
+  // Blender's default camera: 49.13 degrees across a 16:9 frame, 28.84 degrees high.
+  const Camera& camera = named(scene.cameras, "Camera");
+  EXPECT_NEAR(camera.vertical_fov, 2 * std::atan(std::tan(0.857556f / 2) * 9 / 16), 1e-4);
+  // It looks at the scene (the default cube at the origin), not away from it.
+  const Vec3 eye = camera.camera_to_world.transform_point({0, 0, 0});
+  const Vec3 forward = camera.camera_to_world.transform_vector({0, 0, -1});
+  const Vec3 to_centre = (scene.bounds_min + scene.bounds_max) * 0.5f - eye;
+  EXPECT_GT(dot(forward, to_centre), 0.95f * length(to_centre));
+}
+
+TEST(SceneLoaderModels, ColladaCameraUsesTheFullHorizontalAngle) {
+  const fs::path path = kModels / "Collada/cameras.dae";
+  if (!fs::exists(path)) GTEST_SKIP() << "no assimp-testmodels";
+  const Scene scene = SceneFile::load(path.string()).evaluate(0);
+  // <xfov>49.13434</xfov> at <aspect_ratio>1.777778</aspect_ratio>.
+  const float xfov = 49.13434f * 3.14159265f / 180;
+  EXPECT_NEAR(named(scene.cameras, "Camera").vertical_fov,
+              2 * std::atan(std::tan(xfov / 2) / 1.777778f), 1e-5);
+  // Camera_002 is orthographic: kept, at the default field of view, with a warning.
+  EXPECT_EQ(named(scene.cameras, "Camera_002").vertical_fov, Camera{}.vertical_fov);
+  ASSERT_EQ(scene.warnings.size(), 1u);
+  EXPECT_EQ(scene.warnings[0].code, "camera-unsupported");
+}
+
+TEST(SceneLoaderModels, ObjTexturesWithWindowsPaths) {
+  const fs::path path = kModels / "OBJ/spider.obj";
+  if (!fs::exists(path)) GTEST_SKIP() << "no assimp-testmodels";
+  const Scene scene = SceneFile::load(path.string()).evaluate(0);
+  EXPECT_EQ(scene.textures.size(), 5u);  // named like ".\\wal67ar_small.jpg"
+  // Its only warnings: the file's own zero-length normals ("vn 0 0 0", repaired).
+  for (const auto& warning : scene.warnings)
+    EXPECT_EQ(warning.code, "mesh-normals") << warning.format();
 }
 
 TEST(SceneLoaderModels, SampleStillLifeLoadsWithoutWarnings) {
