@@ -9,8 +9,7 @@
 //    FieldOfView, the Collada one xfov: 49.13 degrees in models/Collada/cameras.dae reads as
 //    0.8576), although camera.h documents the half angle.
 //  - Lights: the intensity is multiplied into the colours. glTF spot cones arrive as
-//    KHR_lights_punctual's half angles; the FBX and Collada importers copy their formats' full
-//    cone angles.
+//    KHR_lights_punctual's half angles; the FBX importer copies FBX's full cone angles.
 //  - UVs: the glTF importer flips v (v = 1 - v_gltf), so every format arrives with v = 0 at
 //    the bottom of the image (OpenGL's convention); aiProcess_FlipUVs would undo that only for
 //    glTF.
@@ -19,8 +18,8 @@
 //  - mTicksPerSecond 0 means 25 ticks per second, as Assimp's own viewer plays it.
 //  - Assimp leaves NaN and Inf in place (only aiProcess_FindInvalidData would "repair" them,
 //    silently): they are checked here and rejected.
-//  - Some readers trust the counts in a file's header (OFF, PLY): only glTF, OBJ, PLY, FBX and
-//    Collada are enabled, and a PLY header is checked against the file size first.
+//  - Some readers trust the counts in a file's header (OFF, PLY): only glTF, OBJ, PLY and FBX
+//    are enabled, and a PLY header is checked against the file size first.
 
 #include "render/scene_loader.h"
 
@@ -348,11 +347,10 @@ class TextureLoader {
 
 // Assimp has ~48 importers, each a parser of untrusted bytes of varying care: 5.2.5's OFF
 // reader allocates whatever vertex count a header claims (invalid/OutOfMemory.off: 16 GB and
-// 86 s before it fails). inkpass reads the formats design.md names, and Collada (its sample
-// models include the Duck as .dae).
-constexpr std::string_view kFormats[] = {"gltf", "glb", "obj", "ply", "fbx", "dae"};
-constexpr const char* kFormatsHint =
-    "inkpass reads glTF 2.0 (.gltf, .glb), OBJ, PLY, FBX and Collada (.dae)";
+// 86 s before it fails). inkpass reads the formats design.md names. Not Collada: a few
+// hundred mutated .dae files soon make 5.2.5's reader allocate gigabytes.
+constexpr std::string_view kFormats[] = {"gltf", "glb", "obj", "ply", "fbx"};
+constexpr const char* kFormatsHint = "inkpass reads glTF 2.0 (.gltf, .glb), OBJ, PLY and FBX";
 
 bool has_supported_extension(const std::string& path) {
   std::string extension = std::filesystem::path(path).extension().string();

@@ -1,6 +1,6 @@
 #pragma once
-// Scene files through Assimp 5.2: glTF 2.0 (.gltf/.glb) first-class, OBJ+MTL, PLY, FBX and
-// Collada (by extension; Assimp's other parsers stay off: untrusted input). A SceneFile
+// Scene files through Assimp 5.2: glTF 2.0 (.gltf/.glb) first-class, OBJ+MTL, PLY and FBX (by
+// extension; Assimp's other parsers stay off: untrusted input). A SceneFile
 // holds the imported file and evaluates it at any time (node and camera animations of the
 // first animation), so a frame range imports once.
 

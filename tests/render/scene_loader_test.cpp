@@ -31,6 +31,7 @@ using json = nlohmann::json;
 constexpr int kFloat = 5126;
 constexpr int kUnsignedShort = 5123;
 const float kHalfSqrt2 = std::sqrt(0.5f);
+const fs::path kModels = "/usr/share/assimp/models";  // Debian's assimp-testmodels
 
 std::string base64(const std::string& bytes) {
   static const char* table = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
@@ -417,8 +418,15 @@ TEST(SceneLoader, CameraFromGltfRecoversYfovClipsAndPlacement) {
                                {"translation", {1, 2, 3}},
                                {"rotation", {0, kHalfSqrt2, 0, kHalfSqrt2}}}));
   gltf.root(gltf.add("nodes", {{"name", "far"}, {"camera", 1}, {"translation", {0, 0, 9}}}));
+  gltf.add("cameras", {{"type", "orthographic"},
+                       {"orthographic", {{"xmag", 1}, {"ymag", 1}, {"znear", 0}, {"zfar", 10}}}});
+  gltf.root(gltf.add("nodes", {{"name", "plan"}, {"camera", 2}}));
   const Scene scene = SceneFile::load(gltf.write(dir.file("cam.gltf"))).evaluate(0);
-  ASSERT_EQ(scene.cameras.size(), 2u);
+  ASSERT_EQ(scene.cameras.size(), 3u);
+  // Orthographic cameras are not supported: kept as the default perspective, with a warning.
+  EXPECT_EQ(named(scene.cameras, "plan").vertical_fov, Camera{}.vertical_fov);
+  ASSERT_EQ(scene.warnings.size(), 1u);
+  EXPECT_EQ(scene.warnings[0].code, "camera-unsupported");
 
   // Assimp reports yfov * aspect = 0.75 and zfar 100 for the missing one.
   const Camera& main = named(scene.cameras, "main");
@@ -625,6 +633,8 @@ TEST(SceneLoader, OnlyTheListedFormatsAreRead) {
   // A valid OFF cube: Assimp reads it, inkpass does not pass it to Assimp's OFF parser.
   test::write_bytes(dir.file("cube.off"), "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
   expect_malformed(dir.file("cube.off"), "scene-format");
+  if (fs::exists(kModels / "Collada/duck.dae"))
+    expect_malformed((kModels / "Collada/duck.dae").string(), "scene-format");
   EXPECT_NE(load_failure(dir.file("cube.off")).diagnostic().hint.find("glTF"), std::string::npos);
   // Nor under another name: only the OBJ reader is asked, and it finds no faces.
   fs::copy_file(dir.file("cube.off"), dir.file("cube.obj"));
@@ -740,8 +750,6 @@ TEST(Texture, FromMemoryMatchesTheFile) {
 // ---------------------------------------------------------------------------------------------
 // Real files nobody here wrote
 
-const fs::path kModels = "/usr/share/assimp/models";
-
 std::vector<fs::path> models_under(const fs::path& folder, std::vector<std::string> extensions) {
   std::vector<fs::path> found;
   for (const auto& entry : fs::recursive_directory_iterator(folder)) {
@@ -773,8 +781,7 @@ TEST(SceneLoaderModels, GltfObjPlyLoadOrFailCleanly) {
   std::vector<fs::path> files = models_under(kModels / "glTF2", {".gltf", ".glb"});
   for (const auto& more :
        {models_under(kModels / "OBJ", {".obj"}), models_under(kModels / "PLY", {".ply"}),
-        models_under(kModels / "FBX", {".fbx", ".FBX"}),
-        models_under(kModels / "Collada", {".dae", ".DAE"})})
+        models_under(kModels / "FBX", {".fbx", ".FBX"})})
     files.insert(files.end(), more.begin(), more.end());
   ASSERT_GT(files.size(), 50u);
 
@@ -888,20 +895,6 @@ TEST(SceneLoaderModels, FbxCameraUsesTheFullHorizontalAngle) {
   const Vec3 forward = camera.camera_to_world.transform_vector({0, 0, -1});
   const Vec3 to_centre = (scene.bounds_min + scene.bounds_max) * 0.5f - eye;
   EXPECT_GT(dot(forward, to_centre), 0.95f * length(to_centre));
-}
-
-TEST(SceneLoaderModels, ColladaCameraUsesTheFullHorizontalAngle) {
-  const fs::path path = kModels / "Collada/cameras.dae";
-  if (!fs::exists(path)) GTEST_SKIP() << "no assimp-testmodels";
-  const Scene scene = SceneFile::load(path.string()).evaluate(0);
-  // <xfov>49.13434</xfov> at <aspect_ratio>1.777778</aspect_ratio>.
-  const float xfov = 49.13434f * 3.14159265f / 180;
-  EXPECT_NEAR(named(scene.cameras, "Camera").vertical_fov,
-              2 * std::atan(std::tan(xfov / 2) / 1.777778f), 1e-5);
-  // Camera_002 is orthographic: kept, at the default field of view, with a warning.
-  EXPECT_EQ(named(scene.cameras, "Camera_002").vertical_fov, Camera{}.vertical_fov);
-  ASSERT_EQ(scene.warnings.size(), 1u);
-  EXPECT_EQ(scene.warnings[0].code, "camera-unsupported");
 }
 
 TEST(SceneLoaderModels, ObjTexturesWithWindowsPaths) {
