@@ -43,6 +43,7 @@ struct Options {
   std::string isa;
   std::string compression = "zip";
   bool stats = false;
+  bool any_scene_format = false;
 };
 
 constexpr int kMaxSide = 16384;
@@ -254,7 +255,9 @@ int run_render(const Options& o) {
   if (!o.camera_up.empty()) camera_override.up = to_vec3(o.camera_up);
   if (o.fov > 0) camera_override.vertical_fov_degrees = o.fov;
 
-  const render::SceneFile file = render::SceneFile::load(o.scene);
+  render::LoadOptions load;
+  load.all_formats = o.any_scene_format;
+  const render::SceneFile file = render::SceneFile::load(o.scene, load);
   const bool animated = file.animation_duration() > 0;
   io::WriteOptions write;
   write.compression = io::parse_compression(o.compression);
@@ -396,6 +399,9 @@ Subcommand add_render_command(CLI::App& root) {
   cli->add_option("--compression", o->compression, "EXR compression: zip, zips, piz, none, rle")
       ->capture_default_str();
   cli->add_flag("--stats", o->stats, "Print time and rays per second for each frame");
+  cli->add_flag("--any-scene-format", o->any_scene_format,
+                "Open every format Assimp reads (Collada, 3DS, ...), not only glTF/OBJ/PLY/FBX: "
+                "for files you trust, some of those readers are not robust to bad input");
   return {cli, [o] { return run_render(*o); }};
 }
 

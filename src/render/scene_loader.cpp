@@ -350,7 +350,9 @@ class TextureLoader {
 // 86 s before it fails). inkpass reads the formats design.md names. Not Collada: a few
 // hundred mutated .dae files soon make 5.2.5's reader allocate gigabytes.
 constexpr std::string_view kFormats[] = {"gltf", "glb", "obj", "ply", "fbx"};
-constexpr const char* kFormatsHint = "inkpass reads glTF 2.0 (.gltf, .glb), OBJ, PLY and FBX";
+constexpr const char* kFormatsHint =
+    "inkpass reads glTF 2.0 (.gltf, .glb), OBJ, PLY and FBX; --any-scene-format opens every "
+    "format Assimp reads, for files you trust";
 
 bool has_supported_extension(const std::string& path) {
   std::string extension = std::filesystem::path(path).extension().string();
@@ -786,13 +788,13 @@ SceneFile SceneFile::load(const std::string& path, const LoadOptions& options) {
   if (std::filesystem::is_directory(path, ec)) {
     fail_malformed(path, "file-is-folder", "is a folder, not a scene file");
   }
-  if (!has_supported_extension(path)) {
+  if (!options.all_formats && !has_supported_extension(path)) {
     fail_malformed(path, "scene-format", "not a scene format inkpass reads", kFormatsHint);
   }
   check_ply_header(path);
 
   Assimp::Importer importer;
-  keep_supported_importers(importer);
+  if (!options.all_formats) keep_supported_importers(importer);
   importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE,
                               aiPrimitiveType_POINT | aiPrimitiveType_LINE);
   auto fail_import = [&] {

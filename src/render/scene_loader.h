@@ -15,6 +15,10 @@ struct LoadOptions {
   // Refuse files beyond these before building anything big (untrusted input).
   size_t max_triangles = 50'000'000;
   size_t max_texture_pixels = size_t(16384) * 16384;
+  // Off: only glTF, OBJ, PLY and FBX, whose Assimp readers survived fuzzing here. On: every
+  // format Assimp 5.2 reads (Collada, 3DS, OFF, ...), for files you trust: some of those
+  // readers believe the counts in a file's header (invalid/OutOfMemory.off took 86 s and 16 GB).
+  bool all_formats = false;
 };
 
 class SceneFile {

@@ -80,6 +80,19 @@ TEST(RenderCli, OutputIsIdenticalForAnyThreadCount) {
   EXPECT_EQ(d.exit_code, 0) << d.out;
 }
 
+TEST(RenderCli, OtherAssimpFormatsOnlyWhenAsked) {
+  const std::string duck = "/usr/share/assimp/models/Collada/duck.dae";
+  if (!std::filesystem::exists(duck)) GTEST_SKIP() << "assimp-testmodels is not installed";
+  test::ScratchDir dir;
+  auto r = test::run_inkpass({"render", duck, "-o", dir.file("duck.exr"), "--size", "16x16"});
+  EXPECT_EQ(r.exit_code, 3);
+  EXPECT_NE(r.err.find("--any-scene-format"), std::string::npos) << r.err;
+  r = test::run_inkpass(
+      {"render", duck, "-o", dir.file("duck.exr"), "--size", "16x16", "--any-scene-format"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(std::filesystem::exists(dir.file("duck.exr")));
+}
+
 struct BadRender {
   std::vector<std::string> args;
   int exit_code;
