@@ -140,8 +140,8 @@ bool imported_as_gltf2(const aiScene& scene) {
 // Which glTF camera nodes state a zfar, keyed by the node name Assimp gives their camera (the
 // node's name, else "nodes[i]"); nullopt when the JSON cannot be read here. Assimp reports a
 // missing zfar as 100, indistinguishable from a stated 100 without this.
-std::optional<std::unordered_map<std::string, bool>> gltf_camera_nodes_with_zfar(
-    const std::string& path) {
+// The JSON of a .gltf, or of a .glb's JSON chunk; nullopt when it cannot be read here.
+std::optional<nlohmann::json> read_gltf_json(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) return std::nullopt;
   std::string text;
@@ -163,8 +163,41 @@ std::optional<std::unordered_map<std::string, bool>> gltf_camera_nodes_with_zfar
     in.seekg(0);
     text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
   }
-  const auto doc = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
+  auto doc = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
   if (!doc.is_object()) return std::nullopt;
+  return doc;
+}
+
+// Triangles each glTF primitive declares (its index count / 3; triangle-list primitives
+// only, 0 for others), in the order Assimp makes one aiMesh per primitive.
+std::vector<size_t> gltf_declared_triangles(const nlohmann::json& doc) {
+  std::vector<size_t> out;
+  const auto meshes = doc.find("meshes");
+  const auto accessors = doc.find("accessors");
+  if (meshes == doc.end() || !meshes->is_array()) return out;
+  for (const auto& mesh : *meshes) {
+    const auto primitives = mesh.find("primitives");
+    if (primitives == mesh.end() || !primitives->is_array()) return {};
+    for (const auto& prim : *primitives) {
+      size_t count = 0;
+      const int mode = prim.value("mode", 4);
+      const auto indices = prim.find("indices");
+      if (mode == 4 && indices != prim.end() && indices->is_number_unsigned() &&
+          accessors != doc.end() && accessors->is_array() &&
+          indices->get<size_t>() < accessors->size()) {
+        count = (*accessors)[indices->get<size_t>()].value("count", size_t(0)) / 3;
+      }
+      out.push_back(count);
+    }
+  }
+  return out;
+}
+
+std::optional<std::unordered_map<std::string, bool>> gltf_camera_nodes_with_zfar(
+    const std::string& path) {
+  const std::optional<nlohmann::json> parsed = read_gltf_json(path);
+  if (!parsed) return std::nullopt;
+  const nlohmann::json& doc = *parsed;
   const auto nodes = doc.find("nodes");
   const auto cameras = doc.find("cameras");
   if (nodes == doc.end() || cameras == doc.end() || !nodes->is_array() || !cameras->is_array())
@@ -816,9 +849,33 @@ SceneFile SceneFile::load(const std::string& path, const LoadOptions& options) {
     fail_malformed(path, "scene-empty",
                    "the file has no triangles (points and lines are not rendered)");
   }
+  // Assimp's glTF importer silently drops triangles whose indices point past the vertex
+  // arrays (IndexOutOfRange.gltf): compare with what the file declares and say so.
+  std::vector<Diagnostic> dropped;
+  if (raw->mNumMeshes > 0 && imported_as_gltf2(*raw)) {
+    if (const auto doc = read_gltf_json(path)) {
+      const std::vector<size_t> declared = gltf_declared_triangles(*doc);
+      if (declared.size() == raw->mNumMeshes) {
+        for (unsigned i = 0; i < raw->mNumMeshes; ++i) {
+          const aiMesh& m = *raw->mMeshes[i];
+          if (!(m.mPrimitiveTypes & aiPrimitiveType_TRIANGLE) || m.mNumFaces >= declared[i])
+            continue;
+          dropped.push_back({Severity::warning,
+                             "scene-index",
+                             "mesh " + in_quotes(m.mName.C_Str()) + ": " +
+                                 std::to_string(declared[i] - m.mNumFaces) + " of " +
+                                 std::to_string(declared[i]) +
+                                 " triangles use vertex indices out of range and are left out",
+                             {path},
+                             {}});
+        }
+      }
+    }
+  }
   if (!importer.ApplyPostProcessing(kPostProcess)) fail_import();
   auto impl = std::make_shared<Impl>();
   impl->path = path;
+  impl->warnings = std::move(dropped);
   impl->scene.reset(importer.GetOrphanedScene());
   const aiScene& scene = *impl->scene;
   if (!scene.mRootNode) impl->fail("scene-empty", "the file has no scene nodes");

@@ -919,3 +919,22 @@ TEST(SceneLoaderModels, SampleStillLifeLoadsWithoutWarnings) {
 
 }  // namespace
 }  // namespace inkpass::render
+
+namespace inkpass::render {
+namespace {
+
+// Assimp drops glTF triangles whose indices are out of range without a word; the loader
+// compares with the file's declared index counts and warns.
+TEST(SceneLoaderModels, DroppedOutOfRangeTrianglesAreAWarning) {
+  const std::string path = "/usr/share/assimp/models/glTF2/IndexOutOfRange/IndexOutOfRange.gltf";
+  if (!std::filesystem::exists(path)) GTEST_SKIP() << "assimp-testmodels is not installed";
+  const Scene scene = SceneFile::load(path).evaluate(0);
+  ASSERT_EQ(scene.warnings.size(), 1u);
+  EXPECT_EQ(scene.warnings[0].code, "scene-index");
+  EXPECT_EQ(scene.warnings[0].severity, Severity::warning);
+  EXPECT_NE(scene.warnings[0].message.find("1 of 12 triangles"), std::string::npos)
+      << scene.warnings[0].message;
+}
+
+}  // namespace
+}  // namespace inkpass::render
