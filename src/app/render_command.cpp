@@ -1,8 +1,11 @@
 // inkpass render: a scene file (through Assimp) to one multichannel AOV EXR per frame,
 // ray cast with Embree (design.md, AOV channels; method.md §1 lighting, §4 inverted hull).
 
+#include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -225,7 +228,15 @@ int run_render(const Options& o) {
                    o.output + "'",
                "put a frame token in -o, e.g. renders/shot.####.exr");
   }
-  if (!io::has_frame_token(o.output) && o.output.size() < 4) fail_usage("output", "bad -o");
+  {
+    std::string ext = std::filesystem::path(o.output).extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(),
+                   [](unsigned char c) { return std::tolower(c); });
+    if (ext != ".exr") {
+      fail_usage("output", "-o '" + o.output + "' is not an .exr file",
+                 "the renderer writes multichannel EXR; view a layer with 'inkpass convert'");
+    }
+  }
 
   render::RenderSettings settings;
   settings.width = width;

@@ -121,6 +121,7 @@ INSTANTIATE_TEST_SUITE_P(
         BadRender{{kSample, "-o", "OUT", "--frames", "1-"}, 2, "bad frame spec"},
         BadRender{{kSample, "-o", "OUT", "--aovs", "beuaty"}, 2, "unknown AOV 'beuaty'"},
         BadRender{{kSample, "-o", "single.exr", "--frames", "1-2"}, 2, "frame token"},
+        BadRender{{kSample, "-o", "beauty.png"}, 2, "is not an .exr file"},
         BadRender{{"/no/such/scene.gltf", "-o", "OUT"}, 3, "/no/such/scene.gltf"},
         BadRender{{"/usr/share/assimp/models/invalid/empty.obj", "-o", "OUT"}, 3, "empty.obj"}));
 
