@@ -195,23 +195,7 @@ Metadata frame_metadata(const render::Camera& camera, float aspect, const Option
   md["inkpass/frame"] = settings.frame;
   md["inkpass/cameraSpace"] =
       std::string("right-handed, -Z forward, +Y up (glTF); matrices are row-vector (Imath)");
-  md["inkpass/aov/RGBA"] =
-      std::string("beauty = albedo * light, premultiplied, scene-linear Rec.709; no hit: 0");
-  md["inkpass/aov/albedo"] =
-      std::string("surface colour (material x texture), scene-linear; no hit: 0");
-  md["inkpass/aov/light"] =
-      std::string("Cbright of method.md 1 (Blinn-Phong, DFO, shadows, ambient); no hit: 0");
-  md["inkpass/aov/Z"] =
-      std::string("camera-space planar depth along the view axis, closest sample; no hit: 1e10");
-  md["inkpass/aov/N"] =
-      std::string("world-space unit shading normal facing the camera, closest sample; no hit: 0");
-  md["inkpass/aov/P"] = std::string("world-space position, closest sample; no hit: 0");
-  md["inkpass/aov/UV"] = std::string("first texture coordinates, closest sample; no hit: 0");
-  md["inkpass/aov/UVd"] =
-      std::string("UV change per pixel step in x and y (ray differentials); no hit: 0");
-  md["inkpass/aov/hull"] = std::string("inverted-hull outline coverage (method.md 4); no hit: 0");
-  md["inkpass/aov/CryptoObject"] =
-      std::string("Cryptomatte 1.2 object IDs (node names), 6 ranks; no hit: 0");
+  md.merge(render::aov_descriptions(settings.aovs));
   return md;
 }
 
@@ -286,8 +270,8 @@ int run_render(const Options& o) {
     if (!scene || animated) {
       rays.reset();
       scene = std::make_unique<render::Scene>(file.evaluate(seconds));
-      for (const auto& w : scene->warnings)
-        if (done == 0 || animated) std::cerr << "inkpass: " << w.format() << "\n";
+      if (done == 0)  // every evaluation of the file repeats the same warnings
+        for (const auto& w : scene->warnings) std::cerr << "inkpass: " << w.format() << "\n";
       for (auto& mesh : scene->meshes)
         if (std::find(o.no_hull.begin(), o.no_hull.end(), mesh.name) != o.no_hull.end())
           mesh.in_hull = false;

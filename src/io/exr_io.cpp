@@ -329,15 +329,7 @@ Image read_exr(const std::string& path, const ReadOptions& options) {
   for (const auto& w : wanted) {
     const bool present = std::any_of(header.channels.begin(), header.channels.end(),
                                      [&](const ChannelInfo& c) { return c.name == w; });
-    if (!present) {
-      throw Failure({Severity::error,
-                     "channel-missing",
-                     "the file has no channel '" + w + "'",
-                     {path},
-                     "it has " + std::to_string(header.channels.size()) +
-                         " channels; list them with 'inkpass info " + path + "'"},
-                    ExitCode::malformed_input);
-    }
+    if (!present) fail_channel_missing(path, w, header.channels.size());
   }
   const size_t bytes = size_t(header.width) * size_t(header.height) * wanted.size() * sizeof(float);
   if (bytes > options.limits.max_bytes) {

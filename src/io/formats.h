@@ -24,6 +24,10 @@ void write_oiio(const Image& image, const std::string& temp_path, const std::str
 void check_limits(const std::string& path, int width, int height, size_t channels,
                   const ReadLimits& limits);
 
+// The file lacks a channel that was asked for (exit 3, with a hint to list what it has).
+[[noreturn]] void fail_channel_missing(const std::string& path, const std::string& channel,
+                                       size_t channels_in_file);
+
 // Rows per block between progress callbacks in writers: big enough that the callback
 // costs nothing, small enough that an interrupt is honoured within a few milliseconds.
 inline constexpr int kWriteRowsPerBlock = 64;

@@ -57,6 +57,17 @@ void configure_codec_threads() {
   OIIO::attribute("exr_threads", 1);
 }
 
+void detail::fail_channel_missing(const std::string& path, const std::string& channel,
+                                  size_t channels_in_file) {
+  throw Failure({Severity::error,
+                 "channel-missing",
+                 "the file has no channel '" + channel + "'",
+                 {path},
+                 "it has " + std::to_string(channels_in_file) +
+                     " channels; list them with 'inkpass info " + path + "'"},
+                ExitCode::malformed_input);
+}
+
 namespace {
 void require_file(const std::string& path) {
   std::error_code ec;

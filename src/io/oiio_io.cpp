@@ -193,16 +193,9 @@ Image decode_oiio(const std::string& path, std::unique_ptr<OIIO::ImageInput> in,
   Image picked(all.width(), all.height());
   picked.metadata() = all.metadata();
   for (const auto& name : options.channels) {
-    const Plane* src = all.find(name);
-    if (!src) {
-      throw Failure({Severity::error,
-                     "channel-missing",
-                     "the file has no channel '" + name + "'",
-                     {path},
-                     {}},
-                    ExitCode::malformed_input);
-    }
-    picked.add_channel(name) = *src;
+    Plane* src = all.find(name);
+    if (!src) fail_channel_missing(path, name, all.channels().size());
+    picked.add_channel(name) = std::move(*src);  // `all` is discarded: move, do not copy
   }
   return picked;
 }

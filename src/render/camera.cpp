@@ -5,6 +5,20 @@
 
 namespace inkpass::render {
 
+CameraFrame camera_frame(const Camera& c, int width, int height) {
+  const auto& m = c.camera_to_world.m;
+  CameraFrame f;
+  f.origin = {m[0][3], m[1][3], m[2][3]};
+  f.right = normalize(Vec3{m[0][0], m[1][0], m[2][0]});
+  f.up = normalize(Vec3{m[0][1], m[1][1], m[2][1]});
+  f.forward = normalize(Vec3{-m[0][2], -m[1][2], -m[2][2]});
+  f.tan_half_y = std::tan(0.5f * c.vertical_fov);
+  f.tan_half_x = f.tan_half_y * float(width) / float(height);
+  f.width = width;
+  f.height = height;
+  return f;
+}
+
 Camera look_at_camera(Vec3 position, Vec3 target, Vec3 up, float vertical_fov) {
   const Vec3 forward = normalize(target - position);
   Vec3 right = normalize(cross(forward, up));
@@ -29,13 +43,6 @@ Vec3 centre(const Scene& s) {
 float radius(const Scene& s) {
   return std::max(length(s.bounds_max - s.bounds_min) * 0.5f, 1e-6f);
 }
-Vec3 position_of(const Camera& c) {
-  return {c.camera_to_world.m[0][3], c.camera_to_world.m[1][3], c.camera_to_world.m[2][3]};
-}
-Vec3 forward_of(const Camera& c) {
-  return normalize(
-      Vec3{-c.camera_to_world.m[0][2], -c.camera_to_world.m[1][2], -c.camera_to_world.m[2][2]});
-}
 }  // namespace
 
 Camera choose_camera(const Scene& scene, float aspect, const CameraOverride& o) {
@@ -52,9 +59,9 @@ Camera choose_camera(const Scene& scene, float aspect, const CameraOverride& o) 
     camera.name = "framed";
   }
   if (o.position || o.look_at || o.up) {
-    const Vec3 position = o.position.value_or(position_of(camera));
+    const Vec3 position = o.position.value_or(camera_frame(camera).origin);
     const Vec3 target =
-        o.look_at.value_or(o.position ? centre(scene) : position + forward_of(camera));
+        o.look_at.value_or(o.position ? centre(scene) : position + camera_frame(camera).forward);
     const Vec3 up = o.up.value_or(Vec3{0, 1, 0});
     const float fov = camera.vertical_fov;
     const std::string name = camera.name;
@@ -77,7 +84,8 @@ Camera orbit_camera(const Camera& camera, const Scene& scene, float degrees) {
 }
 
 float pixel_footprint(const Camera& camera, int height, Vec3 point) {
-  const float depth = std::max(dot(point - position_of(camera), forward_of(camera)), 1e-6f);
+  const float depth =
+      std::max(dot(point - camera_frame(camera).origin, camera_frame(camera).forward), 1e-6f);
   return 2.0f * depth * std::tan(0.5f * camera.vertical_fov) / float(std::max(height, 1));
 }
 

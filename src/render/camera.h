@@ -15,6 +15,23 @@ struct CameraOverride {
   std::optional<float> vertical_fov_degrees;
 };
 
+// The camera's frame in world space, and the primary-ray direction through any point of an
+// image of width x height pixels: one definition for the renderer, framing and benchmarks.
+struct CameraFrame {
+  Vec3 origin;
+  Vec3 right, up, forward;  // unit vectors
+  float tan_half_x = 0, tan_half_y = 0;
+  int width = 1, height = 1;
+
+  // px, py in pixels from the image's top-left corner; not unit length.
+  Vec3 direction(float px, float py) const {
+    const float sx = (2.0f * px / float(width) - 1.0f) * tan_half_x;
+    const float sy = (1.0f - 2.0f * py / float(height)) * tan_half_y;
+    return forward + right * sx + up * sy;
+  }
+};
+CameraFrame camera_frame(const Camera& camera, int width = 1, int height = 1);
+
 // A camera looking at `target` from `position`.
 Camera look_at_camera(Vec3 position, Vec3 target, Vec3 up, float vertical_fov);
 

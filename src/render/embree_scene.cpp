@@ -8,10 +8,12 @@
 
 #include <embree3/rtcore.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <deque>
 #include <limits>
 #include <unordered_map>
 #include <vector>
@@ -38,8 +40,10 @@ void embree_error(void*, RTCError code, const char* message) {
                 ExitCode::frame_failed);
 }
 
+// What the back-face test needs of a shell: its welded normals and its mesh's triangles.
 struct ShellData {
-  const Mesh* mesh = nullptr;  // normals and indices for the back-face test
+  const std::vector<uint32_t>* indices = nullptr;
+  std::vector<Vec3> normals;
 };
 
 // Accepts only hits on faces that look away from the ray (the inside of the shell). The
@@ -51,8 +55,8 @@ void keep_back_faces(const RTCFilterFunctionNArguments* args) {
   for (unsigned i = 0; i < args->N; ++i) {
     if (args->valid[i] != -1) continue;
     const unsigned prim = RTCHitN_primID(args->hit, args->N, i);
-    const uint32_t* tri = &shell->mesh->indices[size_t(prim) * 3];
-    const auto& n = shell->mesh->normals;
+    const uint32_t* tri = &(*shell->indices)[size_t(prim) * 3];
+    const auto& n = shell->normals;
     const Vec3 outward = n[tri[0]] + n[tri[1]] + n[tri[2]];
     Vec3 ng{RTCHitN_Ng_x(args->hit, args->N, i), RTCHitN_Ng_y(args->hit, args->N, i),
             RTCHitN_Ng_z(args->hit, args->N, i)};
@@ -101,8 +105,7 @@ struct RayScene::Impl {
   RTCDevice device = nullptr;
   RTCScene surfaces = nullptr;
   RTCScene hulls = nullptr;
-  std::vector<Mesh> shells;  // offset copies, kept alive for the filter function
-  std::vector<ShellData> shell_data;
+  std::deque<ShellData> shells;  // a deque: the filter function holds their addresses
 
   ~Impl() {
     if (hulls) rtcReleaseScene(hulls);
@@ -110,25 +113,25 @@ struct RayScene::Impl {
     if (device) rtcReleaseDevice(device);
   }
 
-  void add_mesh(RTCScene target, const Mesh& mesh, unsigned id, ShellData* shell) {
+  void add_mesh(RTCScene target, const std::string& name, const std::vector<Vec3>& positions,
+                const std::vector<uint32_t>& triangles, unsigned id, ShellData* shell) {
     RTCGeometry geom = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
     if (!geom) fail_embree(device, "cannot create a triangle geometry");
-    auto* vertices = static_cast<float*>(
-        rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
-                                3 * sizeof(float), mesh.positions.size()));
+    auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(
+        geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), positions.size()));
     auto* indices = static_cast<unsigned*>(
         rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
-                                3 * sizeof(unsigned), mesh.indices.size() / 3));
+                                3 * sizeof(unsigned), triangles.size() / 3));
     if (!vertices || !indices) {
       rtcReleaseGeometry(geom);
-      fail_embree(device, "cannot allocate geometry buffers for mesh '" + mesh.name + "'");
+      fail_embree(device, "cannot allocate geometry buffers for mesh '" + name + "'");
     }
-    for (size_t i = 0; i < mesh.positions.size(); ++i) {
-      vertices[3 * i + 0] = mesh.positions[i].x;
-      vertices[3 * i + 1] = mesh.positions[i].y;
-      vertices[3 * i + 2] = mesh.positions[i].z;
+    for (size_t i = 0; i < positions.size(); ++i) {
+      vertices[3 * i + 0] = positions[i].x;
+      vertices[3 * i + 1] = positions[i].y;
+      vertices[3 * i + 2] = positions[i].z;
     }
-    for (size_t i = 0; i < mesh.indices.size(); ++i) indices[i] = mesh.indices[i];
+    std::copy(triangles.begin(), triangles.end(), indices);
     if (shell) {
       rtcSetGeometryUserData(geom, shell);
       rtcSetGeometryIntersectFilterFunction(geom, keep_back_faces);
@@ -162,24 +165,15 @@ RayScene::RayScene(const Scene& scene, const DeviceOptions& options)
   rtcSetSceneFlags(impl_->surfaces, RTC_SCENE_FLAG_ROBUST);
   rtcSetSceneFlags(impl_->hulls, RTC_SCENE_FLAG_ROBUST);
 
-  impl_->shells.reserve(scene.meshes.size());
-  impl_->shell_data.reserve(scene.meshes.size());  // stable addresses for the filter
   for (unsigned id = 0; id < scene.meshes.size(); ++id) {
     const Mesh& mesh = scene.meshes[id];
-    impl_->add_mesh(impl_->surfaces, mesh, id, nullptr);
-    if (!mesh.in_hull) continue;
-    const float width = mesh.hull_width;
-    if (width <= 0) continue;
-    Mesh shell;
-    shell.name = mesh.name;
-    shell.indices = mesh.indices;
-    shell.normals = welded_normals(mesh);
-    shell.positions.resize(mesh.positions.size());
-    for (size_t i = 0; i < mesh.positions.size(); ++i)
-      shell.positions[i] = mesh.positions[i] + shell.normals[i] * width;
-    impl_->shells.push_back(std::move(shell));
-    impl_->shell_data.push_back({&impl_->shells.back()});
-    impl_->add_mesh(impl_->hulls, impl_->shells.back(), id, &impl_->shell_data.back());
+    impl_->add_mesh(impl_->surfaces, mesh.name, mesh.positions, mesh.indices, id, nullptr);
+    if (!mesh.in_hull || mesh.hull_width <= 0) continue;
+    ShellData& shell = impl_->shells.emplace_back(ShellData{&mesh.indices, welded_normals(mesh)});
+    std::vector<Vec3> offset(mesh.positions.size());
+    for (size_t i = 0; i < offset.size(); ++i)
+      offset[i] = mesh.positions[i] + shell.normals[i] * mesh.hull_width;
+    impl_->add_mesh(impl_->hulls, mesh.name, offset, mesh.indices, id, &shell);
   }
   rtcCommitScene(impl_->surfaces);
   rtcCommitScene(impl_->hulls);

@@ -35,6 +35,7 @@ struct Ray {
 class RayScene {
  public:
   // Builds both BVHs; each mesh's hull shell is offset by its hull_width (none if <= 0).
+  // The scene must outlive the RayScene (hits index into it; the hull filter reads it).
   RayScene(const Scene& scene, const DeviceOptions& device);
   ~RayScene();
   RayScene(const RayScene&) = delete;

@@ -25,13 +25,30 @@ namespace {
 constexpr float kNoHitDepth = 1e10f;  // design.md: Z where nothing is hit
 constexpr int kBlock = 4;             // 4x4 pixels: one 16-ray packet per sample index
 
-const std::pair<Aov, const char*> kAovNames[] = {
-    {Aov::beauty, "beauty"},     {Aov::albedo, "albedo"},
-    {Aov::light, "light"},       {Aov::light_components, "light_components"},
-    {Aov::depth, "depth"},       {Aov::normal, "normal"},
-    {Aov::position, "position"}, {Aov::uv, "uv"},
-    {Aov::uvd, "uvd"},           {Aov::id, "id"},
-    {Aov::hull, "hull"}};
+struct AovInfo {
+  Aov aov;
+  const char* name;     // as --aovs takes it
+  const char* layer;    // the key of its "inkpass/aov/..." header attribute
+  const char* meaning;  // that attribute: space and no-hit value
+};
+const AovInfo kAovs[] = {
+    {Aov::beauty, "beauty", "RGBA",
+     "beauty = albedo * light, premultiplied, scene-linear Rec.709; no hit: 0"},
+    {Aov::albedo, "albedo", "albedo",
+     "surface colour (material x texture), scene-linear; no hit: 0"},
+    {Aov::light, "light", "light",
+     "Cbright of method.md 1 (Blinn-Phong, DFO, shadows, ambient); no hit: 0"},
+    {Aov::light_components, "light_components", "light_components",
+     "light_diffuse + light_specular + light_ambient = light; no hit: 0"},
+    {Aov::depth, "depth", "Z",
+     "camera-space planar depth along the view axis, closest sample; no hit: 1e10"},
+    {Aov::normal, "normal", "N",
+     "world-space unit shading normal facing the camera, closest sample; no hit: 0"},
+    {Aov::position, "position", "P", "world-space position, closest sample; no hit: 0"},
+    {Aov::uv, "uv", "UV", "first texture coordinates, closest sample; no hit: 0"},
+    {Aov::uvd, "uvd", "UVd", "UV change per pixel step in x and y (ray differentials); no hit: 0"},
+    {Aov::id, "id", "CryptoObject", "Cryptomatte 1.2 object IDs (node names), 6 ranks; no hit: 0"},
+    {Aov::hull, "hull", "hull", "inverted-hull outline coverage (method.md 4); no hit: 0"}};
 
 // PCG32 (O'Neill): small, fast, and the same stream on every platform.
 struct Pcg32 {
@@ -56,32 +73,6 @@ uint64_t pixel_seed(uint32_t seed, int frame, int x, int y) {
     h ^= h >> 33;
   }
   return h;
-}
-
-struct Frame {  // camera basis for primary rays
-  Vec3 origin, right, up, forward;
-  float tan_half_y, tan_half_x;
-  int width, height;
-
-  Vec3 direction(float px, float py) const {  // px, py in pixels from the top-left corner
-    const float sx = (2.0f * px / float(width) - 1.0f) * tan_half_x;
-    const float sy = (1.0f - 2.0f * py / float(height)) * tan_half_y;
-    return forward + right * sx + up * sy;
-  }
-};
-
-Frame make_frame(const Camera& c, int width, int height) {
-  const auto& m = c.camera_to_world.m;
-  Frame f;
-  f.origin = {m[0][3], m[1][3], m[2][3]};
-  f.right = normalize(Vec3{m[0][0], m[1][0], m[2][0]});
-  f.up = normalize(Vec3{m[0][1], m[1][1], m[2][1]});
-  f.forward = normalize(Vec3{-m[0][2], -m[1][2], -m[2][2]});
-  f.tan_half_y = std::tan(0.5f * c.vertical_fov);
-  f.tan_half_x = f.tan_half_y * float(width) / float(height);
-  f.width = width;
-  f.height = height;
-  return f;
 }
 
 // Everything the shading of one primary hit produces.
@@ -119,24 +110,32 @@ std::array<float, 3> barycentrics(Vec3 p, Vec3 a, Vec3 b, Vec3 c) {
 }  // namespace
 
 Aov parse_aov(const std::string& name) {
-  for (const auto& [aov, n] : kAovNames)
-    if (name == n) return aov;
+  for (const auto& info : kAovs)
+    if (name == info.name) return info.aov;
   std::string all;
-  for (const auto& [aov, n] : kAovNames) all += std::string(all.empty() ? "" : ", ") + n;
+  for (const auto& info : kAovs) all += std::string(all.empty() ? "" : ", ") + info.name;
   fail_usage("aov-unknown", "unknown AOV '" + name + "'", "choose from " + all);
 }
 
 const char* to_string(Aov aov) {
-  for (const auto& [a, n] : kAovNames)
-    if (a == aov) return n;
+  for (const auto& info : kAovs)
+    if (info.aov == aov) return info.name;
   return "?";
 }
 
 std::set<Aov> default_aovs() {
   std::set<Aov> all;
-  for (const auto& [aov, n] : kAovNames)
-    if (aov != Aov::light_components) all.insert(aov);
+  for (const auto& info : kAovs)
+    if (info.aov != Aov::light_components) all.insert(info.aov);
   return all;
+}
+
+Metadata aov_descriptions(const std::set<Aov>& aovs) {
+  Metadata md;
+  for (const auto& info : kAovs)
+    if (aovs.count(info.aov))
+      md[std::string("inkpass/aov/") + info.layer] = std::string(info.meaning);
+  return md;
 }
 
 std::vector<AovChannelInfo> aov_channels(const std::set<Aov>& aovs) {
@@ -167,14 +166,12 @@ std::vector<AovChannelInfo> aov_channels(const std::set<Aov>& aovs) {
 
 std::vector<Light> effective_lights(const Scene& scene, const Camera& camera) {
   if (!scene.lights.empty()) return scene.lights;
-  const auto& m = camera.camera_to_world.m;
-  const Vec3 right{m[0][0], m[1][0], m[2][0]}, up{m[0][1], m[1][1], m[2][1]};
-  const Vec3 forward{-m[0][2], -m[1][2], -m[2][2]};
+  const CameraFrame f = camera_frame(camera);
   Light key;
   key.type = Light::Type::directional;
   key.name = "default key";
   // From above, behind and to the left of the camera: the classic three-quarter key.
-  key.direction = normalize(right * 0.6f - up * 1.0f + forward * 0.5f);
+  key.direction = normalize(f.right * 0.6f - f.up * 1.0f + f.forward * 0.5f);
   key.color = {1, 1, 1};
   key.intensity = 1;
   return {key};
@@ -192,7 +189,7 @@ void render_frame(const RayScene& rays, const Camera& camera, const RenderSettin
   const Scene& scene = rays.scene();
   const int width = settings.width, height = settings.height;
   const int spp = std::max(settings.samples_per_pixel, 1);
-  const Frame frame = make_frame(camera, width, height);
+  const CameraFrame frame = camera_frame(camera, width, height);
   const std::vector<Light> lights = effective_lights(scene, camera);
   const LightingSettings& L = settings.lighting;
   const float scene_size = std::max(length(scene.bounds_max - scene.bounds_min), 1e-3f);
@@ -322,7 +319,7 @@ void render_frame(const RayScene& rays, const Camera& camera, const RenderSettin
             out.albedo = mat.base_color;
             if (mat.base_color_texture >= 0 && in.has_uv)
               out.albedo =
-                  out.albedo * scene.textures[size_t(mat.base_color_texture)].sample_rgb(in.uv);
+                  out.albedo * (*scene.textures)[size_t(mat.base_color_texture)].sample_rgb(in.uv);
             if (want_uvd && in.has_uv) {
               // Ray differentials: where the next pixel's rays meet this triangle's plane.
               const Vec3 a = mesh.positions[tri[0]], b = mesh.positions[tri[1]],

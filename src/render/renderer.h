@@ -42,6 +42,8 @@ enum class Aov {
 Aov parse_aov(const std::string& name);
 const char* to_string(Aov aov);
 std::set<Aov> default_aovs();  // all but light_components
+// The "inkpass/aov/<layer>" header attributes stating each chosen AOV's space and no-hit value.
+Metadata aov_descriptions(const std::set<Aov>& aovs);
 
 struct RenderSettings {
   int width = 640;

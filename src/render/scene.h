@@ -3,6 +3,7 @@
 // (through Assimp) and what the Embree ray caster consumes. No Assimp or Embree types here.
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -66,7 +67,8 @@ struct Light {
 struct Scene {
   std::vector<Mesh> meshes;
   std::vector<Material> materials;  // never empty: index 0 is the default grey
-  std::vector<Texture> textures;
+  // Shared: every evaluation of an animated file hands out the same decoded textures.
+  std::shared_ptr<const std::vector<Texture>> textures = std::make_shared<std::vector<Texture>>();
   std::vector<Camera> cameras;  // in the file's node order, depth first: [0] is the default
   std::vector<Light> lights;
   Vec3 bounds_min, bounds_max;       // of all mesh positions

@@ -532,7 +532,8 @@ struct SceneFile::Impl {
   // channels, cameras and lights name their node.
   std::unordered_map<std::string_view, int> node_by_name;
   std::vector<Material> materials;
-  std::vector<Texture> textures;
+  // Decoded once, while loading; every evaluation's Scene shares them.
+  std::shared_ptr<std::vector<Texture>> textures = std::make_shared<std::vector<Texture>>();
   std::vector<CameraSource> cameras;
   std::vector<LightSource> lights;
   std::vector<Diagnostic> warnings;
@@ -667,7 +668,7 @@ void SceneFile::Impl::check_meshes() {
 
 void SceneFile::Impl::load_materials(const LoadOptions& options) {
   materials.push_back({"default", {0.8f, 0.8f, 0.8f}, -1});
-  TextureLoader loader(*scene, path, options, textures, warnings);
+  TextureLoader loader(*scene, path, options, *textures, warnings);
   for (unsigned i = 0; i < scene->mNumMaterials; ++i) {
     const aiMaterial& source = *scene->mMaterials[i];
     Material material;

@@ -63,20 +63,15 @@ Fixture& fixture() {
   return f;
 }
 
-Vec3 primary_direction(const Camera& c, int x, int y) {
-  const auto& m = c.camera_to_world.m;
-  const float ty = std::tan(0.5f * c.vertical_fov), tx = ty * float(kWidth) / float(kHeight);
-  const float sx = (2.0f * (float(x) + 0.5f) / kWidth - 1) * tx;
-  const float sy = (1 - 2.0f * (float(y) + 0.5f) / kHeight) * ty;
-  return Vec3{-m[0][2], -m[1][2], -m[2][2]} + Vec3{m[0][0], m[1][0], m[2][0]} * sx +
-         Vec3{m[0][1], m[1][1], m[2][1]} * sy;
-}
-
 void BM_BareTraversal(benchmark::State& state) {
   inkpass::set_thread_count(int(state.range(0)));
   Fixture& f = fixture();
-  const Vec3 origin{f.camera.camera_to_world.m[0][3], f.camera.camera_to_world.m[1][3],
-                    f.camera.camera_to_world.m[2][3]};
+  // The render's own primary rays: pixel centres through the same camera frame.
+  const CameraFrame view = camera_frame(f.camera, kWidth, kHeight);
+  const Vec3 origin = view.origin;
+  auto primary_direction = [&](int x, int y) {
+    return view.direction(float(x) + 0.5f, float(y) + 0.5f);
+  };
   const Vec3 to_light = -f.scene.lights[0].direction;
   const int blocks_x = kWidth / 4, blocks_y = kHeight / 4;
   // Precompute the shadow rays from the primary hits, as the render would shoot them.
@@ -88,7 +83,7 @@ void BM_BareTraversal(benchmark::State& state) {
         Ray r[16];
         SurfaceHit h[16];
         for (int k = 0; k < 16; ++k)
-          r[k] = {origin, primary_direction(f.camera, bx * 4 + k % 4, by * 4 + k / 4), 0,
+          r[k] = {origin, primary_direction(bx * 4 + k % 4, by * 4 + k / 4), 0,
                   std::numeric_limits<float>::infinity()};
         f.rays->intersect(r, 16, h);
         for (int k = 0; k < 16; ++k) {
@@ -112,7 +107,7 @@ void BM_BareTraversal(benchmark::State& state) {
           bool blocked[16];
           int ns = 0;
           for (int k = 0; k < 16; ++k) {
-            r[k] = {origin, primary_direction(f.camera, bx * 4 + k % 4, by * 4 + k / 4), 0,
+            r[k] = {origin, primary_direction(bx * 4 + k % 4, by * 4 + k / 4), 0,
                     std::numeric_limits<float>::infinity()};
             const size_t i = size_t(by * 4 + k / 4) * kWidth + size_t(bx * 4 + k % 4);
             if (has_shadow[i]) s[ns++] = shadow[i];

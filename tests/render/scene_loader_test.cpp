@@ -312,7 +312,7 @@ void expect_quad_texture(const Scene& scene) {
   const Mesh& m = scene.meshes.at(0);
   const Material& material = scene.materials.at(size_t(m.material));
   ASSERT_GE(material.base_color_texture, 0);
-  const Texture& texture = scene.textures.at(size_t(material.base_color_texture));
+  const Texture& texture = scene.textures->at(size_t(material.base_color_texture));
   ASSERT_EQ(texture.width, 2);
   ASSERT_EQ(texture.height, 2);
   // The texture follows the image the glTF file names, through Assimp's flipped v.
@@ -329,7 +329,7 @@ TEST(SceneLoader, TextureFileFollowsTheGltfImageOrientation) {
   const Scene scene =
       SceneFile::load(textured_quad("quad.png").write(dir.file("t.gltf"))).evaluate(0);
   expect_quad_texture(scene);
-  EXPECT_EQ(scene.textures.at(0).name, dir.file("quad.png"));
+  EXPECT_EQ(scene.textures->at(0).name, dir.file("quad.png"));
 }
 
 TEST(SceneLoader, EmbeddedPngTextureIsDecodedFromMemory) {
@@ -341,7 +341,7 @@ TEST(SceneLoader, EmbeddedPngTextureIsDecodedFromMemory) {
       SceneFile::load(textured_quad("data:image/png;base64," + base64(png)).write(path))
           .evaluate(0);
   expect_quad_texture(scene);
-  EXPECT_EQ(scene.textures.at(0).name, path + "#embedded 0");
+  EXPECT_EQ(scene.textures->at(0).name, path + "#embedded 0");
 }
 
 TEST(SceneLoader, MissingTextureIsAWarningNotAFailure) {
@@ -350,7 +350,7 @@ TEST(SceneLoader, MissingTextureIsAWarningNotAFailure) {
   const Scene scene = SceneFile::load(path).evaluate(0);
   ASSERT_EQ(scene.meshes.size(), 1u);
   EXPECT_EQ(scene.materials.at(size_t(scene.meshes[0].material)).base_color_texture, -1);
-  EXPECT_TRUE(scene.textures.empty());
+  EXPECT_TRUE(scene.textures->empty());
   ASSERT_EQ(scene.warnings.size(), 1u);
   const Diagnostic& warning = scene.warnings[0];
   EXPECT_EQ(warning.severity, Severity::warning);
@@ -366,7 +366,7 @@ TEST(SceneLoader, TextureWithAForeignAbsolutePathIsFoundBesideTheScene) {
       textured_quad("D:\\artist\\textures\\quad.png").write(dir.file("t.gltf"));
   const Scene scene = SceneFile::load(path).evaluate(0);
   expect_quad_texture(scene);
-  EXPECT_EQ(scene.textures.at(0).name, dir.file("quad.png"));
+  EXPECT_EQ(scene.textures->at(0).name, dir.file("quad.png"));
 }
 
 TEST(SceneLoader, TextureOverThePixelCapIsAWarning) {
@@ -376,7 +376,7 @@ TEST(SceneLoader, TextureOverThePixelCapIsAWarning) {
   options.max_texture_pixels = 3;
   const Scene scene =
       SceneFile::load(textured_quad("quad.png").write(dir.file("t.gltf")), options).evaluate(0);
-  EXPECT_TRUE(scene.textures.empty());
+  EXPECT_TRUE(scene.textures->empty());
   ASSERT_EQ(scene.warnings.size(), 1u);
   EXPECT_EQ(scene.warnings[0].code, "texture-missing");
   EXPECT_NE(scene.warnings[0].message.find("over the limit"), std::string::npos);
@@ -393,7 +393,7 @@ TEST(SceneLoader, UnpremultipliesTexturesWithAlpha) {
   io::write_image(image, dir.file("quad.png"));
   const Scene scene =
       SceneFile::load(textured_quad("quad.png").write(dir.file("t.gltf"))).evaluate(0);
-  const Texture& t = scene.textures.at(0);
+  const Texture& t = scene.textures->at(0);
   // 8-bit sRGB rounding: within a code value.
   EXPECT_NEAR(t.rgba[0], 1.0f, 0.01f);
   EXPECT_NEAR(t.rgba[1], 0.0f, 0.01f);
@@ -872,9 +872,9 @@ TEST(SceneLoaderModels, GlbEmbeddedTextureAndCamera) {
   const fs::path engine = kModels / "glTF2/2CylinderEngine-glTF-Binary/2CylinderEngine.glb";
   if (!fs::exists(box) || !fs::exists(engine)) GTEST_SKIP() << "no assimp-testmodels";
   const Scene scene = SceneFile::load(box.string()).evaluate(0);
-  ASSERT_EQ(scene.textures.size(), 1u);
-  EXPECT_EQ(scene.textures[0].name, box.string() + "#embedded 0");
-  EXPECT_GT(scene.textures[0].width, 0);
+  ASSERT_EQ(scene.textures->size(), 1u);
+  EXPECT_EQ((*scene.textures)[0].name, box.string() + "#embedded 0");
+  EXPECT_GT((*scene.textures)[0].width, 0);
   EXPECT_TRUE(scene.warnings.empty());
   // Its camera states zfar 1e6 (not Assimp's default 100) and yfov 0.314346 at aspect 1.
   const Scene engine_scene = SceneFile::load(engine.string()).evaluate(0);
@@ -901,7 +901,7 @@ TEST(SceneLoaderModels, ObjTexturesWithWindowsPaths) {
   const fs::path path = kModels / "OBJ/spider.obj";
   if (!fs::exists(path)) GTEST_SKIP() << "no assimp-testmodels";
   const Scene scene = SceneFile::load(path.string()).evaluate(0);
-  EXPECT_EQ(scene.textures.size(), 5u);  // named like ".\\wal67ar_small.jpg"
+  EXPECT_EQ(scene.textures->size(), 5u);  // named like ".\\wal67ar_small.jpg"
   // Its only warnings: the file's own zero-length normals ("vn 0 0 0", repaired).
   for (const auto& warning : scene.warnings)
     EXPECT_EQ(warning.code, "mesh-normals") << warning.format();
