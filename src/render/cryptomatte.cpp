@@ -200,8 +200,17 @@ CryptomatteChannels add_cryptomatte_channels(Image& image, const CryptomatteLaye
 
 void write_cryptomatte_pixel(const CryptomatteChannels& channels, int x, int y,
                              const CryptomattePixel& pixel) {
-  std::array<std::pair<float, float>, CryptomattePixel::kCapacity> ranks;
-  const int n = pixel.resolve(ranks.data(), channels.levels_);
+  // Room for `levels` ranks only: zero-constructing kCapacity pairs for every pixel was a
+  // fifth of a 1080p render. More than 8 levels are rare: a per-thread buffer holds those.
+  constexpr int kInlineLevels = 8;
+  std::pair<float, float> inline_ranks[kInlineLevels];
+  thread_local std::vector<std::pair<float, float>> many_ranks;
+  std::pair<float, float>* ranks = inline_ranks;
+  if (channels.levels_ > kInlineLevels) {
+    many_ranks.resize(std::size_t(channels.levels_));
+    ranks = many_ranks.data();
+  }
+  const int n = pixel.resolve(ranks, channels.levels_);
   for (std::size_t rank = 0; rank < channels.planes_.size() / 2; ++rank) {
     const bool held = rank < std::size_t(n);
     channels.planes_[2 * rank]->at(x, y) = held ? ranks[rank].first : 0.0f;
