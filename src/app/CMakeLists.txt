@@ -4,6 +4,10 @@ add_executable(inkpass
   diff_command.cpp
   info_command.cpp
   render_command.cpp
+  comp_command.cpp
+  graph_support.cpp
+  nodes_command.cpp
+  validate_command.cpp
 )
-target_link_libraries(inkpass PRIVATE inkpass_render inkpass_io inkpass_core CLI11::CLI11
+target_link_libraries(inkpass PRIVATE inkpass_nodes inkpass_graph inkpass_render inkpass_io inkpass_core CLI11::CLI11
   nlohmann_json::nlohmann_json inkpass_warnings)

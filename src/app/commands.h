@@ -20,5 +20,8 @@ Subcommand add_diff_command(CLI::App& root);
 Subcommand add_info_command(CLI::App& root);
 Subcommand add_convert_command(CLI::App& root);
 Subcommand add_render_command(CLI::App& root);
+Subcommand add_comp_command(CLI::App& root);
+Subcommand add_validate_command(CLI::App& root);
+Subcommand add_nodes_command(CLI::App& root);
 
 }  // namespace inkpass::app

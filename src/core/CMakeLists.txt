@@ -3,6 +3,7 @@ add_library(inkpass_core STATIC
   diagnostics.cpp
   image.cpp
   parallel.cpp
+  simd.cpp
   vec.cpp
 )
 target_include_directories(inkpass_core PUBLIC ${PROJECT_SOURCE_DIR}/src ${PROJECT_BINARY_DIR}/generated)

@@ -1,0 +1,26 @@
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc)
+pkg_check_modules(HWY REQUIRED IMPORTED_TARGET libhwy libhwy-contrib)
+
+add_library(inkpass_nodes STATIC
+  all_nodes.cpp
+  node_support.cpp
+  morphology.cpp
+  add.cpp
+  blur.cpp
+  colorspace.cpp
+  constant.cpp
+  dilate.cpp
+  erode.cpp
+  grade.cpp
+  mix.cpp
+  multiply.cpp
+  over.cpp
+  read.cpp
+  screen.cpp
+  shuffle.cpp
+  write.cpp
+)
+target_include_directories(inkpass_nodes PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(inkpass_nodes
+  PUBLIC inkpass_graph inkpass_core opencv_core opencv_imgproc
+  PRIVATE inkpass_io PkgConfig::HWY inkpass_warnings)

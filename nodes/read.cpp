@@ -1,0 +1,294 @@
+// Read: one EXR (or PNG/TIFF) per frame into the graph, split into AOV ports by the
+// channel table of design.md (R,G,B,A; albedo.*; light.*; Z; N.*; P.*; UV.*; UVd.*;
+// CryptoObject00.R; hull.A). `channel_map` feeds the same ports from other renderers'
+// names, e.g. Blender's "ViewLayer.Depth.Z". Only the channels of linked ports are decoded.
+
+#include <algorithm>
+#include <filesystem>
+#include <map>
+
+#include "io/frames.h"
+#include "io/image_io.h"
+#include "nodes/all_nodes.h"
+#include "nodes/node_support.h"
+
+namespace inkpass::nodes {
+
+namespace {
+
+struct PortChannels {
+  const char* port;
+  std::vector<std::pair<std::string, std::string>> channels;  // (port channel, file channel)
+  std::vector<std::string> optional;                          // port channels that may be absent
+  const char* doc;
+};
+
+const std::vector<PortChannels>& aov_ports() {
+  static const std::vector<PortChannels> ports = {
+      {"beauty",
+       {{"R", "R"}, {"G", "G"}, {"B", "B"}, {"A", "A"}},
+       {"A"},
+       "Beauty R,G,B(,A): premultiplied scene-linear colour."},
+      {"albedo",
+       {{"R", "albedo.R"}, {"G", "albedo.G"}, {"B", "albedo.B"}},
+       {},
+       "Surface colour R,G,B (albedo.*)."},
+      {"light",
+       {{"R", "light.R"}, {"G", "light.G"}, {"B", "light.B"}},
+       {},
+       "Cbright R,G,B (light.*), the lighting before surface colour (method.md 1)."},
+      {"depth", {{"Z", "Z"}}, {}, "Camera-space depth Z; 1e10 where nothing was hit."},
+      {"normal", {{"X", "N.X"}, {"Y", "N.Y"}, {"Z", "N.Z"}}, {}, "World-space normal X,Y,Z (N.*)."},
+      {"position",
+       {{"X", "P.X"}, {"Y", "P.Y"}, {"Z", "P.Z"}},
+       {},
+       "World-space position X,Y,Z (P.*)."},
+      {"uv", {{"U", "UV.U"}, {"V", "UV.V"}}, {}, "Texture coordinates U,V (UV.*)."},
+      {"uvd",
+       {{"dUdx", "UVd.dUdx"}, {"dUdy", "UVd.dUdy"}, {"dVdx", "UVd.dVdx"}, {"dVdy", "UVd.dVdy"}},
+       {},
+       "UV derivatives per pixel dUdx,dUdy,dVdx,dVdy (UVd.*)."},
+      {"id",
+       {{"id", "CryptoObject00.R"}},
+       {},
+       "The top-ranked Cryptomatte object ID (as a float)."},
+      {"hull", {{"A", "hull.A"}}, {}, "Inverted-hull outline mask A (hull.A)."},
+  };
+  return ports;
+}
+
+class ReadNode : public Node {
+ public:
+  explicit ReadNode(const NodeSetup& setup) : setup_(setup) {}
+
+  InferResult infer(const InferArgs& args) override {
+    InferResult result;
+    const auto& ports = aov_ports();
+    result.outputs.resize(ports.size() + 1);
+    if (!find_file(result)) return result;
+    io::ImageHeader header = io::read_header(path_);
+    std::map<std::string, bool, std::less<>> in_file;
+    for (const auto& c : header.channels) in_file[c.name] = true;
+
+    // channel_map: "port.channel" -> the file's name for it.
+    std::map<std::string, std::string> mapped;
+    for (const auto& [key, value] : setup_.params.json("channel_map").items()) {
+      size_t dot = key.find('.');
+      std::string port = key.substr(0, dot);
+      auto it =
+          std::find_if(ports.begin(), ports.end(), [&](const auto& p) { return p.port == port; });
+      bool known = it != ports.end() && dot != std::string::npos &&
+                   std::any_of(it->channels.begin(), it->channels.end(),
+                               [&](const auto& c) { return c.first == key.substr(dot + 1); });
+      if (!known || !value.is_string()) {
+        result.problems.push_back(
+            NodeProblem{"param-range",
+                        "channel_map: '" + key +
+                            "' must be \"<port>.<channel>\" of an AOV port (such as \"depth.Z\", "
+                            "\"normal.X\") mapped to a channel name string",
+                        "channel_map",
+                        {},
+                        {}});
+        continue;
+      }
+      if (!in_file.count(value.get<std::string>()))
+        result.problems.push_back(NodeProblem{"channel-missing",
+                                              "channel_map: '" + key + "' maps to '" +
+                                                  value.get<std::string>() + "', which " + path_ +
+                                                  " does not have",
+                                              "channel_map",
+                                              {},
+                                              {}});
+      mapped[key] = value.get<std::string>();
+    }
+
+    plan_.assign(ports.size() + 1, {});
+    for (size_t p = 0; p < ports.size(); ++p) {
+      ImageFormat& format = result.outputs[p];
+      format.width = header.width;
+      format.height = header.height;
+      std::vector<std::string> missing;
+      for (const auto& [name, default_file_name] : ports[p].channels) {
+        auto m = mapped.find(std::string(ports[p].port) + "." + name);
+        std::string file_name = m != mapped.end() ? m->second : default_file_name;
+        if (in_file.count(file_name)) {
+          format.channels.push_back(name);
+          plan_[p].emplace_back(name, file_name);
+        } else if (std::find(ports[p].optional.begin(), ports[p].optional.end(), name) ==
+                   ports[p].optional.end()) {
+          missing.push_back(file_name);
+        }
+      }
+      if (!missing.empty()) {
+        format.channels.clear();
+        plan_[p].clear();
+        if (args.outputs_used[p]) {
+          std::string looked;
+          for (const auto& m : missing) looked += (looked.empty() ? "" : ", ") + m;
+          result.problems.push_back(NodeProblem{
+              "channel-missing",
+              "output '" + std::string(ports[p].port) + "' is linked, but " + path_ + " has no " +
+                  looked,
+              "path",
+              {},
+              "name the file's channels with \"channel_map\": { \"" + std::string(ports[p].port) +
+                  "." + ports[p].channels.front().first + "\": \"<file channel>\" }"});
+        }
+      }
+    }
+    // "all": every channel under its file name.
+    ImageFormat& all = result.outputs.back();
+    all.width = header.width;
+    all.height = header.height;
+    for (const auto& c : header.channels) {
+      all.channels.push_back(c.name);
+      plan_.back().emplace_back(c.name, c.name);
+    }
+    used_ = args.outputs_used;
+    return result;
+  }
+
+  void hash_extra(Hasher& h) const override {
+    std::error_code ec;
+    h.text(path_).value(int(black_));
+    h.value(uint64_t(std::filesystem::file_size(path_, ec)));
+    auto time = std::filesystem::last_write_time(path_, ec);
+    h.value(int64_t(time.time_since_epoch().count()));
+  }
+
+  std::vector<std::string> files_read() const override { return {path_}; }
+
+  void run(const RunArgs& args) const override {
+    if (black_) return;  // outputs are allocated zero-filled
+    io::ReadOptions options;
+    for (size_t p = 0; p < plan_.size(); ++p)
+      if (args.outputs[p])
+        for (const auto& [name, file_name] : plan_[p])
+          if (std::find(options.channels.begin(), options.channels.end(), file_name) ==
+              options.channels.end())
+            options.channels.push_back(file_name);
+    Image decoded = io::read_image(path_, options);
+    if (decoded.width() != args.outputs[first_used(args)]->width() ||
+        decoded.height() != args.outputs[first_used(args)]->height())
+      fail_malformed(path_, "file-changed", "the file changed size between compile and read");
+    std::map<std::string, int> uses;
+    for (size_t p = 0; p < plan_.size(); ++p)
+      if (args.outputs[p])
+        for (const auto& entry : plan_[p]) ++uses[entry.second];
+    for (size_t p = 0; p < plan_.size(); ++p) {
+      if (!args.outputs[p]) continue;
+      for (const auto& [name, file_name] : plan_[p]) {
+        Plane& source = decoded.plane(file_name);
+        // The last reader of a file channel takes its plane; earlier ones copy it.
+        args.outputs[p]->plane(name) = --uses[file_name] == 0 ? std::move(source) : Plane(source);
+      }
+    }
+  }
+
+ private:
+  NodeSetup setup_;
+  std::string path_;
+  bool black_ = false;
+  std::vector<std::vector<std::pair<std::string, std::string>>> plan_;  // per port
+  std::vector<bool> used_;
+
+  static size_t first_used(const RunArgs& args) {
+    for (size_t p = 0; p < args.outputs.size(); ++p)
+      if (args.outputs[p]) return p;
+    return 0;
+  }
+
+  // Picks the file for the frame, following --missing-frame. False (with a problem) when none.
+  bool find_file(InferResult& result) {
+    path_ = setup_.resolve_path("path");
+    std::error_code ec;
+    if (std::filesystem::exists(path_, ec)) return true;
+    const std::string wanted = path_;
+    std::optional<int> substitute;
+    if (setup_.missing_frame != "error" && io::has_frame_token(setup_.params.string("path"))) {
+      std::vector<int> frames = setup_.frames;
+      std::sort(frames.begin(), frames.end());
+      auto exists = [&](int f) {
+        return std::filesystem::exists(setup_.resolve_path("path", f), ec);
+      };
+      if (setup_.missing_frame == "hold") {
+        for (int f : frames)
+          if (f < setup_.frame && exists(f)) substitute = f;  // the nearest earlier
+        if (!substitute)
+          for (int f : frames)
+            if (f > setup_.frame && exists(f)) {
+              substitute = f;
+              break;
+            }
+      } else {
+        for (int f : frames)
+          if (exists(f)) {
+            substitute = f;
+            break;
+          }
+        black_ = substitute.has_value();
+      }
+    }
+    if (!substitute) {
+      result.problems.push_back(
+          NodeProblem{"file-missing",
+                      "frame " + std::to_string(setup_.frame) + ": " + wanted + " does not exist",
+                      "path",
+                      {},
+                      setup_.missing_frame == "error"
+                          ? "--missing-frame black|hold renders it from other frames"
+                          : "no other frame of the run exists either",
+                      ExitCode::frame_failed});
+      return false;
+    }
+    path_ = setup_.resolve_path("path", *substitute);
+    result.warnings.push_back(
+        NodeProblem{"file-missing",
+                    "frame " + std::to_string(setup_.frame) + ": " + wanted + " does not exist; " +
+                        (black_ ? "black (channels of frame " + std::to_string(*substitute) + ")"
+                                : "holding frame " + std::to_string(*substitute)),
+                    "path",
+                    {},
+                    {}});
+    return true;
+  }
+};
+
+std::vector<OutputSpec> read_outputs() {
+  std::vector<OutputSpec> outputs;
+  for (const auto& p : aov_ports()) outputs.push_back(OutputSpec{p.port, p.doc});
+  outputs.push_back(OutputSpec{"all", "Every channel of the file, under its full name."});
+  return outputs;
+}
+
+}  // namespace
+
+const NodeSpec& read_spec() {
+  static const NodeSpec spec{
+      "Read",
+      "input/output",
+      "Reads one image per frame (EXR AOVs, or PNG/JPEG/TIFF colour) and splits it into AOV "
+      "ports. Unlinked ports cost nothing.",
+      NodeKind::source,
+      {},
+      read_outputs(),
+      {ParamSpec{"path",
+                 ParamType::path,
+                 nullptr,
+                 "The file; relative to the graph file, frame tokens (####, @, %04d) allowed.",
+                 0,
+                 0,
+                 {}},
+       ParamSpec{"channel_map",
+                 ParamType::object,
+                 Json::object(),
+                 "\"<port>.<channel>\": \"<file channel>\" for files from other renderers, e.g. "
+                 "{\"depth.Z\": \"ViewLayer.Depth.Z\"}.",
+                 0,
+                 0,
+                 {}}},
+      [](const NodeSetup& setup) { return std::make_unique<ReadNode>(setup); }};
+  return spec;
+}
+
+}  // namespace inkpass::nodes

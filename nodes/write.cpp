@@ -1,0 +1,104 @@
+// Write: the graph's output, one file per frame. EXR keeps scene-linear values with a
+// chosen pixel type and compression; PNG/JPEG/TIFF go through the OCIO display transform
+// (design.md, colour), or unconverted with `data`. Every write is atomic (io/atomic_file.h).
+
+#include "io/frames.h"
+#include "io/image_io.h"
+#include "nodes/all_nodes.h"
+#include "nodes/node_support.h"
+
+namespace inkpass::nodes {
+
+namespace {
+
+class WriteNode : public Node {
+ public:
+  explicit WriteNode(const NodeSetup& setup) : setup_(setup), path_(setup.resolve_path("path")) {
+    const Params& p = setup.params;
+    options_.compression = io::parse_compression(p.string("compression"));
+    options_.default_type =
+        p.string("type") == "float" ? io::PixelType::float32 : io::PixelType::half;
+    options_.data = p.boolean("data");
+    options_.display = p.string("display");
+    options_.view = p.string("view");
+    options_.bits = int(p.integer("bits"));
+  }
+
+  InferResult infer(const InferArgs& args) override {
+    InferResult result;
+    if (setup_.frames.size() > 1 && !io::has_frame_token(setup_.params.string("path")))
+      result.problems.push_back(
+          NodeProblem{"path-frame-token",
+                      "the run has " + std::to_string(setup_.frames.size()) +
+                          " frames but 'path' has no frame token, so each frame would "
+                          "overwrite the last",
+                      "path",
+                      {},
+                      "put #### in the file name"});
+    for (const auto& c : args.inputs[0]->channels)
+      if (c != "R" && c != "G" && c != "B") options_.data_channels.push_back(c);
+    if (options_.data_channels.size() == args.inputs[0]->channels.size())
+      options_.data_channels.clear();
+    return result;
+  }
+
+  std::vector<std::string> files_written() const override { return {path_}; }
+
+  void run(const RunArgs& args) const override {
+    io::write_image(*args.inputs[0], path_, options_);
+  }
+
+ private:
+  NodeSetup setup_;
+  std::string path_;
+  io::WriteOptions options_;
+};
+
+}  // namespace
+
+const NodeSpec& write_spec() {
+  static const NodeSpec spec{
+      "Write",
+      "input/output",
+      "Writes its input to a file per frame, by extension: .exr (linear), .png/.jpg/.tif "
+      "(through the OCIO display transform unless data is set).",
+      NodeKind::sink,
+      {InputSpec{"image", "The image to write.", false, 0, {}}},
+      {},
+      {ParamSpec{"path",
+                 ParamType::path,
+                 nullptr,
+                 "The file; relative to the graph file, with a frame token (####) for sequences.",
+                 0,
+                 0,
+                 {}},
+       ParamSpec{"compression",
+                 ParamType::choice,
+                 "zip",
+                 "EXR compression.",
+                 0,
+                 0,
+                 {"zip", "zips", "piz", "rle", "none", "dwaa"}},
+       ParamSpec{"type", ParamType::choice, "half", "EXR pixel type.", 0, 0, {"half", "float"}},
+       ParamSpec{"data",
+                 ParamType::boolean,
+                 false,
+                 "PNG/JPEG/TIFF: write values as they are (masks, data), no display transform.",
+                 0,
+                 0,
+                 {}},
+       ParamSpec{"display",
+                 ParamType::string,
+                 "",
+                 "OCIO display (empty: the config's default).",
+                 0,
+                 0,
+                 {}},
+       ParamSpec{
+           "view", ParamType::string, "", "OCIO view (empty: the display's default).", 0, 0, {}},
+       ParamSpec{"bits", ParamType::integer, 8, "PNG/TIFF bits per channel: 8 or 16.", 8, 16, {}}},
+      [](const NodeSetup& setup) { return std::make_unique<WriteNode>(setup); }};
+  return spec;
+}
+
+}  // namespace inkpass::nodes

@@ -1,0 +1,551 @@
+#include "graph/engine.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <functional>
+
+#include "core/parallel.h"
+
+namespace inkpass::graph {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+std::string quote(std::string_view s) {
+  return "'" + std::string(s) + "'";
+}
+std::string node_name(const GraphNode& n) {
+  return "node " + quote(n.id) + " (" + n.type + ")";
+}
+std::string size_text(const ImageFormat& f) {
+  return std::to_string(f.width) + "x" + std::to_string(f.height);
+}
+
+}  // namespace
+
+bool compile(const Graph& graph, int frame, const CompileOptions& options, Plan& plan,
+             std::vector<Diagnostic>& diagnostics, ExitCode& exit_code) {
+  plan = Plan{};
+  plan.frame = frame;
+  exit_code = ExitCode::ok;
+  bool ok = true;
+  auto report = [&](Severity severity, std::string code, std::string message, SourceLocation where,
+                    std::string hint, ExitCode code_exit) {
+    diagnostics.push_back(Diagnostic{severity, std::move(code), std::move(message),
+                                     std::move(where), std::move(hint)});
+    if (severity == Severity::error) {
+      ok = false;
+      // A malformed input file outranks a graph problem: it is what the user must fix.
+      if (exit_code != ExitCode::malformed_input) exit_code = code_exit;
+    }
+  };
+
+  // Post-order from the sinks (in file order): every producer before its readers.
+  std::vector<int> plan_index(graph.nodes.size(), -1);
+  std::vector<int> order;
+  std::function<void(int)> visit = [&](int i) {
+    if (plan_index[size_t(i)] != -1) return;
+    plan_index[size_t(i)] = -2;  // in progress (load_graph has ruled out cycles)
+    for (const auto& link : graph.nodes[size_t(i)].inputs)
+      if (link) visit(graph.index_of(link->node));
+    plan_index[size_t(i)] = int(order.size());
+    order.push_back(i);
+  };
+  for (size_t i = 0; i < graph.nodes.size(); ++i)
+    if (graph.nodes[i].spec->kind == NodeKind::sink) visit(int(i));
+  for (size_t i = 0; i < graph.nodes.size(); ++i)
+    if (plan_index[i] < 0)
+      report(Severity::warning, "node-unused",
+             node_name(graph.nodes[i]) + " feeds no output node and will not run",
+             graph.where_node(graph.nodes[i]), {}, ExitCode::ok);
+
+  plan.nodes.resize(order.size());
+  for (size_t p = 0; p < order.size(); ++p) {
+    const GraphNode& g = graph.nodes[size_t(order[p])];
+    PlanNode& n = plan.nodes[p];
+    n.source = &g;
+    n.inputs.resize(g.inputs.size());
+    for (size_t i = 0; i < g.inputs.size(); ++i) {
+      if (!g.inputs[i]) continue;
+      n.inputs[i].node = plan_index[size_t(graph.index_of(g.inputs[i]->node))];
+      n.inputs[i].port = graph.find(g.inputs[i]->node)->spec->output_index(g.inputs[i]->port);
+    }
+    n.readers.assign(g.spec->outputs.size(), 0);
+    n.output_formats.resize(g.spec->outputs.size());
+  }
+  for (auto& n : plan.nodes)
+    for (const auto& in : n.inputs)
+      if (in.node >= 0) ++plan.nodes[size_t(in.node)].readers[size_t(in.port)];
+
+  // Make the nodes.
+  std::vector<bool> broken(plan.nodes.size(), false);
+  for (size_t p = 0; p < plan.nodes.size(); ++p) {
+    PlanNode& n = plan.nodes[p];
+    NodeSetup setup{n.source->id, Params(n.source->params), graph.dir,
+                    frame,        options.frames,           options.missing_frame};
+    try {
+      n.node = n.source->spec->make(setup);
+    } catch (const Failure& f) {
+      report(Severity::error, f.diagnostic().code,
+             node_name(*n.source) + ": " + f.diagnostic().message, graph.where_node(*n.source),
+             f.diagnostic().hint, f.exit_code());
+      broken[p] = true;
+    }
+  }
+
+  auto run_infer = [&](size_t p, int graph_width, int graph_height) -> bool {
+    PlanNode& n = plan.nodes[p];
+    const GraphNode& g = *n.source;
+    InferArgs args;
+    args.graph_width = graph_width;
+    args.graph_height = graph_height;
+    for (size_t o = 0; o < n.readers.size(); ++o) args.outputs_used.push_back(n.readers[o] > 0);
+    for (const auto& in : n.inputs) {
+      if (in.node < 0) {
+        args.inputs.push_back(std::nullopt);
+      } else {
+        args.inputs.push_back(plan.nodes[size_t(in.node)].output_formats[size_t(in.port)]);
+      }
+    }
+    InferResult result;
+    try {
+      result = n.node->infer(args);
+    } catch (const Failure& f) {
+      result.problems.push_back(NodeProblem{
+          f.diagnostic().code, f.diagnostic().message, {}, {}, f.diagnostic().hint, f.exit_code()});
+    }
+    for (const auto& problem : result.problems) {
+      SourceLocation where = !problem.param.empty()   ? graph.where_param(g, problem.param)
+                             : !problem.input.empty() ? graph.where_input(g, problem.input)
+                                                      : graph.where_node(g);
+      report(Severity::error, problem.code, node_name(g) + ": " + problem.message, where,
+             problem.hint, problem.exit_code);
+    }
+    for (const auto& warning : result.warnings)
+      report(Severity::warning, warning.code, node_name(g) + ": " + warning.message,
+             warning.param.empty() ? graph.where_node(g) : graph.where_param(g, warning.param),
+             warning.hint, ExitCode::ok);
+    if (!result.problems.empty()) return false;
+    result.outputs.resize(n.output_formats.size());
+    n.output_formats = std::move(result.outputs);
+    return true;
+  };
+
+  // Sources first: the graph's size is the first source's, and sources that follow the
+  // graph's size (Constant [0, 0]) need it.
+  for (size_t p = 0; p < plan.nodes.size(); ++p) {
+    if (broken[p] || plan.nodes[p].source->spec->kind != NodeKind::source) continue;
+    if (!run_infer(p, 0, 0)) {
+      broken[p] = true;
+      continue;
+    }
+    for (const auto& f : plan.nodes[p].output_formats) {
+      if (plan.width == 0 && f.width > 0) {
+        plan.width = f.width;
+        plan.height = f.height;
+      }
+    }
+  }
+
+  for (size_t p = 0; p < plan.nodes.size(); ++p) {
+    PlanNode& n = plan.nodes[p];
+    const GraphNode& g = *n.source;
+    if (broken[p]) continue;
+    bool inputs_ok = true;
+    const ImageFormat* first_input = nullptr;
+    size_t first_input_port = 0;
+    for (size_t i = 0; i < n.inputs.size(); ++i) {
+      const auto& in = n.inputs[i];
+      if (in.node < 0) continue;
+      if (broken[size_t(in.node)]) {
+        inputs_ok = false;  // reported at the producer; do not cascade
+        continue;
+      }
+      const InputSpec& spec = g.spec->inputs[i];
+      const ImageFormat& f = plan.nodes[size_t(in.node)].output_formats[size_t(in.port)];
+      const std::string& link = g.inputs[i]->text;
+      SourceLocation where = graph.where_input(g, spec.name);
+      if (f.empty()) {
+        report(Severity::error, "channel-missing",
+               node_name(g) + ": input " + quote(spec.name) + " links to " + quote(link) +
+                   ", which has no channels",
+               where, {}, ExitCode::usage);
+        inputs_ok = false;
+        continue;
+      }
+      if (spec.channel_count > 0 && int(f.channels.size()) != spec.channel_count) {
+        report(Severity::error, "channel-mismatch",
+               node_name(g) + ": input " + quote(spec.name) + " needs " +
+                   std::to_string(spec.channel_count) + " channels, but " + quote(link) +
+                   " gives " + std::to_string(f.channels.size()) + " (" +
+                   describe_channels(f.channels) + ")",
+               where,
+               "link a port with " + std::to_string(spec.channel_count) +
+                   " channels, or Shuffle first",
+               ExitCode::usage);
+        inputs_ok = false;
+        continue;
+      }
+      for (const auto& needed : spec.needed_channels) {
+        if (f.channel_index(needed) < 0) {
+          report(Severity::error, "channel-missing",
+                 node_name(g) + ": input " + quote(spec.name) + " needs channel " + needed +
+                     ", but " + quote(link) + " gives " + describe_channels(f.channels),
+                 where, "add it with a Shuffle node", ExitCode::usage);
+          inputs_ok = false;
+        }
+      }
+      if (first_input == nullptr) {
+        first_input = &f;
+        first_input_port = i;
+      } else if (f.width != first_input->width || f.height != first_input->height) {
+        report(Severity::error, "resolution-mismatch",
+               node_name(g) + ": input " + quote(spec.name) + " (" + quote(link) + ") is " +
+                   size_text(f) + ", but input " + quote(g.spec->inputs[first_input_port].name) +
+                   " (" + quote(g.inputs[first_input_port]->text) + ") is " +
+                   size_text(*first_input),
+               where, "inputs of one node must have the same size", ExitCode::usage);
+        inputs_ok = false;
+      }
+    }
+    if (!inputs_ok || !run_infer(p, plan.width, plan.height)) broken[p] = true;
+  }
+  if (!ok) return false;
+
+  // Never write over an input of the same run.
+  for (const auto& writer : plan.nodes) {
+    for (const auto& written : writer.node->files_written()) {
+      for (const auto& reader : plan.nodes) {
+        for (const auto& read : reader.node->files_read()) {
+          std::error_code ec;
+          if (read == written || std::filesystem::equivalent(read, written, ec))
+            report(Severity::error, "write-over-input",
+                   node_name(*writer.source) + " would write " + quote(written) + ", which " +
+                       node_name(*reader.source) + " reads",
+                   graph.where_param(*writer.source, "path"), "write to another file",
+                   ExitCode::usage);
+        }
+      }
+    }
+  }
+  if (!ok) return false;
+
+  // Fusion: a pixel node whose only reader is a pixel node runs inside that reader's row
+  // pass (its rows live in per-strip scratch, never in a whole image). Walk readers first.
+  std::vector<int> only_reader(plan.nodes.size(), -1);
+  for (size_t p = 0; p < plan.nodes.size(); ++p)
+    for (const auto& in : plan.nodes[p].inputs)
+      if (in.node >= 0) only_reader[size_t(in.node)] = int(p);
+  std::vector<std::vector<int>> groups;
+  for (size_t q = plan.nodes.size(); q-- > 0;) {
+    PlanNode& n = plan.nodes[q];
+    if (n.source->spec->kind != NodeKind::pixel) continue;
+    int reader = only_reader[q];
+    bool fusable = options.fuse && n.readers.size() == 1 && n.readers[0] == 1 && reader >= 0 &&
+                   plan.nodes[size_t(reader)].source->spec->kind == NodeKind::pixel;
+    if (fusable) {
+      n.group = plan.nodes[size_t(reader)].group;
+    } else {
+      n.group = int(groups.size());
+      groups.emplace_back();
+    }
+    groups[size_t(n.group)].push_back(int(q));
+  }
+  for (size_t p = 0; p < plan.nodes.size(); ++p) {
+    const PlanNode& n = plan.nodes[p];
+    if (n.group < 0) {
+      plan.steps.push_back(PlanStep{{int(p)}});
+    } else if (groups[size_t(n.group)].front() == int(p)) {  // the root: the group's last node
+      std::vector<int> members = groups[size_t(n.group)];
+      std::sort(members.begin(), members.end());
+      plan.steps.push_back(PlanStep{members});
+    }
+  }
+  return true;
+}
+
+std::vector<std::vector<uint64_t>> output_hashes(const Plan& plan) {
+  std::vector<std::vector<uint64_t>> hashes(plan.nodes.size());
+  for (size_t p = 0; p < plan.nodes.size(); ++p) {
+    const PlanNode& n = plan.nodes[p];
+    Hasher h;
+    h.text(n.source->type).text(n.source->params.dump());
+    n.node->hash_extra(h);
+    for (const auto& in : n.inputs)
+      h.value(in.node < 0 ? uint64_t(0) : hashes[size_t(in.node)][size_t(in.port)]);
+    uint64_t node_hash = h.digest();
+    for (size_t o = 0; o < n.output_formats.size(); ++o) {
+      Hasher out;
+      out.value(node_hash).value(uint64_t(o));
+      const ImageFormat& f = n.output_formats[o];
+      out.value(f.width).value(f.height);
+      for (const auto& c : f.channels) out.text(c);
+      hashes[p].push_back(out.digest());
+    }
+  }
+  return hashes;
+}
+
+std::shared_ptr<const Image> Cache::find(uint64_t hash) {
+  std::lock_guard lock(mutex_);
+  auto it = index_.find(hash);
+  if (it == index_.end()) return nullptr;
+  entries_.splice(entries_.begin(), entries_, it->second);
+  ++hits_;
+  return it->second->image;
+}
+
+void Cache::insert(uint64_t hash, std::shared_ptr<const Image> image) {
+  size_t bytes = 0;
+  for (const auto& c : image->channels())
+    bytes += size_t(c.plane.stride()) * size_t(c.plane.height()) * sizeof(float);
+  std::lock_guard lock(mutex_);
+  if (index_.count(hash) || bytes > budget_) return;
+  entries_.push_front(Entry{hash, std::move(image), bytes});
+  index_[hash] = entries_.begin();
+  bytes_ += bytes;
+  while (bytes_ > budget_) {
+    bytes_ -= entries_.back().bytes;
+    index_.erase(entries_.back().hash);
+    entries_.pop_back();
+  }
+}
+
+void Cache::clear() {
+  std::lock_guard lock(mutex_);
+  entries_.clear();
+  index_.clear();
+  bytes_ = 0;
+}
+
+size_t Cache::bytes() const {
+  std::lock_guard lock(mutex_);
+  return bytes_;
+}
+
+namespace {
+
+std::shared_ptr<Image> allocate(const ImageFormat& format) {
+  auto image = std::make_shared<Image>(format.width, format.height);
+  for (const auto& c : format.channels) image->add_channel(c);
+  return image;
+}
+
+// Runs a fused chain row by row: leaves read whole images, inner links live in scratch rows.
+void run_pixel_step(const Plan& plan, const PlanStep& step,
+                    const std::map<std::pair<int, int>, std::shared_ptr<const Image>>& materialized,
+                    Image& out) {
+  const int width = out.width();
+  const int root = step.nodes.back();
+  parallel_rows(0, out.height(), kDefaultRowsPerTask, [&](int y0, int y1) {
+    struct External {
+      size_t port, channel;
+      const Plane* plane;
+    };
+    struct Member {
+      std::vector<std::vector<const float*>> port_channels;
+      std::vector<const float* const*> ports;
+      std::vector<float*> outputs;
+      std::vector<External> external;
+      Plane scratch;  // one row per output channel (not for the root)
+    };
+    std::vector<Member> members(step.nodes.size());
+    std::map<int, size_t> member_of;
+    for (size_t m = 0; m < step.nodes.size(); ++m) member_of[step.nodes[m]] = m;
+    for (size_t m = 0; m < step.nodes.size(); ++m) {
+      const PlanNode& n = plan.nodes[size_t(step.nodes[m])];
+      Member& member = members[m];
+      size_t out_channels = n.output_formats[0].channels.size();
+      if (step.nodes[m] != root) {
+        member.scratch = Plane(width, int(out_channels));
+        for (size_t c = 0; c < out_channels; ++c)
+          member.outputs.push_back(member.scratch.row(int(c)));
+      } else {
+        member.outputs.resize(out_channels);
+      }
+      member.port_channels.resize(n.inputs.size());
+      for (size_t i = 0; i < n.inputs.size(); ++i) {
+        const PlanInput& in = n.inputs[i];
+        if (in.node < 0) continue;
+        auto inner = member_of.find(in.node);
+        if (inner != member_of.end()) {
+          for (float* row : members[inner->second].outputs) member.port_channels[i].push_back(row);
+        } else {
+          const Image& image = *materialized.at({in.node, in.port});
+          for (const auto& c : image.channels()) {
+            member.external.push_back(External{i, member.port_channels[i].size(), &c.plane});
+            member.port_channels[i].push_back(nullptr);
+          }
+        }
+      }
+      for (auto& channels : member.port_channels)
+        member.ports.push_back(channels.empty() ? nullptr : channels.data());
+    }
+    Member& root_member = members.back();
+    for (int y = y0; y < y1; ++y) {
+      for (size_t c = 0; c < root_member.outputs.size(); ++c)
+        root_member.outputs[c] = out.channels()[c].plane.row(y);
+      for (size_t m = 0; m < members.size(); ++m) {
+        Member& member = members[m];
+        for (const auto& e : member.external)
+          member.port_channels[e.port][e.channel] = e.plane->row(y);
+        plan.nodes[size_t(step.nodes[m])].node->process_row(
+            RowArgs{member.ports.data(), member.outputs.data(), width, y});
+      }
+    }
+  });
+}
+
+[[noreturn]] void rethrow_for_node(const GraphNode& g, int frame) {
+  try {
+    throw;
+  } catch (const Failure& f) {
+    Diagnostic d = f.diagnostic();
+    d.message = node_name(g) + ", frame " + std::to_string(frame) + ": " + d.message;
+    throw Failure(d, f.exit_code());
+  } catch (const std::bad_alloc&) {
+    throw Failure(Diagnostic{Severity::error,
+                             "out-of-memory",
+                             node_name(g) + ", frame " + std::to_string(frame) + ": out of memory",
+                             {},
+                             "lower --parallel-frames or the cache budget"},
+                  ExitCode::frame_failed);
+  } catch (const std::exception& e) {
+    throw Failure(Diagnostic{Severity::error,
+                             "node-failed",
+                             node_name(g) + ", frame " + std::to_string(frame) + ": " + e.what(),
+                             {},
+                             {}},
+                  ExitCode::frame_failed);
+  }
+}
+
+}  // namespace
+
+void execute(const Plan& plan, Cache& cache, RunStats& stats) {
+  auto started = Clock::now();
+  if (stats.nodes.size() != plan.nodes.size()) {
+    stats.nodes.assign(plan.nodes.size(), {});
+    for (size_t p = 0; p < plan.nodes.size(); ++p) {
+      stats.nodes[p].id = plan.nodes[p].source->id;
+      stats.nodes[p].type = plan.nodes[p].source->type;
+    }
+  }
+  const auto hashes = output_hashes(plan);
+  std::vector<int> step_of(plan.nodes.size(), -1);
+  for (size_t s = 0; s < plan.steps.size(); ++s)
+    for (int p : plan.steps[s].nodes) step_of[size_t(p)] = int(s);
+
+  // Outputs a step materialises: the root's only, for a fused step; every read port otherwise.
+  auto step_outputs = [&](const PlanStep& step) {
+    std::vector<std::pair<int, int>> outputs;
+    int root = step.nodes.back();
+    const PlanNode& n = plan.nodes[size_t(root)];
+    for (size_t o = 0; o < n.readers.size(); ++o)
+      if (n.readers[o] > 0) outputs.emplace_back(root, int(o));
+    return outputs;
+  };
+  // Inputs a step reads from outside itself.
+  auto step_inputs = [&](const PlanStep& step) {
+    std::vector<std::pair<int, int>> inputs;
+    for (int p : step.nodes)
+      for (const auto& in : plan.nodes[size_t(p)].inputs)
+        if (in.node >= 0 && step_of[size_t(in.node)] != step_of[size_t(p)])
+          inputs.emplace_back(in.node, in.port);
+    return inputs;
+  };
+
+  std::map<std::pair<int, int>, std::shared_ptr<const Image>> materialized;
+  std::vector<bool> cached(plan.steps.size(), false);
+  for (size_t s = 0; s < plan.steps.size(); ++s) {
+    const PlanStep& step = plan.steps[s];
+    if (plan.nodes[size_t(step.nodes.back())].source->spec->kind == NodeKind::sink) continue;
+    bool all = true;
+    std::vector<std::pair<std::pair<int, int>, std::shared_ptr<const Image>>> found;
+    for (auto out : step_outputs(step)) {
+      auto image = cache.find(hashes[size_t(out.first)][size_t(out.second)]);
+      if (!image) {
+        all = false;
+        break;
+      }
+      found.emplace_back(out, std::move(image));
+    }
+    if (all) {
+      cached[s] = true;
+      for (auto& [key, image] : found) materialized[key] = std::move(image);
+    }
+  }
+  // Demand: sinks, and what uncached needed steps read.
+  std::vector<bool> needed(plan.steps.size(), false);
+  for (size_t s = plan.steps.size(); s-- > 0;) {
+    const PlanStep& step = plan.steps[s];
+    if (plan.nodes[size_t(step.nodes.back())].source->spec->kind == NodeKind::sink)
+      needed[s] = true;
+    if (!needed[s] || cached[s]) continue;
+    for (auto in : step_inputs(step)) needed[size_t(step_of[size_t(in.first)])] = true;
+  }
+  // Readers still to come, so buffers go as soon as their last reader has run.
+  std::map<std::pair<int, int>, int> pending;
+  for (size_t s = 0; s < plan.steps.size(); ++s)
+    if (needed[s] && !cached[s])
+      for (auto in : step_inputs(plan.steps[s])) ++pending[in];
+
+  for (size_t s = 0; s < plan.steps.size(); ++s) {
+    const PlanStep& step = plan.steps[s];
+    if (cached[s]) {
+      for (int p : step.nodes) ++stats.nodes[size_t(p)].cache_hits;
+      continue;
+    }
+    if (!needed[s]) continue;
+    const PlanNode& root = plan.nodes[size_t(step.nodes.back())];
+    auto step_started = Clock::now();
+    std::vector<std::pair<std::pair<int, int>, std::shared_ptr<Image>>> produced;
+    try {
+      if (root.source->spec->kind == NodeKind::pixel) {
+        auto out = allocate(root.output_formats[0]);
+        run_pixel_step(plan, step, materialized, *out);
+        produced.emplace_back(std::pair{step.nodes.back(), 0}, out);
+      } else {
+        RunArgs args;
+        args.frame = plan.frame;
+        for (const auto& in : root.inputs)
+          args.inputs.push_back(in.node < 0 ? nullptr : materialized.at({in.node, in.port}).get());
+        for (size_t o = 0; o < root.output_formats.size(); ++o) {
+          if (root.readers[o] == 0) {
+            args.outputs.push_back(nullptr);
+            continue;
+          }
+          auto out = allocate(root.output_formats[o]);
+          args.outputs.push_back(out.get());
+          produced.emplace_back(std::pair{step.nodes.back(), int(o)}, out);
+        }
+        if (root.source->spec->kind == NodeKind::stencil) {
+          int height = produced.empty() ? 0 : produced.front().second->height();
+          parallel_rows(0, height, kDefaultRowsPerTask,
+                        [&](int y0, int y1) { root.node->run_rows(args, y0, y1); });
+        } else {
+          root.node->run(args);
+        }
+      }
+    } catch (...) {
+      rethrow_for_node(*root.source, plan.frame);
+    }
+    double seconds = std::chrono::duration<double>(Clock::now() - step_started).count();
+    for (int p : step.nodes) {
+      NodeStats& ns = stats.nodes[size_t(p)];
+      ++ns.executions;
+      ns.seconds += seconds / double(step.nodes.size());
+      ns.pixels += int64_t(plan.width) * plan.height;
+    }
+    for (auto& [key, image] : produced) {
+      cache.insert(hashes[size_t(key.first)][size_t(key.second)], image);
+      materialized[key] = std::move(image);
+    }
+    for (auto in : step_inputs(step))
+      if (--pending[in] == 0) materialized.erase(in);
+  }
+  stats.seconds += std::chrono::duration<double>(Clock::now() - started).count();
+}
+
+}  // namespace inkpass::graph

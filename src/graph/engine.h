@@ -1,0 +1,109 @@
+#pragma once
+// The compositor engine (design.md, nodes; Gaffer's hash-then-compute, Blender's fusion).
+//
+// compile(graph, frame): makes the node objects for one frame, infers every link's
+// channels and size from the inputs' headers (no pixels), checks them against the ports,
+// fuses chains of pixel nodes into one row pass, and orders the work from the outputs.
+// execute(plan, cache): hashes every output from node type, resolved parameters and input
+// hashes, takes from the cache what it already holds, computes the rest over TBB row
+// strips (identical for any thread count), and releases buffers after their last reader.
+
+#include <chrono>
+#include <list>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "graph/graph.h"
+#include "graph/node.h"
+
+namespace inkpass::graph {
+
+struct CompileOptions {
+  bool fuse = true;         // false: every pixel node is its own pass (for tests and --stats)
+  std::vector<int> frames;  // the run's frames (for --missing-frame hold)
+  std::string missing_frame = "error";  // error | black | hold (NodeSetup)
+};
+
+struct PlanInput {
+  int node = -1;  // plan index of the producer; -1: not linked
+  int port = 0;
+};
+
+struct PlanNode {
+  const GraphNode* source = nullptr;
+  std::unique_ptr<Node> node;
+  std::vector<PlanInput> inputs;            // per input port
+  std::vector<ImageFormat> output_formats;  // per output port
+  std::vector<int> readers;                 // per output port: how many inputs read it
+  int group = -1;                           // fused pixel group this node belongs to
+};
+
+// A unit of work: one node, or a fused chain (tree) of pixel nodes run row by row.
+struct PlanStep {
+  std::vector<int> nodes;  // plan indices in evaluation order; the last is the root
+  bool fused() const { return nodes.size() > 1; }
+};
+
+struct Plan {
+  int frame = 1;
+  std::vector<PlanNode> nodes;  // in dependency order (every producer before its readers)
+  std::vector<PlanStep> steps;  // in execution order
+  int width = 0, height = 0;    // the graph's size: the first source's
+};
+
+// Compiles `graph` for one frame. Appends diagnostics; returns false on any error, and
+// then sets `exit_code` to usage (a graph problem) or malformed_input (a bad input file).
+bool compile(const Graph& graph, int frame, const CompileOptions& options, Plan& plan,
+             std::vector<Diagnostic>& diagnostics, ExitCode& exit_code);
+
+// Computed node outputs by hash, kept up to a byte budget, least recently used first out.
+class Cache {
+ public:
+  explicit Cache(size_t budget_bytes = size_t(2) << 30) : budget_(budget_bytes) {}
+  std::shared_ptr<const Image> find(uint64_t hash);
+  void insert(uint64_t hash, std::shared_ptr<const Image> image);
+  void clear();
+  size_t bytes() const;
+  size_t hits() const { return hits_; }
+
+ private:
+  struct Entry {
+    uint64_t hash;
+    std::shared_ptr<const Image> image;
+    size_t bytes;
+  };
+  mutable std::mutex mutex_;
+  size_t budget_;
+  size_t bytes_ = 0;
+  size_t hits_ = 0;
+  std::list<Entry> entries_;  // most recently used first
+  std::unordered_map<uint64_t, std::list<Entry>::iterator> index_;
+};
+
+struct NodeStats {
+  std::string id;
+  std::string type;
+  int executions = 0;  // times the node's kernel ran (0 when its output came from the cache)
+  int cache_hits = 0;
+  double seconds = 0;  // a fused step's time is shared out evenly over its nodes
+  int64_t pixels = 0;
+};
+
+struct RunStats {
+  std::vector<NodeStats> nodes;  // by plan index; execute() accumulates into it
+  double seconds = 0;
+};
+
+// Runs the plan: every sink's run() is called once (sinks are never cached). Throws
+// Failure for run-time errors, which name the node.
+void execute(const Plan& plan, Cache& cache, RunStats& stats);
+
+// The hash of every node output, by plan index and port (what the cache is keyed by).
+std::vector<std::vector<uint64_t>> output_hashes(const Plan& plan);
+
+}  // namespace inkpass::graph

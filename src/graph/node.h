@@ -1,0 +1,212 @@
+#pragma once
+// What a node is (design.md, nodes): a node declares, the engine schedules.
+//
+// A NodeSpec gives the node's typed ports, its parameters (default, range, doc string)
+// and its kind; a Node object, made per compile from the resolved parameters, infers its
+// output formats from its input formats (headers only, no pixels) and computes pixels when
+// the engine asks. Threads, strips, fusion, caching and memory belong to the engine:
+//
+//   kind     the engine calls                         with
+//   source   run(args)                                no inputs; outputs to fill
+//   pixel    process_row(args) per row, fused chains  one row of every input channel
+//   stencil  run_rows(args, y0, y1) per strip          whole inputs (halo = neighbours)
+//   global   run(args) once                           whole inputs
+//   sink     run(args) once                           whole inputs; writes files
+//
+// Inside the graph colour is scene-linear Rec.709, premultiplied; channels keep the base
+// names of their AOV ("R","G","B","A", "X","Y","Z", "U","V").
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/diagnostics.h"
+#include "core/hash.h"
+#include "core/image.h"
+#include "graph/jsonc.h"
+
+namespace inkpass::graph {
+
+enum class NodeKind { source, pixel, stencil, global, sink };
+const char* to_string(NodeKind kind);
+
+enum class ParamType {
+  boolean,
+  integer,
+  number,
+  string,
+  choice,  // one of `choices`
+  color,   // [r, g, b] or [r, g, b, a], or one number for grey
+  size,    // [width, height] in pixels
+  path,    // a file name: relative to the graph file's folder, frame tokens allowed
+  object,  // a JSON object the node checks itself (channel maps)
+};
+const char* to_string(ParamType type);
+
+struct ParamSpec {
+  std::string name;
+  ParamType type = ParamType::number;
+  Json default_value;  // null: required
+  std::string doc;
+  double min = -std::numeric_limits<double>::infinity();  // numbers, integers, colour parts
+  double max = std::numeric_limits<double>::infinity();
+  std::vector<std::string> choices;  // for choice
+};
+
+struct InputSpec {
+  std::string name;
+  std::string doc;
+  bool optional = false;
+  int channel_count = 0;                     // 0: any number of channels
+  std::vector<std::string> needed_channels;  // channels that must be present ("A")
+};
+
+struct OutputSpec {
+  std::string name;
+  std::string doc;
+};
+
+// The size and channels of an image flowing along a link, known at compile time.
+struct ImageFormat {
+  int width = 0;
+  int height = 0;
+  std::vector<std::string> channels;
+  bool empty() const { return channels.empty(); }
+  int channel_index(std::string_view name) const;  // -1 when absent
+  bool operator==(const ImageFormat&) const = default;
+};
+std::string describe_channels(const std::vector<std::string>& channels);  // "R,G,B,A"
+
+// Resolved parameter values (defaults, then the graph file, then --set), checked
+// against the spec before any node sees them.
+class Params {
+ public:
+  Params() = default;
+  explicit Params(Json values) : values_(std::move(values)) {}
+  bool boolean(const std::string& name) const { return values_.at(name).get<bool>(); }
+  int64_t integer(const std::string& name) const { return values_.at(name).get<int64_t>(); }
+  double number(const std::string& name) const { return values_.at(name).get<double>(); }
+  const std::string& string(const std::string& name) const {
+    return values_.at(name).get_ref<const std::string&>();
+  }
+  std::array<float, 4> color(const std::string& name) const;  // grey/RGB get alpha 1
+  std::array<int, 2> size(const std::string& name) const;
+  const Json& json(const std::string& name) const { return values_.at(name); }
+  const Json& all() const { return values_; }
+
+ private:
+  Json values_ = Json::object();
+};
+
+// What a node knows of its place in the graph when it is made.
+struct NodeSetup {
+  std::string id;
+  Params params;
+  std::string graph_dir;  // relative paths resolve from here
+  int frame = 1;
+  // The run's frames and what to do when a source's file for `frame` is absent:
+  // "error", "black" (zeros, the channels of another frame) or "hold" (the nearest
+  // earlier frame that exists, else the nearest later one).
+  std::vector<int> frames;
+  std::string missing_frame = "error";
+  // A path parameter made absolute with the frame number substituted.
+  std::string resolve_path(const std::string& param) const { return resolve_path(param, frame); }
+  std::string resolve_path(const std::string& param, int for_frame) const;
+};
+
+// A problem found by a node while inferring formats; the engine adds the file location
+// (of `param` when given, else of `input`, else of the node).
+struct NodeProblem {
+  std::string code;
+  std::string message;
+  std::string param;
+  std::string input;
+  std::string hint;
+  ExitCode exit_code = ExitCode::usage;  // malformed_input for a bad input file
+};
+
+struct InferArgs {
+  std::vector<std::optional<ImageFormat>> inputs;  // per input port; nullopt: not linked
+  std::vector<bool> outputs_used;                  // per output port: does anything read it
+  // The graph's size (its first source's), for sources whose size follows the graph
+  // (a Constant with size [0, 0]); 0 x 0 while the sources themselves are inferred.
+  int graph_width = 0;
+  int graph_height = 0;
+};
+
+struct InferResult {
+  std::vector<ImageFormat> outputs;  // per output port; empty channels: not available
+  std::vector<NodeProblem> problems;
+  std::vector<NodeProblem> warnings;  // reported, but the node still runs
+};
+
+// One row of a pixel node: inputs[port][channel] and outputs[channel] point at `width`
+// floats (rows padded to a whole number of SIMD vectors: kernels may read and write up to
+// the next multiple of 16). Unlinked optional inputs have no channel pointers.
+struct RowArgs {
+  const float* const* const* inputs;
+  float* const* outputs;
+  int width;
+  int y;
+};
+
+struct RunArgs {
+  std::vector<const Image*> inputs;  // per input port; nullptr: not linked
+  std::vector<Image*> outputs;       // per output port, channels allocated; nullptr: unused
+  int frame = 1;
+};
+
+class Node {
+ public:
+  virtual ~Node() = default;
+  virtual InferResult infer(const InferArgs& args) = 0;
+  // Extra cache-key input for what the parameters do not capture (a file's size and
+  // modification time, the frame for time-dependent nodes).
+  virtual void hash_extra(Hasher&) const {}
+  // Pixels of neighbours a stencil reads on each side (for region inference and docs).
+  virtual int halo_px() const { return 0; }
+  virtual void process_row(const RowArgs&) const {}
+  virtual void run_rows(const RunArgs&, int /*y0*/, int /*y1*/) const {}
+  virtual void run(const RunArgs&) const {}
+  // Files the node reads and writes for this frame (never write over an input; the batch
+  // runner's --skip-existing and --no-clobber look at the written ones).
+  virtual std::vector<std::string> files_read() const { return {}; }
+  virtual std::vector<std::string> files_written() const { return {}; }
+};
+
+struct NodeSpec {
+  std::string type;
+  std::string category;  // "input/output", "channel", "merge", "colour", "filter"
+  std::string doc;
+  NodeKind kind = NodeKind::pixel;
+  std::vector<InputSpec> inputs;
+  std::vector<OutputSpec> outputs;  // the first is the main output
+  std::vector<ParamSpec> params;
+  std::function<std::unique_ptr<Node>(const NodeSetup&)> make;
+
+  const ParamSpec* find_param(std::string_view name) const;
+  int input_index(std::string_view name) const;   // -1 when absent
+  int output_index(std::string_view name) const;  // -1 when absent
+};
+
+// The node types a graph may use, by type name.
+class Registry {
+ public:
+  void add(const NodeSpec& spec);  // throws std::logic_error on a duplicate type
+  const NodeSpec* find(std::string_view type) const;
+  const std::vector<const NodeSpec*>& specs() const { return specs_; }
+
+ private:
+  std::vector<const NodeSpec*> specs_;
+};
+
+// The closest of `candidates` to `word` by edit distance, if close enough to suggest.
+std::optional<std::string> did_you_mean(std::string_view word,
+                                        const std::vector<std::string>& candidates);
+
+}  // namespace inkpass::graph
