@@ -24,8 +24,9 @@ const std::vector<test::ChannelGroup> kAovGroups = {
      {"--fail", "0.002", "--warn", "0.001"},
      "normals: half channels (one ulp ~ 0.001)"},
     {{"UVd.dUdx", "UVd.dUdy", "UVd.dVdx", "UVd.dVdy"},
-     {"--fail", "1e-5", "--warn", "1e-6"},
-     "UV derivatives are small numbers"},
+     {"--fail", "1e-5", "--failpercent", "0.1", "--hardfail", "1e-3", "--warn", "1e-6"},
+     "UV derivatives are small numbers, and glibc's libm takes its FMA paths on CPUs that have "
+     "FMA: on an AVX-512 Xeon 5 pixels (0.026%) differed by up to 2.2e-5 from the reference"},
     {{"CryptoObject00.R", "CryptoObject00.G", "CryptoObject00.B", "CryptoObject00.A"},
      {"--fail", "0", "--warn", "0"},
      "IDs exact"},
