@@ -2,6 +2,8 @@
 // chosen pixel type and compression; PNG/JPEG/TIFF go through the OCIO display transform
 // (design.md, colour), or unconverted with `data`. Every write is atomic (io/atomic_file.h).
 
+#include <filesystem>
+
 #include "io/frames.h"
 #include "io/image_io.h"
 #include "nodes/all_nodes.h"
@@ -45,6 +47,15 @@ class WriteNode : public Node {
   std::vector<std::string> files_written() const override { return {path_}; }
 
   void run(const RunArgs& args) const override {
+    // Missing folders are made, as Blender's and Nuke's writers make them.
+    std::filesystem::path folder = std::filesystem::path(path_).parent_path();
+    std::error_code ec;
+    if (!folder.empty() && !std::filesystem::exists(folder, ec)) {
+      std::filesystem::create_directories(folder, ec);
+      if (ec)
+        fail_usage("write-failed",
+                   "cannot create folder '" + folder.string() + "': " + ec.message());
+    }
     io::write_image(*args.inputs[0], path_, options_);
   }
 
@@ -61,7 +72,8 @@ const NodeSpec& write_spec() {
       "Write",
       "input/output",
       "Writes its input to a file per frame, by extension: .exr (linear), .png/.jpg/.tif "
-      "(through the OCIO display transform unless data is set).",
+      "(through the OCIO display transform unless data is set). Missing folders are created; "
+      "the file appears only when complete (atomic rename).",
       NodeKind::sink,
       {InputSpec{"image", "The image to write.", false, 0, {}}},
       {},

@@ -112,9 +112,12 @@ bool compile(const Graph& graph, int frame, const CompileOptions& options, Plan&
     try {
       result = n.node->infer(args);
     } catch (const Failure& f) {
-      result.problems.push_back(NodeProblem{
-          f.diagnostic().code, f.diagnostic().message, {}, {}, f.diagnostic().hint, f.exit_code()});
+      // The failure names the input file; the report points at the node, so keep both.
+      const Diagnostic& d = f.diagnostic();
+      std::string message = d.where.file.empty() ? d.message : d.where.file + ": " + d.message;
+      result.problems.push_back(NodeProblem{d.code, message, {}, {}, d.hint, f.exit_code()});
     }
+
     for (const auto& problem : result.problems) {
       SourceLocation where = !problem.param.empty()   ? graph.where_param(g, problem.param)
                              : !problem.input.empty() ? graph.where_input(g, problem.input)

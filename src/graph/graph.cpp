@@ -475,13 +475,11 @@ class Loader {
         if (!link || reported) continue;
         int j = graph_.index_of(link->node);
         if (marks[size_t(j)] == Mark::active) {
-          // The cycle is the part of the path from j, then back to j; print it in data-flow order.
-          std::string text;
+          // The path runs reader -> producer; print it in data-flow order, from j.
           auto start = std::find(path.begin(), path.end(), j);
-          std::vector<int> cycle(start, path.end());
-          std::reverse(cycle.begin(), cycle.end());
-          for (int k : cycle) text += graph_.nodes[size_t(k)].id + " -> ";
-          text += graph_.nodes[size_t(cycle.front())].id;
+          std::string text = graph_.nodes[size_t(j)].id;
+          for (auto k = path.end(); k != start + 1;) text += " -> " + graph_.nodes[size_t(*--k)].id;
+          text += " -> " + graph_.nodes[size_t(j)].id;
           error("cycle", "the graph has a cycle: " + text,
                 graph_.where_node(graph_.nodes[size_t(j)]),
                 "a node cannot depend on its own output");

@@ -137,6 +137,14 @@ size_t edit_distance(std::string_view a, std::string_view b) {
 
 std::optional<std::string> did_you_mean(std::string_view word,
                                         const std::vector<std::string>& candidates) {
+  auto lower = [](std::string_view s) {
+    std::string out(s);
+    for (auto& c : out) c = char(std::tolower(static_cast<unsigned char>(c)));
+    return out;
+  };
+  // A prefix of a longer name ("sigma" for "sigma_px") is the likeliest meaning.
+  for (const auto& c : candidates)
+    if (word.size() >= 3 && c.size() > word.size() && lower(c).starts_with(lower(word))) return c;
   std::optional<std::string> best;
   size_t best_distance = std::max<size_t>(2, word.size() / 3) + 1;
   for (const auto& c : candidates) {

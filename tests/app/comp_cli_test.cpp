@@ -1,0 +1,256 @@
+// inkpass comp / validate / nodes from the command line: output lines, exit codes, batch
+// options (design.md, command line; issue: batch).
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "graph/graph.h"
+#include "io/image_io.h"
+#include "nodes/all_nodes.h"
+#include "support/test_support.h"
+
+namespace inkpass {
+namespace {
+
+using test::run_inkpass;
+
+class CompCli : public ::testing::Test {
+ protected:
+  test::ScratchDir dir;
+
+  void SetUp() override {
+    for (int frame : {1, 2, 3, 4}) write_frame(frame);
+    write_graph("g.jsonc", "1-4");
+  }
+
+  void write_frame(int frame) {
+    Image image = test::make_gradient_image(24, 16, {"R", "G", "B", "A", "Z"});
+    for (auto& c : image.channels())
+      for (int y = 0; y < image.height(); ++y)
+        for (int x = 0; x < image.width(); ++x) c.plane.at(x, y) += 0.1f * float(frame);
+    char name[32];
+    std::snprintf(name, sizeof name, "in/shot.%04d.exr", frame);
+    std::filesystem::create_directories(dir.path() / "in");
+    io::write_image(image, dir.file(name));
+  }
+
+  void write_graph(const std::string& name, const std::string& frames) {
+    std::ofstream(dir.file(name)) << R"({
+  // a small batch graph
+  "format": "inkpass-graph", "version": 1, "frames": ")"
+                                  << frames << R"(",
+  "nodes": {
+    "r": {"type": "Read", "params": {"path": "in/shot.####.exr"}},
+    "g": {"type": "Grade", "inputs": {"image": "r"}, "params": {"gain": 0.5}},
+    "out": {"type": "Write", "inputs": {"image": "g"}, "params": {"path": "out/comp.####.exr"}}
+  }
+})";
+  }
+
+  std::string out(int frame) const {
+    char name[32];
+    std::snprintf(name, sizeof name, "out/comp.%04d.exr", frame);
+    return dir.file(name);
+  }
+
+  bool exists(const std::string& path) const { return std::filesystem::exists(path); }
+};
+
+TEST_F(CompCli, RunsTheGraphsFramesAndPrintsOneSavedLinePerFile) {
+  auto r = run_inkpass({"comp", dir.file("g.jsonc")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::string expected;
+  for (int f = 1; f <= 4; ++f)
+    expected += "Saved: '" + out(f) + "'\nProgress: " + std::to_string(f) + "/4 frames (" +
+                std::to_string(25 * f) + "%)\n";
+  EXPECT_EQ(r.out, expected);
+  Image result = io::read_image(out(2));
+  Image input = io::read_image(dir.file("in/shot.0002.exr"));
+  // The Read's main output is the beauty (R,G,B,A): gain 0.5 on R,G,B, A untouched (half
+  // precision in the files); Z stays behind in the Read's depth port.
+  EXPECT_EQ(result.channel_names(),
+            (std::vector<std::string>{"A", "B", "G", "R"}));  // EXR sorts them
+  EXPECT_NEAR(result.plane("R").at(5, 5), 0.5f * input.plane("R").at(5, 5), 1e-3);
+  EXPECT_EQ(result.plane("A").at(5, 5), input.plane("A").at(5, 5));
+}
+
+TEST_F(CompCli, SetChangesAParameterAndFramesOverrideTheGraph) {
+  auto r = run_inkpass({"comp", dir.file("g.jsonc"), "--frames", "3", "--set", "g.gain=0.25"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_FALSE(exists(out(1)));
+  Image result = io::read_image(out(3));
+  Image input = io::read_image(dir.file("in/shot.0003.exr"));
+  EXPECT_NEAR(result.plane("G").at(7, 3), 0.25f * input.plane("G").at(7, 3), 1e-3);
+}
+
+TEST_F(CompCli, SkipExistingAfterAnInterruptedRunGivesTheSameFiles) {
+  // The uninterrupted run, kept aside.
+  ASSERT_EQ(run_inkpass({"comp", dir.file("g.jsonc")}).exit_code, 0);
+  std::vector<std::string> reference;
+  for (int f = 1; f <= 4; ++f) reference.push_back(test::read_bytes(out(f)));
+  std::filesystem::remove_all(dir.path() / "out");
+  // A run stopped after two frames, then resumed with --skip-existing.
+  ASSERT_EQ(run_inkpass({"comp", dir.file("g.jsonc"), "--frames", "1-2"}).exit_code, 0);
+  auto stamp = std::filesystem::last_write_time(out(1));
+  auto r = run_inkpass({"comp", dir.file("g.jsonc"), "--skip-existing"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("info[skip-existing]: frame 1: output exists, skipped"), std::string::npos)
+      << r.err;
+  EXPECT_EQ(r.out.find("Saved: '" + out(1) + "'"), std::string::npos);
+  EXPECT_NE(r.out.find("Saved: '" + out(3) + "'"), std::string::npos);
+  EXPECT_EQ(std::filesystem::last_write_time(out(1)), stamp);
+  for (int f = 1; f <= 4; ++f) EXPECT_EQ(test::read_bytes(out(f)), reference[size_t(f - 1)]) << f;
+}
+
+TEST_F(CompCli, MissingFrameModes) {
+  std::filesystem::remove(dir.file("in/shot.0003.exr"));
+  auto error = run_inkpass({"comp", dir.file("g.jsonc")});
+  EXPECT_EQ(error.exit_code, 1);
+  EXPECT_NE(error.err.find("error[file-missing]: node 'r' (Read): frame 3: " +
+                           dir.file("in/shot.0003.exr") + " does not exist"),
+            std::string::npos)
+      << error.err;
+  EXPECT_FALSE(exists(out(4)));  // stopped at the failed frame
+
+  auto hold = run_inkpass({"comp", dir.file("g.jsonc"), "--missing-frame", "hold"});
+  ASSERT_EQ(hold.exit_code, 0) << hold.err;
+  EXPECT_NE(hold.err.find("warning[file-missing]"), std::string::npos);
+  EXPECT_EQ(test::read_bytes(out(3)), test::read_bytes(out(2)));
+
+  auto black = run_inkpass({"comp", dir.file("g.jsonc"), "--missing-frame", "black"});
+  ASSERT_EQ(black.exit_code, 0) << black.err;
+  Image image = io::read_image(out(3));
+  EXPECT_EQ(image.channel_names(), (std::vector<std::string>{"A", "B", "G", "R"}));
+
+  for (const auto& c : image.channels()) EXPECT_EQ(c.plane.at(3, 3), 0.0f) << c.name;
+}
+
+TEST_F(CompCli, SkipBadFramesGoesOnAndStillExitsOne) {
+  std::filesystem::remove(dir.file("in/shot.0002.exr"));
+  auto r = run_inkpass({"comp", dir.file("g.jsonc"), "--skip-bad-frames"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(exists(out(1)));
+  EXPECT_FALSE(exists(out(2)));
+  EXPECT_TRUE(exists(out(3)));
+  EXPECT_TRUE(exists(out(4)));
+  EXPECT_NE(r.err.find("error[frames-failed]: 1 of 4 frames failed"), std::string::npos) << r.err;
+}
+
+TEST_F(CompCli, NoClobberRefusesBeforeAnyFrame) {
+  std::filesystem::create_directories(dir.path() / "out");
+  test::write_bytes(out(3), "keep me");
+  auto r = run_inkpass({"comp", dir.file("g.jsonc"), "--no-clobber"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(
+      r.err.find("error[no-clobber]: '" + out(3) + "' exists and --no-clobber is set (frame 3)"),
+      std::string::npos)
+      << r.err;
+  EXPECT_FALSE(exists(out(1)));
+  EXPECT_EQ(test::read_bytes(out(3)), "keep me");
+}
+
+TEST_F(CompCli, ParallelFramesGiveTheSameFiles) {
+  ASSERT_EQ(run_inkpass({"comp", dir.file("g.jsonc")}).exit_code, 0);
+  std::vector<std::string> serial;
+  for (int f = 1; f <= 4; ++f) serial.push_back(test::read_bytes(out(f)));
+  auto r = run_inkpass({"comp", dir.file("g.jsonc"), "--parallel-frames", "3", "--threads", "2"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  for (int f = 1; f <= 4; ++f) EXPECT_EQ(test::read_bytes(out(f)), serial[size_t(f - 1)]) << f;
+}
+
+TEST_F(CompCli, ExitCodesForGraphAndInputProblems) {
+  std::ofstream(dir.file("bad.jsonc")) << R"({"format": "inkpass-graph", "version": 1, "nodes": {
+  "r": {"type": "Read", "params": {"path": "in/shot.####.exr"}},
+  "out": {"type": "Write", "inputs": {"image": "r"}, "params": {"path": "o.####.exr", "compresion": "none"}}}})";
+  auto graph_error = run_inkpass({"comp", dir.file("bad.jsonc"), "--frames", "1"});
+  EXPECT_EQ(graph_error.exit_code, 2);
+  EXPECT_EQ(graph_error.err,
+            "inkpass: " + dir.file("bad.jsonc") +
+                ":3:87: error[param-unknown]: node 'out' (Write) has no parameter 'compresion'\n"
+                "  hint: did you mean 'compression'?\n");
+  EXPECT_EQ(graph_error.out, "");
+
+  test::write_bytes(dir.file("in/shot.0001.exr"),
+                    "v/1\x01 not really an EXR file at all, just bytes");
+  auto malformed = run_inkpass({"comp", dir.file("g.jsonc"), "--frames", "1"});
+  EXPECT_EQ(malformed.exit_code, 3) << malformed.err;
+  EXPECT_NE(malformed.err.find(dir.file("in/shot.0001.exr")), std::string::npos) << malformed.err;
+  EXPECT_FALSE(exists(out(1)));
+
+  auto missing_graph = run_inkpass({"comp", dir.file("nope.jsonc")});
+  EXPECT_EQ(missing_graph.exit_code, 2);
+  EXPECT_EQ(missing_graph.err, "inkpass: " + dir.file("nope.jsonc") +
+                                   ": error[graph-unreadable]: cannot open the graph file\n");
+}
+
+TEST_F(CompCli, ValidateReportsOkOrEveryProblem) {
+  auto ok = run_inkpass({"validate", dir.file("g.jsonc")});
+  EXPECT_EQ(ok.exit_code, 0) << ok.err;
+  EXPECT_EQ(ok.out, dir.file("g.jsonc") + ": ok (3 nodes in 3 passes, 4 frames checked)\n");
+  std::ofstream(dir.file("two.jsonc")) << R"({"format": "inkpass-graph", "version": 1, "nodes": {
+  "r": {"type": "Read", "params": {"path": "in/shot.####.exr"}},
+  "b": {"type": "Blurr", "inputs": {"image": "r"}},
+  "out": {"type": "Write", "inputs": {"image": "r"}, "params": {"path": "o.####.exr", "bits": 12.5}}}})";
+  auto bad = run_inkpass({"validate", dir.file("two.jsonc")});
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find(":3:17: error[node-type-unknown]: node 'b' has unknown type 'Blurr'"),
+            std::string::npos)
+      << bad.err;
+  EXPECT_NE(
+      bad.err.find(
+          ":4:95: error[param-type]: node 'out' (Write): parameter 'bits': expected an integer"),
+      std::string::npos)
+      << bad.err;
+  EXPECT_EQ(bad.out, "");
+}
+
+TEST(NodeReference, EveryNodePortAndParamHasADocString) {
+  const auto& specs = nodes::registry().specs();
+  EXPECT_GE(specs.size(), 14u);
+  for (const auto* s : specs) {
+    EXPECT_FALSE(s->doc.empty()) << s->type;
+    EXPECT_FALSE(s->category.empty()) << s->type;
+    EXPECT_TRUE(s->make) << s->type;
+    for (const auto& i : s->inputs) EXPECT_FALSE(i.doc.empty()) << s->type << "." << i.name;
+    for (const auto& o : s->outputs) EXPECT_FALSE(o.doc.empty()) << s->type << "." << o.name;
+    for (const auto& p : s->params) {
+      EXPECT_FALSE(p.doc.empty()) << s->type << "." << p.name;
+      if (!p.default_value.is_null()) {
+        auto problem = graph::check_param_value(p, p.default_value);
+        EXPECT_FALSE(problem.has_value()) << s->type << "." << p.name << ": default is invalid";
+      }
+    }
+    if (s->kind == graph::NodeKind::pixel) {
+      EXPECT_EQ(s->outputs.size(), 1u) << s->type << ": pixel nodes have one output";
+    }
+  }
+}
+
+TEST(NodeReference, CommandPrintsTextMarkdownAndSchema) {
+  auto text = run_inkpass({"nodes", "Blur"});
+  ASSERT_EQ(text.exit_code, 0);
+  EXPECT_NE(text.out.find("Blur  (filter, stencil)"), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find("param  sigma_px (number, default 2.0, [0, 200])"), std::string::npos)
+      << text.out;
+  auto unknown = run_inkpass({"nodes", "Blurr"});
+  EXPECT_EQ(unknown.exit_code, 2);
+  EXPECT_EQ(
+      unknown.err,
+      "inkpass: error[node-type-unknown]: no node type 'Blurr'\n  hint: did you mean 'Blur'?\n");
+  auto markdown = run_inkpass({"nodes", "--markdown"});
+  ASSERT_EQ(markdown.exit_code, 0);
+  for (const auto* s : nodes::registry().specs())
+    EXPECT_NE(markdown.out.find("## " + s->type + "\n"), std::string::npos) << s->type;
+  auto schema = run_inkpass({"nodes", "--json-schema"});
+  ASSERT_EQ(schema.exit_code, 0);
+  auto json = nlohmann::json::parse(schema.out);
+  EXPECT_EQ(json["properties"]["format"]["const"], "inkpass-graph");
+  EXPECT_EQ(json["properties"]["nodes"]["additionalProperties"]["allOf"].size(),
+            nodes::registry().specs().size());
+}
+
+}  // namespace
+}  // namespace inkpass
