@@ -5,6 +5,8 @@ add_executable(inkpass_tests
   support/test_support.cpp
   golden/golden.cpp
   golden/render_golden_test.cpp
+  golden/comp_golden_test.cpp
+
   core/compare_test.cpp
   core/image_test.cpp
   core/parallel_test.cpp

@@ -105,6 +105,75 @@ TEST_F(CompCli, SkipExistingAfterAnInterruptedRunGivesTheSameFiles) {
   for (int f = 1; f <= 4; ++f) EXPECT_EQ(test::read_bytes(out(f)), reference[size_t(f - 1)]) << f;
 }
 
+TEST_F(CompCli, CtrlCLeavesOnlyWholeFilesAndSkipExistingResumes) {
+  // Twelve frames: the interrupt, sent the moment frame 2 exists, lands mid-run.
+  std::filesystem::create_directories(dir.path() / "big");
+  for (int f = 1; f <= 12; ++f) {
+    char name[32];
+    std::snprintf(name, sizeof name, "big/shot.%04d.exr", f);
+    io::write_image(test::make_gradient_image(256, 256, {"R", "G", "B", "A"}), dir.file(name));
+  }
+  std::ofstream(dir.file("big.jsonc"))
+      << R"({"format": "inkpass-graph", "version": 1, "frames": "1-12", "nodes": {
+    "r": {"type": "Read", "params": {"path": "big/shot.####.exr"}},
+    "b": {"type": "Blur", "inputs": {"image": "r"}, "params": {"sigma_px": 12}},
+    "out": {"type": "Write", "inputs": {"image": "b"}, "params": {"path": "out/comp.####.exr"}}}})";
+  auto interrupted = test::run_inkpass_until(
+      {"comp", dir.file("big.jsonc"), "--threads", "1"}, [&] { return exists(out(2)); }, SIGINT);
+  ASSERT_EQ(interrupted.exit_code, 130) << interrupted.err;
+  EXPECT_NE(interrupted.err.find("inkpass: interrupted"), std::string::npos);
+  // Only whole frames under their final names; no temporary left behind.
+  std::vector<std::string> left;
+  for (const auto& e : std::filesystem::directory_iterator(dir.path() / "out"))
+    left.push_back(e.path().string());
+  std::sort(left.begin(), left.end());
+  ASSERT_GE(left.size(), 2u);
+  ASSERT_LT(left.size(), 12u);
+  for (size_t i = 0; i < left.size(); ++i) EXPECT_EQ(left[i], out(int(i) + 1));
+  auto resumed = run_inkpass({"comp", dir.file("big.jsonc"), "--skip-existing"});
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
+  std::vector<std::string> files;
+  for (int f = 1; f <= 12; ++f) files.push_back(test::read_bytes(out(f)));
+  std::filesystem::remove_all(dir.path() / "out");
+  ASSERT_EQ(run_inkpass({"comp", dir.file("big.jsonc")}).exit_code, 0);
+  for (int f = 1; f <= 12; ++f) EXPECT_EQ(test::read_bytes(out(f)), files[size_t(f - 1)]) << f;
+}
+
+TEST_F(CompCli, ReadsOtherRenderersThroughAChannelMap) {
+  // Blender Cycles' multilayer names.
+  Image cycles = test::make_gradient_image(
+      24, 16,
+      {"ViewLayer.Combined.R", "ViewLayer.Combined.G", "ViewLayer.Combined.B",
+       "ViewLayer.Combined.A", "ViewLayer.Depth.Z"});
+  io::write_image(cycles, dir.file("cycles.exr"), [] {
+    io::WriteOptions o;
+    o.default_type = io::PixelType::float32;
+    return o;
+  }());
+  std::ofstream(dir.file("cycles.jsonc")) << R"({"format": "inkpass-graph", "version": 1, "nodes": {
+    "r": {"type": "Read", "params": {"path": "cycles.exr", "channel_map": {
+      "beauty.R": "ViewLayer.Combined.R", "beauty.G": "ViewLayer.Combined.G", "beauty.B": "ViewLayer.Combined.B",
+      "beauty.A": "ViewLayer.Combined.A", "depth.Z": "ViewLayer.Depth.Z"}}},
+    "grey": {"type": "Shuffle", "inputs": {"image": "r.depth", "b": "r"}, "params": {"map": {"R": "Z", "A": "b.A"}}},
+    "out": {"type": "Write", "inputs": {"image": "grey"}, "params": {"path": "depth.exr", "type": "float"}}}})";
+  auto r = run_inkpass({"comp", dir.file("cycles.jsonc")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  Image result = io::read_image(dir.file("depth.exr"));
+  EXPECT_EQ(result.plane("R").at(9, 4), cycles.plane("ViewLayer.Depth.Z").at(9, 4));
+  EXPECT_EQ(result.plane("A").at(9, 4), cycles.plane("ViewLayer.Combined.A").at(9, 4));
+  // Without the map the depth port has nothing to read, and the message says how to map it.
+  std::ofstream(dir.file("nomap.jsonc")) << R"({"format": "inkpass-graph", "version": 1, "nodes": {
+    "r": {"type": "Read", "params": {"path": "cycles.exr"}},
+    "out": {"type": "Write", "inputs": {"image": "r.depth"}, "params": {"path": "depth.exr"}}}})";
+  auto unmapped = run_inkpass({"comp", dir.file("nomap.jsonc")});
+  EXPECT_EQ(unmapped.exit_code, 2);
+  EXPECT_NE(
+      unmapped.err.find("error[channel-missing]: node 'r' (Read): output 'depth' is linked, but " +
+                        dir.file("cycles.exr") + " has no Z"),
+      std::string::npos)
+      << unmapped.err;
+}
+
 TEST_F(CompCli, MissingFrameModes) {
   std::filesystem::remove(dir.file("in/shot.0003.exr"));
   auto error = run_inkpass({"comp", dir.file("g.jsonc")});

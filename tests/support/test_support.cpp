@@ -1,6 +1,7 @@
 #include "support/test_support.h"
 
 #include <fcntl.h>
+#include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -43,6 +44,11 @@ std::string slurp(const fs::path& p) {
 }  // namespace
 
 CliResult run_inkpass(const std::vector<std::string>& args) {
+  return run_inkpass_until(args, {}, 0);
+}
+
+CliResult run_inkpass_until(const std::vector<std::string>& args,
+                            const std::function<bool()>& condition, int signal_number) {
   ScratchDir io;
   const std::string out_path = io.file("stdout"), err_path = io.file("stderr");
   const pid_t pid = ::fork();
@@ -64,7 +70,19 @@ CliResult run_inkpass(const std::vector<std::string>& args) {
     ::_exit(127);
   }
   int status = 0;
+  if (condition) {
+    // Poll (up to 60 s) until the condition holds or the process ends, then signal it.
+    for (int i = 0; i < 60000; ++i) {
+      if (::waitpid(pid, &status, WNOHANG) == pid) break;
+      if (condition()) {
+        ::kill(pid, signal_number);
+        break;
+      }
+      ::usleep(1000);
+    }
+  }
   ::waitpid(pid, &status, 0);
+
   CliResult r;
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
   r.out = slurp(out_path);

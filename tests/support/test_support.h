@@ -3,6 +3,7 @@
 // building small images.
 
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -34,6 +35,10 @@ struct CliResult {
 
 // Runs the inkpass binary with the given arguments (no shell quoting needed).
 CliResult run_inkpass(const std::vector<std::string>& args);
+// The same, sending `signal_number` to the process as soon as `condition` holds (polled every
+// millisecond): how tests interrupt a run part-way, as Ctrl-C would.
+CliResult run_inkpass_until(const std::vector<std::string>& args,
+                            const std::function<bool()>& condition, int signal_number);
 
 // An image whose channels hold a deterministic, channel-specific gradient.
 Image make_gradient_image(int width, int height, const std::vector<std::string>& channels);
