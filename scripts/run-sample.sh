@@ -10,12 +10,13 @@ cmake --build --preset release -j "$(nproc)" --target inkpass
 inkpass=build/release/src/app/inkpass
 mkdir -p out/sample
 
-# Render the bundled still life (every AOV) and look at its layers. The compositor (issue 4)
-# will turn these into the hand-drawn look; until then the preview is the beauty pass and
-# the inverted-hull outline mask.
+# Render the bundled still life (every AOV), then composite it with the sample graphs.
 "$inkpass" render samples/scenes/still_life.gltf -o out/sample/still_life.####.exr \
   --size 960x720 --spp 4 --frames 1
 "$inkpass" info out/sample/still_life.0001.exr
 "$inkpass" convert out/sample/still_life.0001.exr out/sample/beauty.png
-"$inkpass" convert out/sample/still_life.0001.exr out/sample/hull.png --channels hull.A --data
-echo "Open out/sample/beauty.png and out/sample/hull.png"
+for graph in samples/graphs/*.jsonc; do
+  "$inkpass" comp "$graph" --stats
+done
+echo "Open out/sample/*.png"
+

@@ -313,7 +313,12 @@ TEST(NodeReference, CommandPrintsTextMarkdownAndSchema) {
   ASSERT_EQ(markdown.exit_code, 0);
   for (const auto* s : nodes::registry().specs())
     EXPECT_NE(markdown.out.find("## " + s->type + "\n"), std::string::npos) << s->type;
+  // docs/nodes.md is this output, kept in the repo; regenerate it with
+  // `inkpass nodes --markdown > docs/nodes.md` when a spec changes.
+  EXPECT_EQ(markdown.out, test::read_bytes(std::string(INKPASS_SOURCE_DIR) + "/docs/nodes.md"))
+      << "docs/nodes.md is out of date: run inkpass nodes --markdown > docs/nodes.md";
   auto schema = run_inkpass({"nodes", "--json-schema"});
+
   ASSERT_EQ(schema.exit_code, 0);
   auto json = nlohmann::json::parse(schema.out);
   EXPECT_EQ(json["properties"]["format"]["const"], "inkpass-graph");
