@@ -1,5 +1,5 @@
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc)
-pkg_check_modules(HWY REQUIRED IMPORTED_TARGET libhwy libhwy-contrib)
+pkg_check_modules(HWY REQUIRED IMPORTED_TARGET GLOBAL libhwy libhwy-contrib)
 
 add_library(inkpass_nodes STATIC
   all_nodes.cpp
@@ -7,6 +7,10 @@ add_library(inkpass_nodes STATIC
   morphology.cpp
   add.cpp
   blur.cpp
+  cel_shade.cpp
+
+  cel_shade.cpp
+
   colorspace.cpp
   constant.cpp
   dilate.cpp

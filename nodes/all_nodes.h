@@ -7,6 +7,8 @@ namespace inkpass::nodes {
 
 const graph::NodeSpec& add_spec();
 const graph::NodeSpec& blur_spec();
+const graph::NodeSpec& cel_shade_spec();
+
 const graph::NodeSpec& colorspace_spec();
 const graph::NodeSpec& constant_spec();
 const graph::NodeSpec& dilate_spec();

@@ -10,7 +10,9 @@ add_executable(inkpass_tests
   core/compare_test.cpp
   core/image_test.cpp
   core/parallel_test.cpp
+  handdrawn/cel_shade_test.cpp
   graph/diagnostics_test.cpp
+
   graph/engine_test.cpp
   graph/jsonc_test.cpp
   io/atomic_write_test.cpp
@@ -29,7 +31,7 @@ add_executable(inkpass_tests
 )
 target_include_directories(inkpass_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 # Some tests write files with OpenEXR and OIIO directly, as other tools would.
-target_link_libraries(inkpass_tests PRIVATE inkpass_nodes inkpass_graph inkpass_render inkpass_io inkpass_core GTest::gtest_main
+target_link_libraries(inkpass_tests PRIVATE inkpass_nodes inkpass_graph inkpass_render PkgConfig::HWY inkpass_io inkpass_core GTest::gtest_main
   OpenEXR::OpenEXR OpenImageIO::OpenImageIO inkpass_warnings)
 target_compile_definitions(inkpass_tests PRIVATE
   INKPASS_BINARY="$<TARGET_FILE:inkpass>"
