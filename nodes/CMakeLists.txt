@@ -18,6 +18,7 @@ add_library(inkpass_nodes STATIC
   grade.cpp
   mix.cpp
   multiply.cpp
+  outline.cpp
   over.cpp
   read.cpp
   screen.cpp

@@ -16,6 +16,7 @@ const graph::NodeSpec& erode_spec();
 const graph::NodeSpec& grade_spec();
 const graph::NodeSpec& mix_spec();
 const graph::NodeSpec& multiply_spec();
+const graph::NodeSpec& outline_spec();
 const graph::NodeSpec& over_spec();
 const graph::NodeSpec& read_spec();
 const graph::NodeSpec& screen_spec();

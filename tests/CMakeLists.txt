@@ -11,6 +11,7 @@ add_executable(inkpass_tests
   core/image_test.cpp
   core/parallel_test.cpp
   handdrawn/cel_shade_test.cpp
+  handdrawn/outline_test.cpp
   graph/diagnostics_test.cpp
 
   graph/engine_test.cpp

@@ -1,0 +1,284 @@
+// Outline: ink lines from the AOVs (method.md §4; Decaudin 1996, Saito & Takahashi 1990).
+// Sources, each used when linked: depth (second difference of 1/Z over 1/Z, zero on planes
+// at any angle, or the paper's plain Sobel on Z), normal (crease where 1 - n.n' exceeds
+// 1 - cos(crease angle)), colour (the paper's Sobel on colour), object ID (neighbours
+// differ) and the renderer's inverted-hull mask (coverage, used as it is). Edges are one
+// pixel thin; width comes from an anti-aliased splat (outline_kernels.h), optionally
+// scaled by depth; out = line colour * coverage, premultiplied.
+
+#include <algorithm>
+#include <cmath>
+
+#include "nodes/all_nodes.h"
+#include "nodes/node_support.h"
+#include "nodes/outline_kernels.h"
+
+namespace inkpass::nodes {
+
+namespace kernels {
+
+namespace {
+constexpr float kBackgroundDepth = 1e9f;  // the renderer writes 1e10 where nothing is hit
+
+float clamped(const Plane& p, int x, int y) {
+  return p.at(std::clamp(x, 0, p.width() - 1), std::clamp(y, 0, p.height() - 1));
+}
+float inverse_depth(const Plane& z, int x, int y) {
+  float d = z.at(x, y);
+  return d > 0 && d < kBackgroundDepth ? 1.0f / d : 0.0f;
+}
+}  // namespace
+
+float sobel_magnitude(const Plane& p, int x, int y) {
+  auto v = [&](int dx, int dy) { return clamped(p, x + dx, y + dy); };
+  float gx = (v(1, -1) + 2 * v(1, 0) + v(1, 1)) - (v(-1, -1) + 2 * v(-1, 0) + v(-1, 1));
+  float gy = (v(-1, 1) + 2 * v(0, 1) + v(1, 1)) - (v(-1, -1) + 2 * v(0, -1) + v(1, -1));
+  return std::sqrt(gx * gx + gy * gy);
+}
+
+float depth_edge_planar(const Plane& z, int x, int y) {
+  const float w = inverse_depth(z, x, y);
+  if (w <= 0) return 0;
+  // Axis directions only: a diagonal neighbour is 1.4 px away and would thicken lines.
+  static const int directions[2][2] = {{1, 0}, {0, 1}};
+
+  float strength = 0;
+  for (const auto& d : directions) {
+    int xa = x - d[0], ya = y - d[1], xb = x + d[0], yb = y + d[1];
+    if (xa < 0 || ya < 0 || xb < 0 || yb < 0 || xa >= z.width() || xb >= z.width() ||
+        ya >= z.height() || yb >= z.height())
+      continue;
+    float second = inverse_depth(z, xa, ya) - 2 * w + inverse_depth(z, xb, yb);
+    strength = std::max(strength, -second / w);
+  }
+  return strength;
+}
+
+float normal_edge(const Plane& nx, const Plane& ny, const Plane& nz, int x, int y) {
+  auto normal = [&](int px, int py, float n[3]) {
+    n[0] = nx.at(px, py), n[1] = ny.at(px, py), n[2] = nz.at(px, py);
+    return n[0] * n[0] + n[1] * n[1] + n[2] * n[2] > 0.25f;
+  };
+  float n[3], q[3];
+  if (!normal(x, y, n)) return 0;
+  float edge = 0;
+  for (auto [qx, qy] : {std::pair{x + 1, y}, std::pair{x, y + 1}}) {
+    if (qx >= nx.width() || qy >= nx.height() || !normal(qx, qy, q)) continue;
+    edge = std::max(edge, 1 - (n[0] * q[0] + n[1] * q[1] + n[2] * q[2]));
+  }
+  return edge;
+}
+
+void splat_coverage(const Plane& mask, const Plane& width_px, float max_width_px, Plane& coverage,
+                    int y0, int y1) {
+  const int reach = int(std::ceil(max_width_px / 2 + 0.5f));
+  const int w = mask.width();
+  for (int y = y0; y < y1; ++y) std::fill_n(coverage.row(y), w, 0.0f);
+  for (int ey = std::max(0, y0 - reach); ey < std::min(mask.height(), y1 + reach); ++ey) {
+    const float* edges = mask.row(ey);
+    for (int ex = 0; ex < w; ++ex) {
+      if (edges[ex] <= 0) continue;
+      const float half = width_px.at(ex, ey) / 2 + 0.5f;
+      const int r = int(std::ceil(half));
+      for (int y = std::max(y0, ey - r); y < std::min(y1, ey + r + 1); ++y) {
+        float* out = coverage.row(y);
+        const float dy = float(y - ey);
+        for (int x = std::max(0, ex - r); x < std::min(w, ex + r + 1); ++x) {
+          const float dx = float(x - ex);
+          const float c = std::clamp(half - std::sqrt(dx * dx + dy * dy), 0.0f, 1.0f);
+          out[x] = std::max(out[x], c);
+        }
+      }
+    }
+  }
+}
+
+}  // namespace kernels
+
+namespace {
+
+enum Port { kDepth, kNormal, kColor, kId, kHull };
+
+class OutlineNode : public Node {
+ public:
+  explicit OutlineNode(const Params& p)
+      : planar_(p.string("depth_mode") == "planar"),
+        depth_threshold_(float(p.number("depth_threshold"))),
+        crease_(1.0f - float(std::cos(p.number("crease_angle_deg") * M_PI / 180.0))),
+        color_threshold_(float(p.number("color_threshold"))),
+        width_px_(float(p.number("width_px"))),
+        reference_depth_(float(p.number("width_reference_depth"))),
+        color_(p.color("color")) {}
+
+  InferResult infer(const InferArgs& args) override {
+    InferResult result;
+    const ImageFormat* any = nullptr;
+    for (size_t i = 0; i < args.inputs.size(); ++i) {
+      linked_[i] = args.inputs[i].has_value();
+      if (linked_[i] && !any) any = &*args.inputs[i];
+    }
+    if (!any) {
+      result.problems.push_back(NodeProblem{"input-missing",
+                                            "link at least one of depth, normal, color, id, hull",
+                                            {},
+                                            {},
+                                            "depth and normal give silhouettes and creases"});
+      return result;
+    }
+    if (linked_[kColor]) {
+      const ImageFormat& c = *args.inputs[kColor];
+      color_channels_ = {c.channel_index("R"), c.channel_index("G"), c.channel_index("B")};
+    }
+    result.outputs.push_back(ImageFormat{any->width, any->height, {"R", "G", "B", "A"}});
+    return result;
+  }
+
+  float max_width() const { return reference_depth_ > 0 ? width_px_ * kMaxDepthScale : width_px_; }
+  int halo_px() const override { return int(std::ceil(max_width() / 2 + 0.5f)) + 1; }
+
+  void run_rows(const RunArgs& args, int y0, int y1) const override {
+    Image& out = *args.outputs[0];
+    const int w = out.width(), h = out.height();
+    const int reach = int(std::ceil(max_width() / 2 + 0.5f));
+    const int e0 = std::max(0, y0 - reach), e1 = std::min(h, y1 + reach);
+    // One-pixel edges (and their widths) for the rows this strip's lines can come from. Planes
+    // are full height so the kernels index rows as the image does; only [e0, e1) is filled.
+    Plane mask(w, h), widths(w, h), coverage(w, h);
+    const Plane* z = linked_[kDepth] ? &args.inputs[kDepth]->channels()[0].plane : nullptr;
+    for (int y = e0; y < e1; ++y) {
+      for (int x = 0; x < w; ++x) {
+        bool edge = false;
+        if (z && depth_threshold_ > 0) {
+          float strength =
+              planar_ ? kernels::depth_edge_planar(*z, x, y) : kernels::sobel_magnitude(*z, x, y);
+          edge = strength > depth_threshold_ && z->at(x, y) < 1e9f;
+        }
+        if (!edge && linked_[kNormal] && crease_ > 0) {
+          const auto& n = args.inputs[kNormal]->channels();
+          edge = kernels::normal_edge(n[0].plane, n[1].plane, n[2].plane, x, y) > crease_;
+        }
+        if (!edge && linked_[kColor] && color_threshold_ > 0) {
+          const Image& c = *args.inputs[kColor];
+          for (int k : color_channels_)
+            edge = edge ||
+                   kernels::sobel_magnitude(c.channels()[size_t(k)].plane, x, y) > color_threshold_;
+        }
+        if (!edge && linked_[kId]) {
+          const Plane& id = args.inputs[kId]->channels()[0].plane;
+          float v = id.at(x, y);
+          edge = (x + 1 < w && id.at(x + 1, y) != v) || (y + 1 < h && id.at(x, y + 1) != v);
+        }
+        mask.at(x, y) = edge ? 1.0f : 0.0f;
+        float width = width_px_;
+        if (reference_depth_ > 0 && z && z->at(x, y) > 0)
+          width *=
+              std::clamp(reference_depth_ / z->at(x, y), 1.0f / kMaxDepthScale, kMaxDepthScale);
+        widths.at(x, y) = width;
+      }
+    }
+    kernels::splat_coverage(mask, widths, max_width(), coverage, y0, y1);
+    const Plane* hull = linked_[kHull] ? &args.inputs[kHull]->channels()[0].plane : nullptr;
+    auto& channels = out.channels();
+    for (int y = y0; y < y1; ++y) {
+      const float* c = coverage.row(y);
+      for (int x = 0; x < w; ++x) {
+        float a = hull ? std::max(c[x], std::clamp(hull->at(x, y), 0.0f, 1.0f)) : c[x];
+        a *= color_[3];
+        // Premultiplied: the colour is given unpremultiplied, as a user picks it.
+        for (int k = 0; k < 3; ++k) channels[size_t(k)].plane.at(x, y) = color_[size_t(k)] * a;
+        channels[3].plane.at(x, y) = a;
+      }
+    }
+  }
+
+ private:
+  static constexpr float kMaxDepthScale = 4.0f;
+  bool planar_;
+  float depth_threshold_, crease_, color_threshold_, width_px_, reference_depth_;
+  std::array<float, 4> color_;
+  std::array<bool, 5> linked_{};
+  std::vector<int> color_channels_;
+};
+
+}  // namespace
+
+const NodeSpec& outline_spec() {
+  static const NodeSpec spec{
+      "Outline",
+      "hand-drawn",
+      "Ink lines (method.md 4): silhouettes from depth, creases from normals, optional edges from "
+      "colour and object IDs, and the renderer's inverted-hull mask; each source is used when "
+      "linked. "
+      "Output: the line colour with anti-aliased coverage as alpha, to put Over the shading.",
+      NodeKind::stencil,
+      {InputSpec{"depth", "Camera depth Z (silhouettes).", true, 1, {}},
+       InputSpec{"normal", "World normal X,Y,Z (creases).", true, 3, {}},
+       InputSpec{"color",
+                 "Colour for the paper's Sobel-on-colour edges (texture edges too).",
+                 true,
+                 0,
+                 {"R", "G", "B"}},
+       InputSpec{"id", "Object ID (edges between touching objects at equal depth).", true, 1, {}},
+       InputSpec{"hull",
+                 "The renderer's inverted-hull mask A (used as coverage, not widened).",
+                 true,
+                 1,
+                 {}}},
+      {OutputSpec{"image", "R,G,B,A: line colour times coverage, premultiplied."}},
+      {ParamSpec{"depth_mode",
+                 ParamType::choice,
+                 "planar",
+                 "planar: second difference of 1/Z over 1/Z, no false edges on surfaces at grazing "
+                 "angles; "
+                 "sobel: the plain Sobel magnitude of Z in scene units.",
+                 0,
+                 0,
+                 {"planar", "sobel"}},
+       ParamSpec{
+           "depth_threshold",
+           ParamType::number,
+           0.1,
+           "Depth edge threshold (planar: the relative depth jump, 0.1 = the far side 10% further; "
+           "sobel: scene units); 0 turns depth off. Below about 0.03 planar fires inside the limb "
+           "of "
+           "curved objects, where 1/Z bends sharply.",
+
+           0.0,
+           1e9,
+           {}},
+       ParamSpec{"crease_angle_deg",
+                 ParamType::number,
+                 35.0,
+                 "Normals further apart than this draw a crease; 0 turns creases off.",
+                 0.0,
+                 180.0,
+                 {}},
+       ParamSpec{"color_threshold",
+                 ParamType::number,
+                 0.5,
+                 "Sobel magnitude of colour above which a texture edge is drawn; 0 turns it off.",
+                 0.0,
+                 1e6,
+                 {}},
+       ParamSpec{"width_px", ParamType::number, 2.0, "Line width in pixels.", 0.5, 64.0, {}},
+       ParamSpec{
+           "width_reference_depth",
+           ParamType::number,
+           0.0,
+           "Depth at which lines are width_px wide; nearer lines get wider, further ones thinner "
+           "(at most 4x either way). 0: the same width everywhere.",
+           0.0,
+           1e9,
+           {}},
+       ParamSpec{"color",
+                 ParamType::color,
+                 Json::array({0.02, 0.02, 0.025, 1.0}),
+                 "Line colour, scene-linear [R, G, B, A] (A: line opacity).",
+                 0.0,
+                 1e6,
+                 {}}},
+      [](const NodeSetup& setup) { return std::make_unique<OutlineNode>(setup.params); }};
+  return spec;
+}
+
+}  // namespace inkpass::nodes

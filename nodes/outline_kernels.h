@@ -1,0 +1,33 @@
+#pragma once
+// Outline's kernels (nodes/outline.cpp), exposed for tests: edge measures on whole planes
+// (clamp-to-edge addressing) and the coverage splat that gives lines their width.
+
+#include <vector>
+
+#include "core/image.h"
+
+namespace inkpass::nodes::kernels {
+
+// 3x3 Sobel gradient magnitude sqrt(gx^2 + gy^2) at (x, y), neighbours clamped to the edge.
+float sobel_magnitude(const Plane& p, int x, int y);
+
+// Depth edge strength with the grazing-angle normalisation (method.md §4): 1/Z is linear
+// in screen space on any plane, so its second difference is 0 on planes at every angle and
+// large at a silhouette. Strength = max over the 2 axes whose both neighbours are
+
+// inside of -(w(p-d) - 2 w(p) + w(p+d)) / w(p), w = 1/Z (0 for Z >= 1e9, the background).
+// Positive on the near side of a depth jump only, so lines are one pixel thin.
+float depth_edge_planar(const Plane& z, int x, int y);
+
+// 1 - dot(n(p), n(q)) for the right and lower neighbours q, the larger; 0 where either is
+// background (|n| < 0.5).
+float normal_edge(const Plane& nx, const Plane& ny, const Plane& nz, int x, int y);
+
+// Line coverage from a one-pixel edge mask: every edge pixel e with width w_e (in pixels)
+// covers p by clamp(w_e / 2 + 0.5 - |p - e|, 0, 1), and coverage is the maximum over edges.
+// Across a straight line the coverage sums to w_e. Fills rows [y0, y1) of `coverage`
+// (width of `mask`) from the edges in rows [y0 - reach, y1 + reach).
+void splat_coverage(const Plane& mask, const Plane& width_px, float max_width_px, Plane& coverage,
+                    int y0, int y1);
+
+}  // namespace inkpass::nodes::kernels

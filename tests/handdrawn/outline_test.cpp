@@ -1,0 +1,179 @@
+// Outline (method.md §4): Sobel of a constant image is 0 everywhere, borders included; an
+// analytic sphere's silhouette lies at its projected radius and is closed; a plane seen at
+// 80 degrees from its normal has no depth edges with the planar normalisation (and has them
+// with the plain Sobel); width_px gives lines that wide.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <deque>
+
+#include "graph/engine.h"
+#include "graph/graph.h"
+#include "io/image_io.h"
+#include "nodes/all_nodes.h"
+#include "nodes/outline_kernels.h"
+#include "support/test_support.h"
+
+namespace inkpass::nodes {
+namespace {
+
+constexpr float kNoHit = 1e10f;
+constexpr int kSize = 96;
+constexpr float kFocalPx = 100.0f;  // pinhole: pixel offset = focal * x / z
+
+// Planar depth (camera z) of a sphere of radius r at distance d on the optical axis.
+Plane sphere_depth(float r, float d) {
+  Plane z(kSize, kSize);
+  for (int y = 0; y < kSize; ++y)
+    for (int x = 0; x < kSize; ++x) {
+      // Ray through the pixel centre: direction (u, v, 1).
+      float u = (x + 0.5f - kSize / 2.0f) / kFocalPx, v = (y + 0.5f - kSize / 2.0f) / kFocalPx;
+      float a = u * u + v * v + 1, b = -2 * d, c = d * d - r * r;
+      float disc = b * b - 4 * a * c;
+      z.at(x, y) = disc < 0 ? kNoHit : (-b - std::sqrt(disc)) / (2 * a);  // t along (u,v,1) is z
+    }
+  return z;
+}
+
+// A plane through (0, 0, d) whose normal is `angle` from the view axis, tilted about x.
+Plane tilted_plane_depth(float angle_deg, float d) {
+  Plane z(kSize, kSize);
+  float a = angle_deg * float(M_PI) / 180;
+  float ny = std::sin(a), nz = -std::cos(a);  // normal facing the camera
+  for (int y = 0; y < kSize; ++y)
+    for (int x = 0; x < kSize; ++x) {
+      float v = (y + 0.5f - kSize / 2.0f) / kFocalPx;
+      // n . (t (u, v, 1) - (0, 0, d)) = 0
+      float denominator = ny * v + nz;
+      float t = nz * d / denominator;
+      z.at(x, y) = denominator < 0 && t > 0 ? t : kNoHit;
+    }
+  return z;
+}
+
+// Runs an Outline on a depth plane through the engine; returns the A (coverage) plane.
+Plane outline_of(const Plane& depth, const std::string& params) {
+  test::ScratchDir dir;
+  Image image(depth.width(), depth.height());
+  image.add_channel("Z") = depth;
+  io::WriteOptions options;
+  options.default_type = io::PixelType::float32;
+  io::write_image(image, dir.file("z.exr"), options);
+  std::string text = R"({"format": "inkpass-graph", "version": 1, "nodes": {
+    "r": {"type": "Read", "params": {"path": "z.exr"}},
+    "ink": {"type": "Outline", "inputs": {"depth": "r.depth"}, "params": )" +
+                     params + R"(},
+    "out": {"type": "Write", "inputs": {"image": "ink"}, "params": {"path": "ink.exr", "type": "float"}}}})";
+  graph::Graph graph;
+  std::vector<Diagnostic> diagnostics;
+  EXPECT_TRUE(
+      graph::load_graph_text(text, dir.file("g.jsonc"), registry(), {}, graph, diagnostics));
+  graph::Plan plan;
+  ExitCode code;
+  EXPECT_TRUE(graph::compile(graph, 1, {}, plan, diagnostics, code));
+  graph::Cache cache;
+  graph::RunStats stats;
+  graph::execute(plan, cache, stats);
+  return io::read_image(dir.file("ink.exr")).plane("A");
+}
+
+TEST(Outline, SobelOfAConstantImageIsZeroEverywhere) {
+  Plane constant(13, 7);
+  constant.fill(0.37f);
+  for (int y = 0; y < 7; ++y)
+    for (int x = 0; x < 13; ++x)
+      EXPECT_EQ(kernels::sobel_magnitude(constant, x, y), 0.0f) << x << "," << y;
+}
+
+TEST(Outline, SphereSilhouetteIsAtTheProjectedRadiusAndClosed) {
+  const float r = 1.0f, d = 4.0f;
+  Plane lines = outline_of(sphere_depth(r, d), R"({"width_px": 1, "crease_angle_deg": 0})");
+  // Projected radius of a sphere's silhouette: focal * r / sqrt(d^2 - r^2).
+  const float radius_px = kFocalPx * r / std::sqrt(d * d - r * r);
+  int line_pixels = 0;
+  for (int y = 0; y < kSize; ++y)
+    for (int x = 0; x < kSize; ++x) {
+      if (lines.at(x, y) < 0.5f) continue;
+      ++line_pixels;
+      float dist = std::hypot(x + 0.5f - kSize / 2.0f, y + 0.5f - kSize / 2.0f);
+      EXPECT_NEAR(dist, radius_px, 1.0f) << x << "," << y;
+    }
+  // An 8-connected digital circle has about 4 sqrt(2) r pixels.
+  EXPECT_GT(line_pixels, int(5 * radius_px));
+
+  // Closed: a 4-connected flood fill from the centre through non-line pixels stays inside.
+  std::vector<bool> seen(size_t(kSize * kSize), false);
+  std::deque<std::pair<int, int>> queue{{kSize / 2, kSize / 2}};
+  seen[size_t(kSize / 2 * kSize + kSize / 2)] = true;
+  while (!queue.empty()) {
+    auto [x, y] = queue.front();
+    queue.pop_front();
+    ASSERT_TRUE(x > 0 && y > 0 && x < kSize - 1 && y < kSize - 1)
+        << "the silhouette leaks at " << x << "," << y;
+    for (auto [dx, dy] : {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}}) {
+      int nx = x + dx, ny = y + dy;
+      if (seen[size_t(ny * kSize + nx)] || lines.at(nx, ny) >= 0.5f) continue;
+      seen[size_t(ny * kSize + nx)] = true;
+      queue.emplace_back(nx, ny);
+    }
+  }
+}
+
+TEST(Outline, PlaneAtEightyDegreesHasNoDepthEdgesWhenNormalised) {
+  Plane plane = tilted_plane_depth(80.0f, 5.0f);
+  ASSERT_LT(plane.at(kSize / 2, kSize / 2), kNoHit);
+  auto count = [](const Plane& lines) {
+    int n = 0;
+    for (int y = 0; y < lines.height(); ++y)
+      for (int x = 0; x < lines.width(); ++x) n += lines.at(x, y) > 0 ? 1 : 0;
+    return n;
+  };
+  // The plane meets the background at the horizon, which is a real silhouette: count only
+  // the rows well below it.
+  auto below_horizon = [](Plane lines) {
+    for (int y = 0; y < lines.height(); ++y)
+      for (int x = 0; x < lines.width(); ++x)
+        if (y < kSize / 2 + 10) lines.at(x, y) = 0;
+    return lines;
+  };
+  EXPECT_EQ(count(below_horizon(outline_of(plane, R"({"width_px": 1})"))), 0);
+  EXPECT_GT(count(below_horizon(outline_of(
+                plane, R"({"width_px": 1, "depth_mode": "sobel", "depth_threshold": 0.2})"))),
+            100);
+}
+
+TEST(Outline, WidthPxGivesLinesThatWide) {
+  // A near plane on the left half, a far one on the right: one vertical silhouette.
+  Plane step(64, 32);
+  for (int y = 0; y < 32; ++y)
+    for (int x = 0; x < 64; ++x) step.at(x, y) = x < 32 ? 2.0f : 6.0f;
+  for (float width : {1.0f, 2.0f, 3.0f, 5.0f}) {
+    Plane lines = outline_of(step, R"({"width_px": )" + std::to_string(width) + "}");
+    for (int y = 4; y < 28; ++y) {
+      float across = 0;
+      for (int x = 0; x < 64; ++x) across += lines.at(x, y);
+      EXPECT_NEAR(across, width, 1e-3) << "width " << width << " row " << y;
+    }
+  }
+}
+
+TEST(Outline, CoverageSplatIsTheMaximumOfDisks) {
+  Plane mask(9, 9), widths(9, 9), coverage(9, 9);
+  mask.at(4, 4) = 1;
+  widths.fill(3.0f);
+  kernels::splat_coverage(mask, widths, 3.0f, coverage, 0, 9);
+  EXPECT_EQ(coverage.at(4, 4), 1.0f);
+  EXPECT_EQ(coverage.at(5, 4), 1.0f);                            // 2 - 1
+  EXPECT_NEAR(coverage.at(5, 5), 2.0f - std::sqrt(2.0f), 1e-6);  // diagonal
+  EXPECT_EQ(coverage.at(6, 4), 0.0f);
+  // Rows outside [y0, y1) are not written.
+  Plane part(9, 9);
+  part.fill(-1);
+  kernels::splat_coverage(mask, widths, 3.0f, part, 4, 5);
+  EXPECT_EQ(part.at(4, 3), -1.0f);
+  EXPECT_EQ(part.at(5, 4), 1.0f);
+}
+
+}  // namespace
+}  // namespace inkpass::nodes
