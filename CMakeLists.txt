@@ -47,6 +47,7 @@ configure_file(cmake/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/inkpass/
 add_subdirectory(src/core)
 add_subdirectory(src/io)
 add_subdirectory(src/render)
+add_subdirectory(src/tam)
 add_subdirectory(src/app)
 
 if(INKPASS_BUILD_TESTS)

@@ -20,5 +20,6 @@ Subcommand add_diff_command(CLI::App& root);
 Subcommand add_info_command(CLI::App& root);
 Subcommand add_convert_command(CLI::App& root);
 Subcommand add_render_command(CLI::App& root);
+Subcommand add_tam_command(CLI::App& root);
 
 }  // namespace inkpass::app

@@ -1,0 +1,11 @@
+add_library(inkpass_tam STATIC
+  cache.cpp
+  generate.cpp
+  metrics.cpp
+  params.cpp
+  raster.cpp
+)
+target_include_directories(inkpass_tam PUBLIC ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(inkpass_tam
+  PUBLIC inkpass_core nlohmann_json::nlohmann_json
+  PRIVATE inkpass_warnings)
