@@ -3,6 +3,7 @@ add_library(inkpass_tam STATIC
   generate.cpp
   metrics.cpp
   params.cpp
+  pool.cpp
   raster.cpp
 )
 target_include_directories(inkpass_tam PUBLIC ${PROJECT_SOURCE_DIR}/src)

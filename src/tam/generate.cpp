@@ -33,13 +33,13 @@
 // chosen by (fitness, index). Output is bit-identical for any thread count.
 
 #include <algorithm>
-#include <array>
 #include <cmath>
 #include <numbers>
 
 #include "core/diagnostics.h"
 #include "core/parallel.h"
 #include "tam/metrics.h"
+#include "tam/pool.h"
 #include "tam/random.h"
 #include "tam/raster.h"
 #include "tam/tam.h"
@@ -136,44 +136,10 @@ class Generator {
     return std::clamp(length_px / n, p_.length_min, p_.length_max);
   }
 
-  // Candidate positions for one step: multi-jittered (Chiu, Shirley & Wang 1994: one point
-  // per cell of an m x k grid, and one per each of the m*k column and row strata) or uniform.
-  std::vector<std::array<double, 2>> positions(int count) {
-    std::vector<std::array<double, 2>> pts;
-    if (p_.pool == CandidatePool::random) {
-      for (int i = 0; i < count; ++i) {
-        const double x = rng_.uniform();
-        pts.push_back({x, rng_.uniform()});
-      }
-      return pts;
-    }
-    const int m = std::max(1, int(std::sqrt(double(count))));
-    const int k = (count + m - 1) / m;  // m columns, k rows, m*k >= count
-    std::vector<double> xs(size_t(m * k)), ys(size_t(m * k));
-    for (int j = 0; j < k; ++j)
-      for (int i = 0; i < m; ++i) {
-        xs[size_t(j * m + i)] = (i + (j + rng_.uniform()) / k) / m;
-        ys[size_t(j * m + i)] = (j + (i + rng_.uniform()) / m) / k;
-      }
-    for (int i = 0; i < m; ++i)  // shuffle x among the points of each grid column
-      for (int j = 0; j < k - 1; ++j)
-        std::swap(xs[size_t(j * m + i)],
-                  xs[size_t(int(j + rng_.below(std::uint32_t(k - j))) * m + i)]);
-    for (int j = 0; j < k; ++j)  // shuffle y among the points of each grid row
-      for (int i = 0; i < m - 1; ++i)
-        std::swap(ys[size_t(j * m + i)],
-                  ys[size_t(j * m + i + int(rng_.below(std::uint32_t(m - i))))]);
-    std::vector<std::uint32_t> order(size_t(m * k));
-    for (size_t i = 0; i < order.size(); ++i) order[i] = std::uint32_t(i);
-    for (size_t i = 0; i + 1 < order.size(); ++i)  // which count of the m*k points to use
-      std::swap(order[i], order[i + rng_.below(std::uint32_t(order.size() - i))]);
-    for (int i = 0; i < count; ++i) pts.push_back({xs[order[size_t(i)]], ys[order[size_t(i)]]});
-    return pts;
-  }
-
   std::vector<StrokeShape> new_candidates(int level, double deficit) {
     const int count = p_.candidates;
-    const auto pts = positions(count);
+    const auto pts = p_.pool == CandidatePool::stratified ? multi_jittered(count, rng_)
+                                                          : uniform_points(count, rng_);
     std::vector<StrokeShape> shapes(static_cast<size_t>(count));
     const double hi = max_extent(level, deficit);
     bool cross = false;
