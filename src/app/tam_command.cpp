@@ -240,6 +240,9 @@ Subcommand add_tam_command(CLI::App& root) {
   cli->add_flag_function(
       "--no-pyramid", [o](std::int64_t) { o->flags["pyramid"] = false; },
       "Fitness on the images alone, without Praun's image pyramid (the paper's method)");
+  cli->add_flag_function(
+      "--no-family-fitness", [o](std::int64_t) { o->flags["family_fitness"] = false; },
+      "Score cross strokes only by Praun's sum, not also against their own family's strokes");
   integer("--pyramid-min-size", "pyramid_min_size", "Coarsest pyramid image in pixels (8)");
   text("--pool", "pool", "Candidate positions: stratified (multi-jittered) or random");
   text("--order", "order", "coarse-first (Praun) or fine-first (the paper's proposal)");

@@ -14,6 +14,10 @@
 // each other at the finer level overlap there and add less darkness: fitness prefers gaps.
 // With `pyramid = false` only p = 0 counts (the paper's method, its Figure 4). Darkness added
 // is summed over the candidate's footprint only (raster.h), never over whole images.
+// family_fitness (our addition, docs/tam.md): with cross-hatching, the sum also runs over
+// the pyramids of an image holding only the candidate's own family (hatch or cross strokes),
+// so each layer of hatching is even by itself; Praun's sum alone lets the cross strokes
+// gather wherever the first layer happens to be light.
 //
 // coarse_first (Praun): levels from coarse to fine; a stroke placed at level l is drawn into
 // every level l' >= l, so finer levels nest the coarser ones. fine_first (the paper's
@@ -59,8 +63,11 @@ constexpr int kMaxStalledSteps = 200;
 struct LevelState {
   int size = 0;
   std::vector<Plane> pyramid;  // [p]: the level's strokes at size >> p; [0] is the TAM image
-  double tone = 0;             // mean darkness of pyramid[0]
-  Plane crossing;              // darkness of the level when each texel fell below 0.5
+  // With family_fitness: the same pyramid for the hatch strokes alone and the cross strokes
+  // alone ([0], [1]); empty otherwise.
+  std::vector<Plane> family[2];
+  double tone = 0;  // mean darkness of pyramid[0]
+  Plane crossing;   // darkness of the level when each texel fell below 0.5
 };
 
 // The images one step's fitness sums over, grouped by size: a candidate is rasterised once
@@ -83,6 +90,8 @@ class Generator {
       : p_(params),
         targets_(resolved_tone_targets(params)),
         levels_(int(params.sizes.size())),
+        families_(params.style == StrokeStyle::hatch && params.family_fitness &&
+                  params.cross_from_tone < 1),
         rng_(params.seed) {
     state_.resize(size_t(levels_));
     for (int l = 0; l < levels_; ++l) {
@@ -92,6 +101,9 @@ class Generator {
         if (n != s.size && (!p_.pyramid || n < p_.pyramid_min_size)) break;
         s.pyramid.emplace_back(n, n).fill(1.0f);
       }
+      if (families_)
+        for (auto& f : s.family)
+          for (const Plane& q : s.pyramid) f.emplace_back(q.width(), q.height()).fill(1.0f);
       s.crossing = Plane(s.size, s.size);
       s.crossing.fill(-1.0f);
     }
@@ -136,6 +148,16 @@ class Generator {
     return std::clamp(length_px / n, p_.length_min, p_.length_max);
   }
 
+  // 1 for a cross stroke, 0 for a hatch stroke (whichever direction it is nearer to).
+  int family_of(const StrokeShape& s) const {
+    const double a = p_.angle_deg * std::numbers::pi / 180;
+    const double c = p_.cross_angle_deg * std::numbers::pi / 180;
+    const double along_cross = std::abs(s.dir_x * std::cos(c) + s.dir_y * std::sin(c));
+    const double along_hatch = std::abs(s.dir_x * std::cos(a) + s.dir_y * std::sin(a));
+    return along_cross > along_hatch ? 1 : 0;
+  }
+
+  // All candidates of one step are of one family (hatch and cross strokes alternate).
   std::vector<StrokeShape> new_candidates(int level, double deficit) {
     const int count = p_.candidates;
     const auto pts = p_.pool == CandidatePool::stratified ? multi_jittered(count, rng_)
@@ -165,22 +187,25 @@ class Generator {
     return shapes;
   }
 
-  // The fitness sums of a step that fills `level` and draws into levels [first, last].
-  std::vector<SizeGroup> size_groups(int level, int first, int last) const {
+  // The images the fitness of a step sums over, when it fills `level` and draws into levels
+  // [first, last]: their pyramids, and with family_fitness those of the candidates' family.
+  std::vector<SizeGroup> size_groups(int level, int first, int last, int family) const {
     std::vector<SizeGroup> groups;
+    auto add = [&](const Plane& image, bool filled) {
+      auto g = std::find_if(groups.begin(), groups.end(),
+                            [&](const SizeGroup& x) { return x.size == image.width(); });
+      if (g == groups.end()) {
+        groups.push_back({image.width(), image.stride(), {}, -1});
+        g = groups.end() - 1;
+      }
+      if (filled) g->filled = int(g->images.size());
+      g->images.push_back(&image);
+    };
     for (int l = first; l <= last; ++l) {
       const LevelState& s = state_[size_t(l)];
-      for (size_t q = 0; q < s.pyramid.size(); ++q) {
-        const Plane& image = s.pyramid[q];
-        auto g = std::find_if(groups.begin(), groups.end(),
-                              [&](const SizeGroup& x) { return x.size == image.width(); });
-        if (g == groups.end()) {
-          groups.push_back({image.width(), image.stride(), {}, -1});
-          g = groups.end() - 1;
-        }
-        if (l == level && q == 0) g->filled = int(g->images.size());
-        g->images.push_back(&image);
-      }
+      for (size_t q = 0; q < s.pyramid.size(); ++q) add(s.pyramid[q], l == level && q == 0);
+      if (families_)
+        for (const Plane& image : s.family[family]) add(image, false);
     }
     return groups;
   }
@@ -240,11 +265,13 @@ class Generator {
   // Draws a stroke into levels [first, last], every pyramid level of each.
   void draw(const StrokeShape& shape, int first, int last) {
     Footprint fp;
+    const int family = families_ ? family_of(shape) : 0;
     for (int l = first; l <= last; ++l) {
       LevelState& s = state_[size_t(l)];
       for (size_t q = 0; q < s.pyramid.size(); ++q) {
         Plane& image = s.pyramid[q];
         rasterize(shape, image.width(), image.stride(), fp);
+        if (families_) composite(fp, s.family[family][q]);
         if (q > 0) {
           composite(fp, image);
           continue;
@@ -291,12 +318,13 @@ class Generator {
   void fill_with_new_strokes(int tone, int level, int first) {
     const double target = targets_[size_t(tone)];
     const int last = levels_ - 1;
-    const auto groups = size_groups(level, first, last);
+    const std::vector<SizeGroup> groups[2] = {size_groups(level, first, last, 0),
+                                              size_groups(level, first, last, 1)};
     stalled_ = 0;
     while (state_[size_t(level)].tone < target - kOvershoot) {
       const double deficit = target - state_[size_t(level)].tone;
       const auto shapes = new_candidates(level, deficit);
-      const auto scores = score(shapes, groups);
+      const auto scores = score(shapes, groups[families_ ? family_of(shapes[0]) : 0]);
       const auto [pick, stop] = choose(scores, deficit);
       if (pick < 0) break;
       draw(shapes[size_t(pick)], first, last);
@@ -316,16 +344,29 @@ class Generator {
       const Stroke& s = strokes_[i];
       if (s.in_image(tone, level + 1) && !s.in_image(tone, level)) pool.push_back(i);
     }
-    const auto groups = size_groups(level, level, level);
+    const std::vector<SizeGroup> groups[2] = {size_groups(level, level, level, 0),
+                                              size_groups(level, level, level, 1)};
     while (!pool.empty() && state_[size_t(level)].tone < target - kOvershoot) {
       const double deficit = target - state_[size_t(level)].tone;
       // A random subset of `candidates` strokes from the pool (all of them if fewer).
       const size_t count = std::min(pool.size(), size_t(p_.candidates));
       for (size_t i = 0; i < count; ++i)
         std::swap(pool[i], pool[i + rng_.below(std::uint32_t(pool.size() - i))]);
+      // Pool strokes are of both families: each is scored against its own family's pyramid.
       std::vector<StrokeShape> shapes;
       for (size_t i = 0; i < count; ++i) shapes.push_back(strokes_[pool[i]].shape);
-      const auto scores = score(shapes, groups);
+      std::vector<Score> scores(shapes.size());
+      for (int family = 0; family < (families_ ? 2 : 1); ++family) {
+        std::vector<StrokeShape> of_family;
+        std::vector<size_t> index;
+        for (size_t i = 0; i < shapes.size(); ++i)
+          if (!families_ || family_of(shapes[i]) == family) {
+            of_family.push_back(shapes[i]);
+            index.push_back(i);
+          }
+        const auto part = score(of_family, groups[family]);
+        for (size_t i = 0; i < part.size(); ++i) scores[index[i]] = part[i];
+      }
       const auto [pick, stop] = choose(scores, deficit);
       if (pick < 0 || scores[size_t(pick)].added < 1e-9) break;
       const size_t chosen = pool[size_t(pick)];
@@ -359,6 +400,7 @@ class Generator {
   const TamParams& p_;
   std::vector<double> targets_;
   int levels_;
+  bool families_;  // family_fitness in force (hatching with cross strokes)
   Pcg32 rng_;
   std::vector<LevelState> state_;
   std::vector<Stroke> strokes_;

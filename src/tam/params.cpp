@@ -160,6 +160,7 @@ json tam_params_to_json(const TamParams& p) {
               {"radius_max_px", p.radius_max_px},
               {"candidates", p.candidates},
               {"pyramid", p.pyramid},
+              {"family_fitness", p.family_fitness},
               {"pyramid_min_size", p.pyramid_min_size},
               {"pool", to_string(p.pool)},
               {"order", to_string(p.order)},
@@ -247,6 +248,11 @@ TamParams tam_params_from_json(const json& j) {
     } else if (key == "pyramid") {
       if (v.is_boolean())
         p.pyramid = v.get<bool>();
+      else
+        wrong(key, "true or false", v);
+    } else if (key == "family_fitness") {
+      if (v.is_boolean())
+        p.family_fitness = v.get<bool>();
       else
         wrong(key, "true or false", v);
     } else if (key == "pyramid_min_size") {

@@ -80,6 +80,9 @@ struct TamParams {
 
   int candidates = 100;  // candidate strokes per step; the best one is kept
   bool pyramid = true;   // Praun's fitness over an image pyramid of each image (false: the paper)
+  // With cross-hatching, also score each candidate over the pyramid of its own family's
+  // strokes (hatch or cross) alone, so that each layer of hatching is even by itself.
+  bool family_fitness = true;
   int pyramid_min_size = 8;  // coarsest pyramid image, in pixels
   CandidatePool pool = CandidatePool::stratified;
   GenerationOrder order = GenerationOrder::coarse_first;

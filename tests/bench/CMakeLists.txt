@@ -8,3 +8,7 @@ add_executable(inkpass_render_bench render_bench.cpp)
 target_include_directories(inkpass_render_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(inkpass_render_bench PRIVATE inkpass_render inkpass_core benchmark::benchmark
   inkpass_warnings)
+
+add_executable(inkpass_tam_bench tam_bench.cpp)
+target_link_libraries(inkpass_tam_bench PRIVATE inkpass_tam inkpass_core benchmark::benchmark
+  inkpass_warnings)

@@ -59,6 +59,7 @@ TEST(TamParams, BadValuesAreNamed) {
       {{{"style", "stipple"}, {"radius_min_px", 2}, {"radius_max_px", 1}}, "dot radii"},
       {{{"tones", "six"}}, "'tones' must be an integer, got \"six\""},
       {{{"pyramid", 1}}, "'pyramid' must be true or false"},
+      {{{"family_fitness", "yes"}}, "'family_fitness' must be true or false"},
       {{{"seed", -3}}, "'seed' must be a non-negative integer"},
   };
   for (const auto& [j, expected] : cases) {
@@ -83,6 +84,7 @@ TEST(TamParams, JsonRoundTripAndPartialObjects) {
   p.pool = CandidatePool::random;
   p.order = GenerationOrder::fine_first;
   p.pyramid = false;
+  p.family_fitness = false;
   p.tone_targets = {0.1, 0.2, 0.4, 0.6};
   p.seed = 1234567890123ull;
   EXPECT_EQ(tam_params_from_json(tam_params_to_json(p)), p);

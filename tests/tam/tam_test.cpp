@@ -300,6 +300,38 @@ TEST(TamUniformity, PyramidFitnessIsMoreUniform) {
   }
 }
 
+// family_fitness: the cross strokes of the darkest image, drawn alone, are more even than
+// with Praun's sum only (which gathers them where the first layer is light).
+TEST(TamUniformity, FamilyFitnessSpreadsCrossStrokes) {
+  TamParams p;
+  p.tones = 4;
+  p.sizes = {32, 64, 128};
+  p.candidates = 40;
+  p.cross_from_tone = 0.3;
+  auto cross_layer_std = [&](bool family_fitness) {
+    p.family_fitness = family_fitness;
+    double sum = 0;
+    for (std::uint64_t seed : {1, 2, 3}) {
+      p.seed = seed;
+      const Tam t = generate_tam(p);
+      const int finest = t.levels() - 1, n = t.size(finest);
+      Plane cross(n, n);
+      cross.fill(1.0f);
+      Footprint fp;
+      for (const Stroke& s : t.strokes) {
+        if (!s.in_image(t.tones() - 1, finest) || std::abs(s.shape.dir_y) < 0.7) continue;
+        rasterize(s.shape, n, cross.stride(), fp);
+        composite(fp, cross);
+      }
+      const double tone = mean_darkness(cross);
+      sum += local_tone_std(cross, std::max(3, int(std::lround(2 * p.width_px / tone)) | 1)) / tone;
+    }
+    return sum / 3;
+  };
+  const double with = cross_layer_std(true), without = cross_layer_std(false);
+  EXPECT_LT(with, 0.9 * without) << with << " vs " << without;
+}
+
 TEST(TamUniformity, LocalToneStdOfEvenAndUnevenImages) {
   Plane flat(32, 32);
   flat.fill(0.5f);
