@@ -20,15 +20,19 @@ add_executable(inkpass_tests
   app/cli_test.cpp
   app/diff_cli_test.cpp
   app/render_cli_test.cpp
+)
+# Tonal Art Maps (src/tam)
+target_sources(inkpass_tests PRIVATE
   tam/tam_cache_test.cpp
   tam/tam_cli_test.cpp
   tam/tam_params_test.cpp
   tam/tam_raster_test.cpp
   tam/tam_test.cpp
 )
+target_link_libraries(inkpass_tests PRIVATE inkpass_tam)
 target_include_directories(inkpass_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 # Some tests write files with OpenEXR and OIIO directly, as other tools would.
-target_link_libraries(inkpass_tests PRIVATE inkpass_render inkpass_tam inkpass_io inkpass_core GTest::gtest_main
+target_link_libraries(inkpass_tests PRIVATE inkpass_render inkpass_io inkpass_core GTest::gtest_main
   OpenEXR::OpenEXR OpenImageIO::OpenImageIO inkpass_warnings)
 target_compile_definitions(inkpass_tests PRIVATE
   INKPASS_BINARY="$<TARGET_FILE:inkpass>"

@@ -4,7 +4,9 @@ add_executable(inkpass
   diff_command.cpp
   info_command.cpp
   render_command.cpp
-  tam_command.cpp
 )
-target_link_libraries(inkpass PRIVATE inkpass_render inkpass_tam inkpass_io inkpass_core CLI11::CLI11
+target_link_libraries(inkpass PRIVATE inkpass_render inkpass_io inkpass_core CLI11::CLI11
   nlohmann_json::nlohmann_json inkpass_warnings)
+# inkpass tam (Tonal Art Maps, src/tam)
+target_sources(inkpass PRIVATE tam_command.cpp)
+target_link_libraries(inkpass PRIVATE inkpass_tam)

@@ -52,9 +52,12 @@ int run(int argc, char** argv) {
                   "OCIO config file (default: $OCIO, then the bundled one)");
 
   std::vector<Subcommand> commands = {
-      add_diff_command(root),   add_info_command(root), add_convert_command(root),
-      add_render_command(root), add_tam_command(root),
+      add_diff_command(root),
+      add_info_command(root),
+      add_convert_command(root),
+      add_render_command(root),
   };
+  commands.push_back(add_tam_command(root));
   for (auto& c : commands) {
     add_version_flag(*c.cli);
     // --threads also after the subcommand name, where users type it.

@@ -29,7 +29,7 @@
 // needs; a candidate that would overshoot the target by more than kOvershoot is only taken as
 // the last stroke, when it brings the tone closer to the target than stopping would.
 //
-// Threshold maps (Webb, Praun & Finkelstein 2002): the level's darkness at the moment each
+// Threshold maps (Webb, Praun, Finkelstein & Hoppe 2002): the level's darkness at the moment each
 // texel first falls below 0.5, clamped into the tone interval in which that happened.
 //
 // Determinism: all random numbers are drawn on one thread in a fixed order; only the scoring
@@ -54,8 +54,8 @@ namespace {
 // A candidate may overshoot the target by this much and still be an ordinary step: small
 // next to the 0.01 tone tolerance, large enough that the last steps need not be exact.
 constexpr double kOvershoot = 0.002;
-// Candidates per parallel task: scoring one takes about 10-40 us, so 4 keeps task overhead
-// under a few percent at the default 100 candidates.
+// Candidates per parallel task: scoring one takes under 20 us on average (default TAM), so 4
+// keeps task overhead small at the default 100 candidates.
 constexpr int kCandidatesPerTask = 4;
 // Steps in a row that add (almost) nothing before a target counts as unreachable.
 constexpr int kMaxStalledSteps = 200;
