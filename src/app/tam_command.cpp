@@ -66,12 +66,6 @@ bool prepare_output_dir(const fs::path& dir) {
   return !existed;
 }
 
-std::string hex(std::uint64_t v) {
-  char text[20];
-  std::snprintf(text, sizeof(text), "%016llx", static_cast<unsigned long long>(v));
-  return text;
-}
-
 int run_tam(const Options& o) {
   if (o.format != "png" && o.format != "exr")
     fail_usage("tam-format", "unknown image format '" + o.format + "' (choose png or exr)");
@@ -142,7 +136,7 @@ int run_tam(const Options& o) {
     json manifest = {{"format", "inkpass-tam"},
                      {"version", 1},
                      {"generator", tam::kGeneratorVersion},
-                     {"hash", hex(tam::tam_params_hash(params))},
+                     {"hash", tam::tam_hash_hex(tam::tam_params_hash(params))},
                      {"params", tam::tam_params_to_json(params)},
                      {"targets", t.targets},
                      {"pixels", "1 = paper, 0 = ink; tone = 1 - mean"},

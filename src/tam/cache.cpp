@@ -73,9 +73,7 @@ class Reader {
 };
 
 fs::path cache_file(const fs::path& dir, std::uint64_t hash) {
-  char name[40];
-  std::snprintf(name, sizeof(name), "tam-%016llx.bin", static_cast<unsigned long long>(hash));
-  return dir / name;
+  return dir / ("tam-" + tam_hash_hex(hash) + ".bin");
 }
 
 void save(const fs::path& dir, std::uint64_t hash, const std::string& key, const Tam& tam) {

@@ -3,6 +3,7 @@
 // on (FNV-1a 64 of the canonical JSON and the generator version).
 
 #include <cmath>
+#include <cstdio>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -290,6 +291,12 @@ TamParams tam_params_from_json(const json& j) {
   }
   if (!errors.empty()) fail_usage("tam-param", "invalid TAM parameters: " + join(errors, "; "));
   return p;
+}
+
+std::string tam_hash_hex(std::uint64_t hash) {
+  char text[20];
+  std::snprintf(text, sizeof(text), "%016llx", static_cast<unsigned long long>(hash));
+  return text;
 }
 
 std::uint64_t tam_params_hash(const TamParams& params) {

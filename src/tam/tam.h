@@ -137,6 +137,8 @@ nlohmann::json tam_params_to_json(const TamParams& params);
 
 // Hash of the canonical JSON and the generator version: equal parameters, equal TAM.
 std::uint64_t tam_params_hash(const TamParams& params);
+// The hash as 16 hex digits (tam.json's "hash", the disk cache's file names).
+std::string tam_hash_hex(std::uint64_t hash);
 
 // Generates the TAM (seconds for the default on 2 cores).
 Tam generate_tam(const TamParams& params);
