@@ -30,6 +30,15 @@ add_executable(inkpass_tests
   app/render_cli_test.cpp
   app/comp_cli_test.cpp
 )
+# Tonal Art Maps (src/tam)
+target_sources(inkpass_tests PRIVATE
+  tam/tam_cache_test.cpp
+  tam/tam_cli_test.cpp
+  tam/tam_params_test.cpp
+  tam/tam_raster_test.cpp
+  tam/tam_test.cpp
+)
+target_link_libraries(inkpass_tests PRIVATE inkpass_tam)
 target_include_directories(inkpass_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 # Some tests write files with OpenEXR and OIIO directly, as other tools would.
 target_link_libraries(inkpass_tests PRIVATE inkpass_nodes inkpass_graph inkpass_render PkgConfig::HWY inkpass_io inkpass_core GTest::gtest_main

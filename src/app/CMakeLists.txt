@@ -11,3 +11,6 @@ add_executable(inkpass
 )
 target_link_libraries(inkpass PRIVATE inkpass_nodes inkpass_graph inkpass_render inkpass_io inkpass_core CLI11::CLI11
   nlohmann_json::nlohmann_json inkpass_warnings)
+# inkpass tam (Tonal Art Maps, src/tam)
+target_sources(inkpass PRIVATE tam_command.cpp)
+target_link_libraries(inkpass PRIVATE inkpass_tam)

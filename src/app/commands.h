@@ -23,5 +23,6 @@ Subcommand add_render_command(CLI::App& root);
 Subcommand add_comp_command(CLI::App& root);
 Subcommand add_validate_command(CLI::App& root);
 Subcommand add_nodes_command(CLI::App& root);
+Subcommand add_tam_command(CLI::App& root);
 
 }  // namespace inkpass::app

@@ -56,6 +56,7 @@ int run(int argc, char** argv) {
       add_render_command(root), add_comp_command(root), add_validate_command(root),
       add_nodes_command(root),
   };
+  commands.push_back(add_tam_command(root));
   for (auto& c : commands) {
     add_version_flag(*c.cli);
     // --threads also after the subcommand name, where users type it.
