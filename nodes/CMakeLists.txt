@@ -16,6 +16,7 @@ add_library(inkpass_nodes STATIC
   dilate.cpp
   erode.cpp
   grade.cpp
+  hatch.cpp
   mix.cpp
   multiply.cpp
   outline.cpp
@@ -28,4 +29,4 @@ add_library(inkpass_nodes STATIC
 target_include_directories(inkpass_nodes PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(inkpass_nodes
   PUBLIC inkpass_graph inkpass_core opencv_core opencv_imgproc
-  PRIVATE inkpass_io PkgConfig::HWY inkpass_warnings)
+  PRIVATE inkpass_io inkpass_tam PkgConfig::HWY inkpass_warnings)

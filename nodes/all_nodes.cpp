@@ -13,7 +13,8 @@ const graph::Registry& registry() {
     for (const auto* spec :
          {&read_spec(), &write_spec(), &constant_spec(), &shuffle_spec(), &multiply_spec(),
           &add_spec(), &screen_spec(), &over_spec(), &mix_spec(), &grade_spec(), &colorspace_spec(),
-          &blur_spec(), &dilate_spec(), &erode_spec(), &cel_shade_spec(), &outline_spec()})
+          &blur_spec(), &dilate_spec(), &erode_spec(), &cel_shade_spec(), &outline_spec(),
+          &hatch_spec()})
       r.add(*spec);
     return r;
   }();

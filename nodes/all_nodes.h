@@ -14,6 +14,7 @@ const graph::NodeSpec& constant_spec();
 const graph::NodeSpec& dilate_spec();
 const graph::NodeSpec& erode_spec();
 const graph::NodeSpec& grade_spec();
+const graph::NodeSpec& hatch_spec();
 const graph::NodeSpec& mix_spec();
 const graph::NodeSpec& multiply_spec();
 const graph::NodeSpec& outline_spec();

@@ -1,0 +1,367 @@
+// Hatch: pen-and-ink tone from a Tonal Art Map (method.md §3; the paper's §6, Praun 2001).
+// The HSL lightness L of Cbright (the light AOV) picks two neighbouring TAM tones, by the
+// paper's Table 1 (its non-monotonic row fixed) or by the TAM's measured tones, and the
+// pixel's footprint picks two mip levels: screen space, lod = log2(size / scale_px); UV
+// space, lod = log2(max(|dUV/dx|, |dUV/dy|) * size * repeat). Lookups are bilinear with
+// wrap-around addressing; out = stroke + (paper - stroke) * tam. threshold mode uses
+// Webb 2002's threshold maps instead: continuous tone from one lookup per level.
+
+#include <algorithm>
+#include <cmath>
+
+#include "nodes/all_nodes.h"
+#include "nodes/hatch_kernels.h"
+#include "nodes/node_support.h"
+
+namespace inkpass::nodes {
+
+namespace kernels {
+
+ToneBlend paper_tone_blend(float l) {
+  // {from, to, dark tone at `from`, light tone at `to`}; -1 white, 6 black (solid ink).
+  struct Row {
+    float from, to;
+    int dark, light;
+  };
+  static const Row table[] = {{0.0f, 0.0033f, 6, 5},    {0.0033f, 0.1060f, 5, 4},
+                              {0.1060f, 0.2053f, 4, 3}, {0.2053f, 0.4040f, 3, 2},
+                              {0.4040f, 0.5364f, 2, 1}, {0.5364f, 0.7351f, 1, 1},
+                              {0.7351f, 0.93f, 1, 0},   {0.93f, 1.0f, 0, -1}};
+  l = std::clamp(l, 0.0f, 1.0f);
+  for (const Row& row : table)
+    if (l <= row.to) return {row.dark, row.light, (l - row.from) / (row.to - row.from)};
+  return {0, -1, 1.0f};
+}
+
+ToneBlend measured_tone_blend(const tam::Tam& tam, float l) {
+  const float darkness = 1.0f - std::clamp(l, 0.0f, 1.0f);
+  auto mean = [&](int t) {
+    if (t < 0) return 0.0f;
+    if (t >= tam.tones()) return 1.0f;
+    double sum = 0;
+    for (double m : tam.measured_tone[size_t(t)]) sum += m;
+    return float(sum / double(tam.levels()));
+  };
+  for (int t = -1; t < tam.tones(); ++t) {
+    float lighter = mean(t), darker = mean(t + 1);
+    if (darkness <= darker) return {t + 1, t, (darker - darkness) / (darker - lighter)};
+  }
+  return {tam.tones(), tam.tones() - 1, 0.0f};
+}
+
+float sample_wrapped(const Plane& image, float u, float v) {
+  const int w = image.width(), h = image.height();
+  const float x = u - 0.5f, y = v - 0.5f;
+  const float fx = std::floor(x), fy = std::floor(y);
+  const float tx = x - fx, ty = y - fy;
+  auto wrap = [](int i, int n) { return ((i % n) + n) % n; };
+  const int x0 = wrap(int(fx), w), x1 = wrap(int(fx) + 1, w);
+  const int y0 = wrap(int(fy), h), y1 = wrap(int(fy) + 1, h);
+  const float top = image.at(x0, y0) + (image.at(x1, y0) - image.at(x0, y0)) * tx;
+  const float bottom = image.at(x0, y1) + (image.at(x1, y1) - image.at(x0, y1)) * tx;
+  return top + (bottom - top) * ty;
+}
+
+float footprint_lod(float texels_per_pixel) {
+  return std::max(0.0f, std::log2(std::max(texels_per_pixel, 1e-6f)));
+}
+
+namespace {
+
+// The two level indices (into tam.images[t], coarse to fine) around lod, and the weight of
+// the coarser one.
+struct LevelBlend {
+  int fine, coarse;
+  float coarse_weight;
+};
+
+LevelBlend level_blend(const tam::Tam& tam, float lod) {
+  const int finest = tam.levels() - 1;
+  lod = std::clamp(lod, 0.0f, float(finest));
+  const int k = std::min(int(lod), finest);
+  const int fine = finest - k;
+  const int coarse = std::max(0, fine - 1);
+  return {fine, coarse, fine == coarse ? 0.0f : lod - float(k)};
+}
+
+float image_value(const tam::Tam& tam, int tone, int level, float u, float v) {
+  if (tone < 0) return 1.0f;
+  if (tone >= tam.tones()) return 0.0f;
+  const float scale = float(tam.size(level)) / float(tam.size(tam.levels() - 1));
+  return sample_wrapped(tam.images[size_t(tone)][size_t(level)], u * scale, v * scale);
+}
+
+}  // namespace
+
+float hatch_value(const tam::Tam& tam, const ToneBlend& blend, float u, float v, float lod) {
+  const LevelBlend lv = level_blend(tam, lod);
+  auto at_level = [&](int level) {
+    float dark = image_value(tam, blend.dark, level, u, v);
+    float light = blend.light == blend.dark ? dark : image_value(tam, blend.light, level, u, v);
+    return dark + (light - dark) * blend.light_weight;
+  };
+  const float fine = at_level(lv.fine);
+  return lv.coarse_weight > 0 ? fine + (at_level(lv.coarse) - fine) * lv.coarse_weight : fine;
+}
+
+float threshold_value(const tam::Tam& tam, float darkness, float u, float v, float lod,
+                      float softness) {
+  const LevelBlend lv = level_blend(tam, lod);
+  auto at_level = [&](int level) {
+    const float scale = float(tam.size(level)) / float(tam.size(tam.levels() - 1));
+    const float threshold = sample_wrapped(tam.threshold[size_t(level)], u * scale, v * scale);
+    // Ink where the texel turned on at or below the wanted darkness.
+    return std::clamp((threshold - darkness) / softness + 0.5f, 0.0f, 1.0f);
+  };
+  const float fine = at_level(lv.fine);
+  return lv.coarse_weight > 0 ? fine + (at_level(lv.coarse) - fine) * lv.coarse_weight : fine;
+}
+
+}  // namespace kernels
+
+namespace {
+
+enum Port { kLight, kUv, kUvd, kAlpha };
+
+float srgb_encode(float c) {
+  return c <= 0.0031308f ? c * 12.92f : 1.055f * std::pow(c, 1.0f / 2.4f) - 0.055f;
+}
+
+class HatchNode : public Node {
+ public:
+  explicit HatchNode(const Params& p)
+      : uv_space_(p.string("space") == "uv"),
+        scale_px_(float(p.number("scale_px"))),
+        repeat_(float(p.number("repeat"))),
+        rotation_(float(p.number("rotation_deg") * M_PI / 180.0)),
+        table_(p.string("tone_table")),
+        srgb_(p.string("encoding") == "srgb"),
+        no_uv_paper_(p.string("no_uv") == "paper"),
+        stroke_(p.color("stroke_color")),
+        paper_(p.color("paper_color")),
+        tam_json_(nlohmann::json::parse(p.json("tam").dump())) {}
+
+  InferResult infer(const InferArgs& args) override {
+    InferResult result;
+    for (size_t i = 0; i < args.inputs.size(); ++i) linked_[i] = args.inputs[i].has_value();
+    const ImageFormat& light = *args.inputs[kLight];
+    light_rgb_ = {light.channel_index("R"), light.channel_index("G"), light.channel_index("B")};
+    if (uv_space_ && !linked_[kUv])
+      result.problems.push_back(NodeProblem{"input-missing", "space 'uv' needs the uv input",
+                                            "space", "uv", "link it to aovs.uv"});
+    try {
+      tam_ = tam::cached_tam(tam::tam_params_from_json(tam_json_));
+    } catch (const Failure& f) {
+      result.problems.push_back(
+          NodeProblem{"param-range", "tam: " + f.diagnostic().message, "tam", {}, {}});
+      return result;
+    }
+    if (table_ == "paper" && tam_->tones() != 6)
+      result.problems.push_back(
+          NodeProblem{"param-range",
+                      "tone_table 'paper' is the paper's Table 1 for 6 tones; this TAM has " +
+                          std::to_string(tam_->tones()),
+                      "tone_table",
+                      {},
+                      "use \"tone_table\": \"measured\""});
+    result.outputs.push_back(ImageFormat{light.width, light.height, {"R", "G", "B", "A"}});
+    return result;
+  }
+
+  void hash_extra(Hasher& h) const override { h.value(tam::tam_params_hash(tam_->params)); }
+  int halo_px() const override { return 1; }
+
+  void run_rows(const RunArgs& args, int y0, int y1) const override {
+    const Image& light = *args.inputs[kLight];
+    Image& out = *args.outputs[0];
+    const int w = out.width(), h = out.height();
+    const float finest = float(tam_->size(tam_->levels() - 1));
+    const float cos_r = std::cos(rotation_), sin_r = std::sin(rotation_);
+    const Plane* u_plane = linked_[kUv] ? &args.inputs[kUv]->channels()[0].plane : nullptr;
+    const Plane* v_plane = linked_[kUv] ? &args.inputs[kUv]->channels()[1].plane : nullptr;
+    const Plane* alpha = linked_[kAlpha] ? &args.inputs[kAlpha]->channels()[0].plane : nullptr;
+    auto& channels = out.channels();
+    for (int y = y0; y < y1; ++y) {
+      for (int x = 0; x < w; ++x) {
+        float c[3];
+        for (int k = 0; k < 3; ++k) {
+          float v = std::clamp(light.channels()[size_t(light_rgb_[size_t(k)])].plane.at(x, y), 0.0f,
+                               1.0f);
+          c[k] = srgb_ ? srgb_encode(v) : v;
+        }
+        const float lightness =
+            (std::max({c[0], c[1], c[2]}) + std::min({c[0], c[1], c[2]})) * 0.5f;
+        const bool covered = !alpha || alpha->at(x, y) > 0;
+        float tu, tv, lod;
+        if (uv_space_ && covered) {
+          tu = u_plane->at(x, y) * repeat_ * finest;
+          tv = v_plane->at(x, y) * repeat_ * finest;
+          lod = kernels::footprint_lod(footprint(args, x, y, w, h) * repeat_ * finest);
+        } else if (uv_space_ && no_uv_paper_) {
+          write(channels, x, y, 1.0f);
+          continue;
+        } else {
+          tu = (float(x) + 0.5f) * finest / scale_px_;
+          tv = (float(y) + 0.5f) * finest / scale_px_;
+          lod = kernels::footprint_lod(finest / scale_px_);
+        }
+        const float ru = cos_r * tu - sin_r * tv, rv = sin_r * tu + cos_r * tv;
+        float value;
+        if (table_ == "threshold") {
+          value = kernels::threshold_value(*tam_, 1.0f - lightness, ru, rv, lod, 0.04f);
+        } else {
+          kernels::ToneBlend blend = table_ == "paper"
+                                         ? kernels::paper_tone_blend(lightness)
+                                         : kernels::measured_tone_blend(*tam_, lightness);
+          value = kernels::hatch_value(*tam_, blend, ru, rv, lod);
+        }
+        write(channels, x, y, value);
+      }
+    }
+  }
+
+ private:
+  bool uv_space_;
+  float scale_px_, repeat_, rotation_;
+  std::string table_;
+  bool srgb_, no_uv_paper_;
+  std::array<float, 4> stroke_, paper_;
+  nlohmann::json tam_json_;
+  std::shared_ptr<const tam::Tam> tam_;
+  std::array<bool, 4> linked_{};
+  std::array<int, 3> light_rgb_{};
+
+  void write(std::deque<Channel>& channels, int x, int y, float value) const {
+    for (int k = 0; k < 3; ++k)
+      channels[size_t(k)].plane.at(x, y) =
+          stroke_[size_t(k)] + (paper_[size_t(k)] - stroke_[size_t(k)]) * value;
+    channels[3].plane.at(x, y) = 1.0f;
+  }
+
+  // max(|dUV/dx|, |dUV/dy|) from the uvd input, else from central differences of UV between
+  // covered neighbours (one-sided at edges; finite differences break at silhouettes, which is
+  // why the renderer writes derivatives).
+  float footprint(const RunArgs& args, int x, int y, int w, int h) const {
+    if (linked_[kUvd]) {
+      const auto& d = args.inputs[kUvd]->channels();
+      const float dudx = d[0].plane.at(x, y), dudy = d[1].plane.at(x, y);
+      const float dvdx = d[2].plane.at(x, y), dvdy = d[3].plane.at(x, y);
+      return std::max(std::hypot(dudx, dvdx), std::hypot(dudy, dvdy));
+    }
+    const Plane& u = args.inputs[kUv]->channels()[0].plane;
+    const Plane& v = args.inputs[kUv]->channels()[1].plane;
+    const Plane* alpha = linked_[kAlpha] ? &args.inputs[kAlpha]->channels()[0].plane : nullptr;
+    auto usable = [&](int px, int py) {
+      return px >= 0 && py >= 0 && px < w && py < h && (!alpha || alpha->at(px, py) > 0);
+    };
+    auto derivative = [&](int dx, int dy) {
+      int ax = x - dx, ay = y - dy, bx = x + dx, by = y + dy;
+      float span = 2;
+      if (!usable(ax, ay)) ax = x, ay = y, span = 1;
+      if (!usable(bx, by)) bx = x, by = y, span = span - 1;
+      if (span <= 0) return 0.0f;
+      return std::hypot(u.at(bx, by) - u.at(ax, ay), v.at(bx, by) - v.at(ax, ay)) / span;
+    };
+    return std::max(derivative(1, 0), derivative(0, 1));
+  }
+};
+
+}  // namespace
+
+const NodeSpec& hatch_spec() {
+  static const NodeSpec spec{
+      "Hatch",
+      "hand-drawn",
+      "Pen-and-ink tone from a Tonal Art Map (method.md 3): the lightness of the light AOV picks "
+      "two TAM tones, the pixel's footprint two mip levels. space uv makes the strokes stick to "
+      "the surface. Output: paper 1 to ink 0 as a colour, to Multiply with the shading.",
+      NodeKind::stencil,
+      {InputSpec{"light",
+                 "Cbright (the light AOV), R,G,B: its HSL lightness sets the tone.",
+                 false,
+                 0,
+                 {"R", "G", "B"}},
+       InputSpec{"uv", "Texture coordinates U,V (for space uv).", true, 2, {}},
+       InputSpec{"uvd",
+                 "UV derivatives dUdx,dUdy,dVdx,dVdy (space uv; else finite differences of uv).",
+                 true,
+                 4,
+                 {}},
+       InputSpec{"alpha", "Coverage (one channel): where it is 0 there is no UV.", true, 1, {}}},
+      {OutputSpec{"image",
+                  "R,G,B,A: stroke colour where there is ink, paper colour elsewhere, A = 1."}},
+      {ParamSpec{
+           "space",
+           ParamType::choice,
+           "screen",
+           "screen: strokes fixed to the image; uv: strokes on the surface through the UV AOV.",
+           0,
+           0,
+           {"screen", "uv"}},
+       ParamSpec{"scale_px",
+                 ParamType::number,
+                 256.0,
+                 "screen: the size in pixels of one TAM tile (its finest level is shown 1:1 at its "
+                 "size).",
+                 1.0,
+                 1e5,
+                 {}},
+       ParamSpec{"repeat", ParamType::number, 8.0, "uv: TAM tiles per UV unit.", 1e-3, 1e5, {}},
+       ParamSpec{"rotation_deg",
+                 ParamType::number,
+                 0.0,
+                 "Turns the strokes by this angle.",
+                 -360,
+                 360,
+                 {}},
+       ParamSpec{"tone_table",
+                 ParamType::choice,
+                 "paper",
+                 "paper: the paper's Table 1 (monotonic row fixed; 6 tones); measured: breakpoints "
+                 "from the TAM's "
+                 "measured tones; threshold: Webb's threshold maps, continuous tone.",
+                 0,
+                 0,
+                 {"paper", "measured", "threshold"}},
+       ParamSpec{
+           "encoding",
+           ParamType::choice,
+           "srgb",
+           "Lightness of the sRGB-encoded light (as the paper's shader saw it) or of linear light.",
+           0,
+           0,
+           {"srgb", "linear"}},
+       ParamSpec{"no_uv",
+                 ParamType::choice,
+                 "screen",
+                 "uv: where alpha is 0 (no surface), hatch in screen space or show paper.",
+                 0,
+                 0,
+                 {"screen", "paper"}},
+       ParamSpec{"tam",
+                 ParamType::object,
+                 Json::object(),
+                 "The generated TAM's parameters (inkpass tam --help; docs/tam.md); {} is the "
+                 "default TAM.",
+                 0,
+                 0,
+                 {}},
+       ParamSpec{"stroke_color",
+                 ParamType::color,
+                 Json::array({0.02, 0.02, 0.03}),
+                 "Ink colour, scene-linear.",
+                 0.0,
+                 1e6,
+                 {}},
+       ParamSpec{"paper_color",
+                 ParamType::color,
+                 1.0,
+                 "Paper colour, scene-linear (1: no change when multiplied).",
+                 0.0,
+                 1e6,
+                 {}}},
+      [](const NodeSetup& setup) { return std::make_unique<HatchNode>(setup.params); }};
+  return spec;
+}
+
+}  // namespace inkpass::nodes

@@ -1,0 +1,41 @@
+#pragma once
+// Hatch's pieces (nodes/hatch.cpp), exposed for tests: the tone tables of method.md §3 and
+// filtered, wrap-around TAM lookups.
+
+#include "tam/tam.h"
+
+namespace inkpass::nodes::kernels {
+
+// Two neighbouring images of the TAM to blend: tone indices, with -1 for blank paper and
+// `tones` for solid ink, and the weight of the lighter one.
+struct ToneBlend {
+  int dark = 0;
+  int light = 0;
+  float light_weight = 0;
+};
+
+// The paper's Table 1 (for 6 tones), its non-monotonic row (0.5364..0.7351: "1 with 2")
+// read as tone 1 throughout; weights are the linear distance of L from the interval's ends.
+ToneBlend paper_tone_blend(float lightness);
+// Breakpoints from the TAM's measured tones: darkness D = 1 - L falls between the two
+// images whose mean darkness brackets it, so the expected ink coverage is D itself.
+ToneBlend measured_tone_blend(const tam::Tam& tam, float lightness);
+
+// Bilinear lookup with wrap-around addressing (the TAM tiles on the torus); (u, v) in texels
+// of that image, pixel centres at half-integers.
+float sample_wrapped(const Plane& image, float u, float v);
+
+// Paper (1) to ink (0) at texel position (u, v) in units of the finest level, between the
+// two levels around `lod` (0 = the finest; each +1 halves the resolution), for a blend.
+float hatch_value(const tam::Tam& tam, const ToneBlend& blend, float u, float v, float lod);
+// The mip level (0 = the finest) for a pixel that spans `texels_per_pixel` texels of the
+// finest level: log2 of it, clamped at 0 (magnified: the finest level).
+float footprint_lod(float texels_per_pixel);
+
+// The same from the threshold maps (Webb 2002): continuous darkness `darkness` in one lookup
+
+// per level, with a soft step `softness` wide in tone units.
+float threshold_value(const tam::Tam& tam, float darkness, float u, float v, float lod,
+                      float softness);
+
+}  // namespace inkpass::nodes::kernels
