@@ -6,12 +6,14 @@ add_executable(inkpass_tests
   golden/golden.cpp
   golden/render_golden_test.cpp
   golden/comp_golden_test.cpp
+  golden/sample_graphs_golden_test.cpp
 
   core/compare_test.cpp
   core/image_test.cpp
   core/parallel_test.cpp
   handdrawn/cel_shade_test.cpp
   handdrawn/outline_test.cpp
+  handdrawn/hatch_test.cpp
   graph/diagnostics_test.cpp
 
   graph/engine_test.cpp

@@ -1,0 +1,164 @@
+// Hatch (method.md §3): ink coverage is monotonic in light over the whole range; constant
+// light gives the TAM tone's measured mean; UV-space hatching of a rotated UV AOV rotates
+// the strokes; the mip level follows the footprint.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "graph/engine.h"
+#include "graph/graph.h"
+#include "io/image_io.h"
+#include "nodes/all_nodes.h"
+#include "nodes/hatch_kernels.h"
+#include "support/test_support.h"
+
+namespace inkpass::nodes {
+namespace {
+
+// A small TAM keeps the suite fast (also under ASan); the properties do not depend on size.
+const char* kSmallTam = R"({"sizes": [16, 32, 64], "candidates": 24})";
+
+std::shared_ptr<const tam::Tam> small_tam() {
+  return tam::cached_tam(tam::tam_params_from_json(nlohmann::json::parse(kSmallTam)));
+}
+
+// Mean darkness (1 - value) over one tile of the finest level at `lod`.
+double mean_ink(const tam::Tam& tam, const kernels::ToneBlend& blend, float lod) {
+  const int n = tam.size(tam.levels() - 1);
+  double sum = 0;
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x)
+      sum += 1.0 - kernels::hatch_value(tam, blend, x + 0.5f, y + 0.5f, lod);
+  return sum / double(n * n);
+}
+
+TEST(Hatch, PaperTableFixedRowIsMonotonic) {
+  // Darker tone indices as light falls, never the other way (the paper's row 0.5364..0.7351
+  // blended 1 with 2, which would have lightened the image as light fell).
+  float previous_darkness = -1;
+  for (int i = 1000; i >= 0; --i) {
+    auto b = kernels::paper_tone_blend(float(i) / 1000);
+    float darkness = float(b.dark) - b.light_weight * float(b.dark - b.light);
+    EXPECT_GE(darkness, previous_darkness - 1e-5f) << "L = " << float(i) / 1000;
+    previous_darkness = darkness;
+  }
+  auto fixed = kernels::paper_tone_blend(0.6f);
+  EXPECT_EQ(fixed.dark, 1);
+  EXPECT_EQ(fixed.light, 1);
+}
+
+TEST(Hatch, InkCoverageIsMonotonicInLight) {
+  auto tam = small_tam();
+  for (bool paper : {true, false}) {
+    for (float lod : {0.0f, 0.5f, 1.0f}) {
+      double previous = -1;
+      for (int i = 100; i >= 0; --i) {
+        float l = float(i) / 100;
+        auto blend = paper ? kernels::paper_tone_blend(l) : kernels::measured_tone_blend(*tam, l);
+        double ink = mean_ink(*tam, blend, lod);
+        EXPECT_GE(ink, previous - 1e-9)
+            << (paper ? "paper" : "measured") << " lod " << lod << " L " << l;
+        previous = ink;
+      }
+      EXPECT_LT(
+          mean_ink(*tam,
+                   paper ? kernels::paper_tone_blend(1) : kernels::measured_tone_blend(*tam, 1),
+                   lod),
+          1e-9);  // white at full light
+    }
+  }
+}
+
+TEST(Hatch, ConstantLightGivesTheToneMeasuredMean) {
+  auto tam = small_tam();
+  for (int t = 0; t < tam->tones(); ++t) {
+    double average = 0;
+    for (double m : tam->measured_tone[size_t(t)]) average += m / double(tam->levels());
+    auto blend = kernels::measured_tone_blend(*tam, float(1 - average));
+    for (int level = 0; level < tam->levels(); ++level) {
+      float lod = float(tam->levels() - 1 - level);
+      // Bilinear lookups at texel centres of the finest level resample coarser levels, which
+      // keeps the mean; the images of a tone differ between levels by their measured tones.
+      EXPECT_NEAR(mean_ink(*tam, blend, lod), tam->measured_tone[size_t(t)][size_t(level)], 0.01)
+          << "tone " << t << " level " << level;
+    }
+  }
+}
+
+TEST(Hatch, MipLevelFollowsTheFootprint) {
+  EXPECT_FLOAT_EQ(kernels::footprint_lod(1), 0);
+  EXPECT_FLOAT_EQ(kernels::footprint_lod(0.25f), 0);  // magnified: the finest level
+  EXPECT_FLOAT_EQ(kernels::footprint_lod(3), std::log2(3.0f));
+  EXPECT_FLOAT_EQ(kernels::footprint_lod(6) - kernels::footprint_lod(3),
+                  1.0f);  // 2x denser: one coarser
+  // lod 1 reads the level of half the finest size, and nothing else.
+  auto tam = small_tam();
+  kernels::ToneBlend tone2{2, 2, 0};
+  const int finest = tam->levels() - 1;
+  const Plane& half = tam->images[2][size_t(finest - 1)];
+  for (int y = 0; y < half.height(); ++y)
+    for (int x = 0; x < half.width(); ++x)
+      EXPECT_NEAR(kernels::hatch_value(*tam, tone2, 2 * x + 1.0f, 2 * y + 1.0f, 1.0f),
+                  half.at(x, y), 1e-6);
+}
+
+// Runs a Hatch in UV space over a UV AOV through the engine; returns the R plane.
+Plane hatch_over_uv(const Image& uv) {
+  test::ScratchDir dir;
+  Image aovs(uv.width(), uv.height());
+  aovs.add_channel("UV.U") = uv.plane("U");
+  aovs.add_channel("UV.V") = uv.plane("V");
+  for (const char* c : {"light.R", "light.G", "light.B"}) aovs.add_channel(c).fill(0.35f);
+  io::WriteOptions options;
+  options.default_type = io::PixelType::float32;
+  io::write_image(aovs, dir.file("aovs.exr"), options);
+  std::string text = std::string(R"({"format": "inkpass-graph", "version": 1, "nodes": {
+    "r": {"type": "Read", "params": {"path": "aovs.exr"}},
+    "h": {"type": "Hatch", "inputs": {"light": "r.light", "uv": "r.uv"},
+          "params": {"space": "uv", "repeat": 1, "tone_table": "measured", "tam": )") +
+                     kSmallTam + R"(}},
+    "out": {"type": "Write", "inputs": {"image": "h"}, "params": {"path": "h.exr", "type": "float"}}}})";
+  graph::Graph graph;
+  std::vector<Diagnostic> diagnostics;
+  EXPECT_TRUE(
+      graph::load_graph_text(text, dir.file("g.jsonc"), registry(), {}, graph, diagnostics));
+  graph::Plan plan;
+  ExitCode code;
+  EXPECT_TRUE(graph::compile(graph, 1, {}, plan, diagnostics, code))
+      << diagnostics.front().format();
+  graph::Cache cache;
+  graph::RunStats stats;
+  graph::execute(plan, cache, stats);
+  return io::read_image(dir.file("h.exr")).plane("R");
+}
+
+TEST(Hatch, RotatedUvRotatesTheStrokes) {
+  const int n = 64;  // one TAM tile (finest 64) over 64 px: footprint 1, the finest level
+  Image straight(n, n), turned(n, n);
+  for (const char* c : {"U", "V"}) {
+    straight.add_channel(c);
+    turned.add_channel(c);
+  }
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x) {
+      straight.plane("U").at(x, y) = (x + 0.5f) / n;
+      straight.plane("V").at(x, y) = (y + 0.5f) / n;
+      // The UV field turned by 90 degrees: pixel (x, y) shows what (y, n-1-x) showed.
+      turned.plane("U").at(x, y) = (y + 0.5f) / n;
+      turned.plane("V").at(x, y) = (n - 1 - x + 0.5f) / n;
+    }
+  Plane a = hatch_over_uv(straight), b = hatch_over_uv(turned);
+  double differences = 0, rotated_differences = 0;
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x) {
+      differences += std::fabs(b.at(x, y) - a.at(x, y));
+      rotated_differences += std::fabs(b.at(x, y) - a.at(y, n - 1 - x));
+    }
+  EXPECT_LT(rotated_differences / (n * n), 1e-4);  // the same strokes, turned
+  EXPECT_GT(differences / (n * n), 0.05);          // and not merely the same image
+}
+
+}  // namespace
+}  // namespace inkpass::nodes
