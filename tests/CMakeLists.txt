@@ -20,11 +20,16 @@ add_executable(inkpass_tests
   app/cli_test.cpp
   app/diff_cli_test.cpp
   app/render_cli_test.cpp
+  nodes/node_test_support.cpp
+  nodes/kernel_simd_test.cpp
 )
 target_include_directories(inkpass_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 # Some tests write files with OpenEXR and OIIO directly, as other tools would.
 target_link_libraries(inkpass_tests PRIVATE inkpass_render inkpass_io inkpass_core GTest::gtest_main
   OpenEXR::OpenEXR OpenImageIO::OpenImageIO inkpass_warnings)
+# The node tests: kernels, OpenCV stencils, graphs through the engine.
+pkg_check_modules(HWY REQUIRED IMPORTED_TARGET libhwy)
+target_link_libraries(inkpass_tests PRIVATE inkpass_nodes PkgConfig::HWY)
 target_compile_definitions(inkpass_tests PRIVATE
   INKPASS_BINARY="$<TARGET_FILE:inkpass>"
   INKPASS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
