@@ -22,6 +22,7 @@ add_executable(inkpass_tests
   app/render_cli_test.cpp
   nodes/node_test_support.cpp
   nodes/kernel_simd_test.cpp
+  nodes/stencil_test.cpp
 )
 target_include_directories(inkpass_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 # Some tests write files with OpenEXR and OIIO directly, as other tools would.
