@@ -23,6 +23,7 @@ add_executable(inkpass_tests
   nodes/node_test_support.cpp
   nodes/kernel_simd_test.cpp
   nodes/stencil_test.cpp
+  nodes/graph_properties_test.cpp
 )
 target_include_directories(inkpass_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 # Some tests write files with OpenEXR and OIIO directly, as other tools would.

@@ -131,23 +131,33 @@ Image random_image(int width, int height, const std::vector<std::string>& channe
   return image;
 }
 
-std::string first_bit_difference(const Image& a, const Image& b) {
+std::string first_bit_difference(const Image& actual, const Image& expected) {
   std::ostringstream why;
-  if (a.width() != b.width() || a.height() != b.height()) {
-    why << "sizes differ: " << a.width() << "x" << a.height() << " vs " << b.width() << "x"
-        << b.height();
+  if (actual.width() != expected.width() || actual.height() != expected.height()) {
+    why << "sizes differ: " << actual.width() << "x" << actual.height() << " vs "
+        << expected.width() << "x" << expected.height();
     return why.str();
   }
-  if (a.channel_names() != b.channel_names()) return "channel names differ";
-  for (size_t c = 0; c < a.channels().size(); ++c) {
-    const Plane& pa = a.channels()[c].plane;
-    const Plane& pb = b.channels()[c].plane;
-    for (int y = 0; y < a.height(); ++y)
-      for (int x = 0; x < a.width(); ++x)
-        if (!same_bits(pa.at(x, y), pb.at(x, y))) {
+  auto sorted = [](std::vector<std::string> names) {
+    std::sort(names.begin(), names.end());
+    return names;
+  };
+  if (sorted(actual.channel_names()) != sorted(expected.channel_names())) {
+    why << "channels differ:";
+    for (const auto& n : actual.channel_names()) why << " " << n;
+    why << " vs";
+    for (const auto& n : expected.channel_names()) why << " " << n;
+    return why.str();
+  }
+  for (const auto& channel : expected.channels()) {
+    const Plane& e = channel.plane;
+    const Plane& a = actual.plane(channel.name);
+    for (int y = 0; y < expected.height(); ++y)
+      for (int x = 0; x < expected.width(); ++x)
+        if (!same_bits(a.at(x, y), e.at(x, y))) {
           why.precision(9);
-          why << "channel " << a.channels()[c].name << " at (" << x << ", " << y
-              << "): " << pa.at(x, y) << " vs " << pb.at(x, y);
+          why << "channel " << channel.name << " at (" << x << ", " << y << "): " << a.at(x, y)
+              << " vs expected " << e.at(x, y);
           return why.str();
         }
   }

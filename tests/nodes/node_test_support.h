@@ -54,8 +54,8 @@ void write_float_exr(const Image& image, const std::string& path);
 Image random_image(int width, int height, const std::vector<std::string>& channels, float lo,
                    float hi, uint32_t seed);
 
-// The first channel (by index) where two images differ bit for bit, with a description;
-// empty when every channel and pixel matches (names and sizes included).
-std::string first_bit_difference(const Image& a, const Image& b);
+// Where `actual` differs from `expected` bit for bit (channels matched by name: EXR files
+// sort their channels), described; empty when sizes, channel sets and every pixel match.
+std::string first_bit_difference(const Image& actual, const Image& expected);
 
 }  // namespace inkpass::test
