@@ -8,3 +8,7 @@ add_executable(inkpass_render_bench render_bench.cpp)
 target_include_directories(inkpass_render_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(inkpass_render_bench PRIVATE inkpass_render inkpass_core benchmark::benchmark
   inkpass_warnings)
+
+add_executable(inkpass_comp_bench comp_bench.cpp)
+target_link_libraries(inkpass_comp_bench PRIVATE inkpass_nodes inkpass_graph inkpass_io inkpass_core
+  benchmark::benchmark inkpass_warnings)

@@ -1,0 +1,466 @@
+// The compositor at 1920x1080 (design.md, speed), all in one run so the figures compare:
+//
+//   Kernel/<name>/reference|simd   each pixel kernel of nodes/kernels.h, scalar reference vs
+//                                  Highway SIMD (the CPU's best target), one thread, row by row
+//   Kernel/<name>/opencv           the OpenCV call doing the same work on the whole planes
+//   Floor/memcpy/<planes>          memcpy moving the same bytes (read + written) as a kernel
+//                                  that touches <planes> planes: the memory-bandwidth floor
+//   Stencil/...                    Blur and Dilate as the nodes run them (strip ROIs of the
+//                                  whole image over TBB, 1 and 2 threads) vs one whole-image
+//                                  OpenCV call (OpenCV's own threads off, as in the nodes)
+//   Graph/...                      a 13-channel AOV EXR -> Grade -> Multiply(Constant) -> Blur
+//                                  -> Over -> Write PNG + EXR: (a) a full run with I/O, (b) the
+//                                  interactive re-run after one Grade change with the Read
+//                                  cached (compile + engine, sinks excluded), (c) (b) unfused
+//
+// Rates are per channel plane: Mpixel/s is pixels of one plane per second; GB/s counts every
+// byte read and written (10^9 bytes). One-thread passes (Kernel/*, Floor/*/threads:1) rate on
+// CPU time, the rest on wall time. The input EXR is generated into the temp folder on the
+// first run. Run (docs/performance.md):
+//   build/release/tests/bench/inkpass_comp_bench --benchmark_repetitions=3
+//     --benchmark_report_aggregates_only=true  (one line)
+
+#include <benchmark/benchmark.h>
+#include <sys/prctl.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "core/image.h"
+#include "core/parallel.h"
+#include "graph/engine.h"
+#include "graph/graph.h"
+#include "io/image_io.h"
+#include "nodes/all_nodes.h"
+#include "nodes/kernels.h"
+
+namespace {
+
+using inkpass::Plane;
+namespace k = inkpass::nodes::kernels;
+namespace graph = inkpass::graph;
+
+constexpr int kWidth = 1920, kHeight = 1080;
+constexpr double kPixels = double(kWidth) * kHeight;
+
+// Four planes of render-like values in [0, 1] (c is an alpha/mask), and an output plane.
+struct Planes {
+  Plane a, b, c, out;
+};
+Planes& planes() {
+  static Planes p = [] {
+    Planes made{Plane(kWidth, kHeight), Plane(kWidth, kHeight), Plane(kWidth, kHeight),
+                Plane(kWidth, kHeight)};
+    std::mt19937 rng(1);
+    std::uniform_real_distribution<float> noise(0.0f, 0.1f);
+    for (int y = 0; y < kHeight; ++y)
+      for (int x = 0; x < kWidth; ++x) {
+        made.a.at(x, y) = 0.9f * float(x) / kWidth + noise(rng);
+        made.b.at(x, y) = 0.9f * float(y) / kHeight + noise(rng);
+        made.c.at(x, y) = std::min(1.0f, 10.0f * noise(rng));
+      }
+    return made;
+  }();
+  return p;
+}
+
+cv::Mat mat_of(Plane& p) {
+  return cv::Mat(p.height(), p.width(), CV_32F, p.data(), size_t(p.stride()) * sizeof(float));
+}
+
+// Counters for a pass over `planes_touched` 1080p planes (inputs + output), per iteration.
+void set_rates(benchmark::State& state, int planes_touched, double pixels = kPixels) {
+  const double n = double(state.iterations());
+  state.counters["Mpixel/s"] = benchmark::Counter(n * pixels * 1e-6, benchmark::Counter::kIsRate);
+  state.counters["GB/s"] =
+      benchmark::Counter(n * pixels * 4.0 * planes_touched * 1e-9, benchmark::Counter::kIsRate);
+  state.SetBytesProcessed(int64_t(n * pixels * 4.0 * planes_touched));
+}
+
+// A row kernel over every row of the planes, one thread.
+template <class Row>
+void run_kernel(benchmark::State& state, int planes_touched, Row row) {
+  Planes& p = planes();
+  for (auto _ : state) {
+    for (int y = 0; y < kHeight; ++y) row(p, y);
+    benchmark::ClobberMemory();
+  }
+  set_rates(state, planes_touched);
+}
+
+using Binary = void (*)(const float*, const float*, float*, int);
+void binary_kernel(benchmark::State& state, Binary f) {
+  run_kernel(state, 3, [f](Planes& p, int y) { f(p.a.row(y), p.b.row(y), p.out.row(y), kWidth); });
+}
+
+void register_kernels() {
+  struct BinaryCase {
+    const char* name;
+    Binary reference, simd;
+  };
+  for (const BinaryCase& c :
+       {BinaryCase{"Multiply", k::multiply_row_reference, k::multiply_row_simd},
+        BinaryCase{"Add", k::add_row_reference, k::add_row_simd},
+        BinaryCase{"Screen", k::screen_row_reference, k::screen_row_simd}}) {
+    benchmark::RegisterBenchmark((std::string("Kernel/") + c.name + "/reference").c_str(),
+                                 [f = c.reference](benchmark::State& s) { binary_kernel(s, f); });
+    benchmark::RegisterBenchmark((std::string("Kernel/") + c.name + "/simd").c_str(),
+                                 [f = c.simd](benchmark::State& s) { binary_kernel(s, f); });
+    if (c.simd == k::multiply_row_simd)
+      benchmark::RegisterBenchmark("Kernel/Multiply/opencv", [](benchmark::State& s) {
+        Planes& p = planes();
+        cv::Mat a = mat_of(p.a), b = mat_of(p.b), out = mat_of(p.out);
+        for (auto _ : s) cv::multiply(a, b, out);
+        set_rates(s, 3);
+      });
+    if (c.simd == k::add_row_simd)
+      benchmark::RegisterBenchmark("Kernel/Add/opencv", [](benchmark::State& s) {
+        Planes& p = planes();
+        cv::Mat a = mat_of(p.a), b = mat_of(p.b), out = mat_of(p.out);
+        for (auto _ : s) cv::add(a, b, out);
+        set_rates(s, 3);
+      });
+  }
+
+  for (bool simd : {false, true}) {
+    const std::string suffix = simd ? "/simd" : "/reference";
+    auto over = simd ? k::over_row_simd : k::over_row_reference;
+    benchmark::RegisterBenchmark(("Kernel/Over" + suffix).c_str(), [over](benchmark::State& s) {
+      run_kernel(s, 4, [over](Planes& p, int y) {
+        over(p.a.row(y), p.c.row(y), p.b.row(y), p.out.row(y), kWidth);
+      });
+    });
+    auto mix = simd ? k::mix_row_simd : k::mix_row_reference;
+    benchmark::RegisterBenchmark(("Kernel/Mix" + suffix).c_str(), [mix](benchmark::State& s) {
+      run_kernel(s, 3, [mix](Planes& p, int y) {
+        mix(p.a.row(y), p.b.row(y), nullptr, 0.3f, p.out.row(y), kWidth);
+      });
+    });
+    benchmark::RegisterBenchmark(("Kernel/MixMask" + suffix).c_str(), [mix](benchmark::State& s) {
+      run_kernel(s, 4, [mix](Planes& p, int y) {
+        mix(p.a.row(y), p.b.row(y), p.c.row(y), 0.3f, p.out.row(y), kWidth);
+      });
+    });
+    auto grade = simd ? k::grade_row_simd : k::grade_row_reference;
+    benchmark::RegisterBenchmark(("Kernel/Grade" + suffix).c_str(), [grade](benchmark::State& s) {
+      run_kernel(s, 2, [grade](Planes& p, int y) {
+        grade(p.a.row(y), {1.2f, 0.05f, 1.0f}, p.out.row(y), kWidth);
+      });
+    });
+    benchmark::RegisterBenchmark(
+        ("Kernel/GradeGamma" + suffix).c_str(), [grade](benchmark::State& s) {
+          run_kernel(s, 2, [grade](Planes& p, int y) {
+            grade(p.a.row(y), {1.2f, 0.05f, 1.0f / 2.2f}, p.out.row(y), kWidth);
+          });
+        });
+  }
+  // addWeighted(a, 1 - t, b, t) is Mix without a mask.
+  benchmark::RegisterBenchmark("Kernel/Mix/opencv", [](benchmark::State& s) {
+    Planes& p = planes();
+    cv::Mat a = mat_of(p.a), b = mat_of(p.b), out = mat_of(p.out);
+    for (auto _ : s) cv::addWeighted(a, 0.7, b, 0.3, 0.0, out);
+    set_rates(s, 3);
+  });
+  // Grade with gamma in OpenCV: convertTo (scale, add) then cv::pow, two passes.
+  benchmark::RegisterBenchmark("Kernel/GradeGamma/opencv", [](benchmark::State& s) {
+    Planes& p = planes();
+    cv::Mat a = mat_of(p.a), out = mat_of(p.out);
+    for (auto _ : s) {
+      a.convertTo(out, CV_32F, 1.2, 0.05);
+      cv::pow(out, 1.0 / 2.2, out);
+    }
+    set_rates(s, 2);
+  });
+}
+
+// memcpy of the bytes a kernel over `planes_touched` planes moves (half read, half
+// written), on 1 or 2 threads (strips of 32 rows, as the engine).
+void floor_memcpy(benchmark::State& state) {
+  const int planes_touched = int(state.range(0));
+  const int threads = int(state.range(1));
+  inkpass::set_thread_count(threads);
+  const int rows = kHeight * planes_touched / 2;
+  Plane src(kWidth, rows), dst(kWidth, rows);
+  src.fill(0.5f);
+  const size_t row_bytes = size_t(src.stride()) * sizeof(float);
+  for (auto _ : state) {
+    inkpass::parallel_rows(0, rows, inkpass::kDefaultRowsPerTask, [&](int y0, int y1) {
+      std::memcpy(dst.row(y0), src.row(y0), row_bytes * size_t(y1 - y0));
+    });
+    benchmark::ClobberMemory();
+  }
+  set_rates(state, planes_touched);
+  inkpass::set_thread_count(0);
+}
+
+std::unique_ptr<graph::Node> make_node(const std::string& type, graph::Json params) {
+  graph::NodeSetup setup{type, graph::Params(std::move(params)), "", 1, {1}, "error"};
+  auto node = inkpass::nodes::registry().find(type)->make(setup);
+  graph::InferArgs args;
+  args.inputs = {graph::ImageFormat{kWidth, kHeight, {"Y"}}};
+  args.outputs_used = {true};
+  node->infer(args);
+  return node;
+}
+
+// A stencil node over one 1080p plane, strips of 32 rows in parallel, as the engine runs it.
+void stencil_node(benchmark::State& state, const std::string& type, graph::Json params) {
+  inkpass::set_thread_count(int(state.range(0)));
+  auto node = make_node(type, std::move(params));
+  inkpass::Image in(kWidth, kHeight), out(kWidth, kHeight);
+  in.add_channel("Y") = planes().a;
+  out.add_channel("Y");
+  graph::RunArgs args;
+  args.inputs = {&in};
+  args.outputs = {&out};
+  for (auto _ : state) {
+    inkpass::parallel_rows(0, kHeight, inkpass::kDefaultRowsPerTask,
+                           [&](int y0, int y1) { node->run_rows(args, y0, y1); });
+    benchmark::ClobberMemory();
+  }
+  set_rates(state, 2);
+  inkpass::set_thread_count(0);
+}
+
+constexpr double kSigma = 2.0;  // the Blur default: 13 taps
+constexpr int kRadius = 2;      // a typical line thickening
+
+void register_stencils() {
+  benchmark::RegisterBenchmark("Stencil/Blur/node_strips",
+                               [](benchmark::State& s) {
+                                 stencil_node(s, "Blur", {{"sigma_px", kSigma}});
+                               })
+      ->ArgName("threads")
+      ->Arg(1)
+      ->Arg(2)
+      ->UseRealTime();
+  benchmark::RegisterBenchmark("Stencil/Blur/opencv_whole_image", [](benchmark::State& s) {
+    Planes& p = planes();
+    cv::Mat a = mat_of(p.a), out = mat_of(p.out);
+    const int size = 2 * k::gaussian_radius(kSigma) + 1;
+    for (auto _ : s)
+      cv::GaussianBlur(a, out, cv::Size(size, size), kSigma, kSigma, cv::BORDER_REPLICATE);
+    set_rates(s, 2);
+  })->UseRealTime();
+  benchmark::RegisterBenchmark("Stencil/Dilate/node_strips",
+                               [](benchmark::State& s) {
+                                 stencil_node(s, "Dilate", {{"radius_px", kRadius}});
+                               })
+      ->ArgName("threads")
+      ->Arg(1)
+      ->Arg(2)
+      ->UseRealTime();
+  benchmark::RegisterBenchmark("Stencil/Dilate/opencv_whole_image", [](benchmark::State& s) {
+    Planes& p = planes();
+    cv::Mat a = mat_of(p.a), out = mat_of(p.out);
+    cv::Mat element =
+        cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * kRadius + 1, 2 * kRadius + 1));
+    for (auto _ : s) cv::dilate(a, out, element);
+    set_rates(s, 2);
+  })->UseRealTime();
+}
+
+// ---- Whole graph ----
+
+const std::vector<std::string> kAovChannels = {
+    "R", "G", "B", "A", "light.R", "light.G", "light.B", "Z", "N.X", "N.Y", "N.Z", "UV.U", "UV.V"};
+
+std::filesystem::path bench_dir() {
+  const auto dir = std::filesystem::temp_directory_path() / "inkpass-comp-bench";
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
+// A 13-channel 1080p AOV file like the renderer's (half, Z and UV float, zip).
+std::string aov_file() {
+  const std::string path = (bench_dir() / "aov.exr").string();
+  if (std::filesystem::exists(path)) return path;
+  inkpass::Image image(kWidth, kHeight);
+  std::mt19937 rng(2);
+  std::uniform_real_distribution<float> noise(0.0f, 0.02f);
+  for (size_t c = 0; c < kAovChannels.size(); ++c) {
+    Plane& p = image.add_channel(kAovChannels[c]);
+    for (int y = 0; y < kHeight; ++y)
+      for (int x = 0; x < kWidth; ++x)
+        p.at(x, y) = kAovChannels[c] == "A"
+                         ? (std::hypot(x - kWidth / 2, y - kHeight / 2) < 400 ? 1.0f : 0.0f)
+                         : float(c + 1) * 0.05f + 0.4f * float(x) / kWidth +
+                               0.3f * float(y) / kHeight + noise(rng);
+  }
+  inkpass::io::WriteOptions options;
+  options.channel_types = {{"Z", inkpass::io::PixelType::float32},
+                           {"UV.U", inkpass::io::PixelType::float32},
+                           {"UV.V", inkpass::io::PixelType::float32}};
+  inkpass::io::write_image(image, path, options);
+  return path;
+}
+
+std::string graph_text() {
+  return R"({ "format": "inkpass-graph", "version": 1, "nodes": {
+    "read": { "type": "Read", "params": { "path": ")" +
+         aov_file() + R"(" } },
+    "grade": { "type": "Grade", "inputs": { "image": "read.beauty" },
+               "params": { "gain": [1.1, 1.0, 0.9], "gamma": 1.2, "lift": 0.01 } },
+    "paper": { "type": "Constant", "params": { "color": [0.95, 0.92, 0.85, 1] } },
+    "tint": { "type": "Multiply", "inputs": { "a": "grade", "b": "paper" } },
+    "soften": { "type": "Blur", "inputs": { "image": "tint" }, "params": { "sigma_px": 2 } },
+    "background": { "type": "Constant", "params": { "color": [0.2, 0.22, 0.25, 1] } },
+    "over": { "type": "Over", "inputs": { "fg": "soften", "bg": "background" } },
+    "png": { "type": "Write", "inputs": { "image": "over" }, "params": { "path": "out.png" } },
+    "exr": { "type": "Write", "inputs": { "image": "over" }, "params": { "path": "out.exr" } }
+  } })";
+}
+
+graph::Graph load_graph() {
+  graph::Graph g;
+  std::vector<inkpass::Diagnostic> diagnostics;
+  const std::string path = (bench_dir() / "graph.jsonc").string();
+  if (!graph::load_graph_text(graph_text(), path, inkpass::nodes::registry(), {}, g, diagnostics))
+    throw std::runtime_error("graph: " + diagnostics.front().format());
+  return g;
+}
+
+graph::Plan compile(const graph::Graph& g, bool fuse) {
+  graph::Plan plan;
+  std::vector<inkpass::Diagnostic> diagnostics;
+  inkpass::ExitCode code{};
+  graph::CompileOptions options;
+  options.fuse = fuse;
+  if (!graph::compile(g, 1, options, plan, diagnostics, code))
+    throw std::runtime_error("compile: " + diagnostics.front().format());
+  return plan;
+}
+
+double sink_seconds(const graph::Plan& plan, const graph::RunStats& stats) {
+  double seconds = 0;
+  for (size_t p = 0; p < plan.nodes.size(); ++p)
+    if (plan.nodes[p].source->spec->kind == graph::NodeKind::sink)
+      seconds += stats.nodes[p].seconds;
+  return seconds;
+}
+
+// (a) Compile and run from nothing: EXR decode, the kernels, PNG and EXR encode.
+void graph_full_run(benchmark::State& state) {
+  inkpass::set_thread_count(2);
+  inkpass::io::configure_codec_threads();
+  const graph::Graph g = load_graph();
+  double sinks = 0;
+  for (auto _ : state) {
+    graph::Cache cache;
+    const graph::Plan plan = compile(g, true);
+    graph::RunStats stats;
+    graph::execute(plan, cache, stats);
+    sinks += sink_seconds(plan, stats);
+  }
+  state.counters["writes_ms"] = benchmark::Counter(sinks * 1e3, benchmark::Counter::kAvgIterations);
+  set_rates(state, 0);
+  inkpass::set_thread_count(0);
+}
+
+// (b), (c) The interactive re-run: one Grade gain change (a new value each time, so nothing
+// downstream of the Read is cached), compile, execute with the warm Cache. Timed: compile
+// plus execute without the sinks (a viewer has none); the writes are reported apart.
+void graph_rerun(benchmark::State& state, bool fuse, bool huge_pages = true) {
+  // Planes of 1 MiB and more are mmap'd with MADV_HUGEPAGE (core/image.cpp); every step
+  // allocates fresh output images, whose first touch is then huge-page faults. The variant
+  // without them turns THP off for this process (Linux) to show what those faults cost.
+  if (!huge_pages) ::prctl(PR_SET_THP_DISABLE, 1, 0, 0, 0);
+  inkpass::set_thread_count(2);
+  inkpass::io::configure_codec_threads();
+  graph::Graph g = load_graph();
+  graph::GraphNode* grade = nullptr;
+  for (auto& n : g.nodes)
+    if (n.id == "grade") grade = &n;
+  graph::Cache cache;
+  {
+    const graph::Plan plan = compile(g, fuse);
+    graph::RunStats stats;
+    graph::execute(plan, cache, stats);  // the first run: reads and caches the EXR
+  }
+  double compile_total = 0, sinks_total = 0;
+  int change = 0;
+  size_t fused_steps = 0;
+  for (auto _ : state) {
+    grade->params["gain"] = graph::Json::array({1.1 + 1e-4 * ++change, 1.0, 0.9});
+    const auto t0 = std::chrono::steady_clock::now();
+    const graph::Plan plan = compile(g, fuse);
+    const auto t1 = std::chrono::steady_clock::now();
+    graph::RunStats stats;
+    graph::execute(plan, cache, stats);
+    const double compile_seconds = std::chrono::duration<double>(t1 - t0).count();
+    const double sinks = sink_seconds(plan, stats);
+    state.SetIterationTime(compile_seconds + stats.seconds - sinks);
+    if (std::getenv("COMP_BENCH_NODES"))  // per-node times, for finding where a run goes
+      for (const auto& n : stats.nodes)
+        std::fprintf(stderr, "%-10s %-9s runs %d cached %d %8.2f ms\n", n.id.c_str(),
+                     n.type.c_str(), n.executions, n.cache_hits, n.seconds * 1e3);
+    compile_total += compile_seconds;
+    sinks_total += sinks;
+    fused_steps = 0;
+    for (const auto& step : plan.steps) fused_steps += step.fused();
+    if (stats.nodes[0].cache_hits != 1 || stats.nodes[0].executions != 0)
+      state.SkipWithError("the Read was not taken from the cache");
+  }
+  state.counters["compile_ms"] =
+      benchmark::Counter(compile_total * 1e3, benchmark::Counter::kAvgIterations);
+  state.counters["writes_ms"] =
+      benchmark::Counter(sinks_total * 1e3, benchmark::Counter::kAvgIterations);
+  state.counters["fused_steps"] = double(fused_steps);
+  inkpass::set_thread_count(0);
+  if (!huge_pages) ::prctl(PR_SET_THP_DISABLE, 0, 0, 0, 0);
+}
+
+void register_graph() {
+  benchmark::RegisterBenchmark("Graph/full_run_with_io", graph_full_run)
+      ->Unit(benchmark::kMillisecond)
+      ->UseRealTime()
+      ->Iterations(2);
+  benchmark::RegisterBenchmark("Graph/rerun_after_grade_change/fused",
+                               [](benchmark::State& s) { graph_rerun(s, true); })
+      ->Unit(benchmark::kMillisecond)
+      ->UseManualTime()
+      ->Iterations(5);
+  benchmark::RegisterBenchmark("Graph/rerun_after_grade_change/unfused",
+                               [](benchmark::State& s) { graph_rerun(s, false); })
+      ->Unit(benchmark::kMillisecond)
+      ->UseManualTime()
+      ->Iterations(5);
+  benchmark::RegisterBenchmark("Graph/rerun_after_grade_change/fused_without_huge_pages",
+                               [](benchmark::State& s) { graph_rerun(s, true, false); })
+      ->Unit(benchmark::kMillisecond)
+      ->UseManualTime()
+      ->Iterations(5);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  cv::setNumThreads(0);  // as the nodes run OpenCV: single-threaded, TBB owns the threads
+  register_kernels();
+  // One thread: rates on CPU time, like the kernels (the machine is shared: CPU time is what
+  // the pass itself took). Two threads: on wall time, like the stencils.
+  benchmark::RegisterBenchmark("Floor/memcpy", floor_memcpy)
+      ->ArgNames({"planes", "threads"})
+      ->Args({2, 1})
+      ->Args({3, 1})
+      ->Args({4, 1});
+  benchmark::RegisterBenchmark("Floor/memcpy", floor_memcpy)
+      ->ArgNames({"planes", "threads"})
+      ->Args({2, 2})
+      ->UseRealTime();
+  register_stencils();
+  register_graph();
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
