@@ -433,11 +433,13 @@ void register_graph() {
       ->Unit(benchmark::kMillisecond)
       ->UseManualTime()
       ->Iterations(5);
-  benchmark::RegisterBenchmark("Graph/rerun_after_grade_change/fused_without_huge_pages",
-                               [](benchmark::State& s) { graph_rerun(s, true, false); })
-      ->Unit(benchmark::kMillisecond)
-      ->UseManualTime()
-      ->Iterations(5);
+  for (bool fuse : {true, false})
+    benchmark::RegisterBenchmark(fuse ? "Graph/rerun_after_grade_change/fused_without_huge_pages"
+                                      : "Graph/rerun_after_grade_change/unfused_without_huge_pages",
+                                 [fuse](benchmark::State& s) { graph_rerun(s, fuse, false); })
+        ->Unit(benchmark::kMillisecond)
+        ->UseManualTime()
+        ->Iterations(5);
 }
 
 }  // namespace
