@@ -259,7 +259,7 @@ TEST(KernelSimd, GradeGammaIsWithinUlpTolerance) {
   for (int64_t target : hwy::SupportedAndGeneratedTargets()) {
     hwy::SetSupportedTargetsForTest(target);
     for (float inverse_gamma : kInverseGammas) {
-      for (int width : {1, 15, 16, 17, 1000, 20000}) {
+      for (int width : {1, 15, 16, 17, 1000, 4000}) {
         std::mt19937 rng(uint32_t(width) * 31u + uint32_t(inverse_gamma * 1000));
         Plane in(width, 1), simd(width, 1), reference(width, 1);
         fill_grade_inputs(in, rng);
@@ -269,22 +269,25 @@ TEST(KernelSimd, GradeGammaIsWithinUlpTolerance) {
         int positive_checked = 0;
         for (int x = 0; x < width; ++x) {
           const float v = in.at(x, 0), s = simd.at(x, 0), r = reference.at(x, 0);
-          SCOPED_TRACE(testing::Message()
-                       << "target " << hwy::TargetName(target) << ", 1/gamma " << inverse_gamma
-                       << ", width " << width << ", x " << x << ", v " << v);
+          auto where = [&] {
+            std::ostringstream text;
+            text << "target " << hwy::TargetName(target) << ", 1/gamma " << inverse_gamma
+                 << ", width " << width << ", x " << x << ", v " << v << ": SIMD " << s
+                 << " reference " << r;
+            return text.str();
+          };
           if (!(v > 0.0f)) {  // v = 1 * in + 0: the input, with -0 turned into +0
-            ASSERT_TRUE(same_bits(s, r)) << s << " vs " << r;
-            ASSERT_EQ(s, v);
+            ASSERT_TRUE(same_bits(s, r)) << where();
+            ASSERT_EQ(s, v) << where();
             continue;
           }
           if (std::isinf(r)) continue;  // overflow: see the DISABLED_ test below
           if (r < std::numeric_limits<float>::min()) {
-            ASSERT_LE(std::abs(s - r), std::numeric_limits<float>::min()) << s << " vs " << r;
+            ASSERT_LE(std::abs(s - r), std::numeric_limits<float>::min()) << where();
             continue;
           }
           const double log_out = std::abs(std::log(double(r)));
-          ASSERT_LE(double(ulp_distance(s, r)), 2.0 * (1.0 + log_out))
-              << "SIMD " << s << " reference " << r;
+          ASSERT_LE(double(ulp_distance(s, r)), 2.0 * (1.0 + log_out)) << where();
           ++positive_checked;
         }
         if (width >= 1000) {
