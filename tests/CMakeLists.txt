@@ -31,6 +31,10 @@ add_executable(inkpass_tests
   app/diff_cli_test.cpp
   app/render_cli_test.cpp
   app/comp_cli_test.cpp
+  nodes/node_test_support.cpp
+  nodes/kernel_simd_test.cpp
+  nodes/stencil_test.cpp
+  nodes/graph_properties_test.cpp
 )
 # Tonal Art Maps (src/tam)
 target_sources(inkpass_tests PRIVATE
@@ -45,6 +49,9 @@ target_include_directories(inkpass_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 # Some tests write files with OpenEXR and OIIO directly, as other tools would.
 target_link_libraries(inkpass_tests PRIVATE inkpass_nodes inkpass_graph inkpass_render PkgConfig::HWY inkpass_io inkpass_core GTest::gtest_main
   OpenEXR::OpenEXR OpenImageIO::OpenImageIO inkpass_warnings)
+# The node tests: kernels, OpenCV stencils, graphs through the engine.
+pkg_check_modules(HWY REQUIRED IMPORTED_TARGET libhwy)
+target_link_libraries(inkpass_tests PRIVATE inkpass_nodes PkgConfig::HWY)
 target_compile_definitions(inkpass_tests PRIVATE
   INKPASS_BINARY="$<TARGET_FILE:inkpass>"
   INKPASS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

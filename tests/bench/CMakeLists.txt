@@ -12,3 +12,7 @@ target_link_libraries(inkpass_render_bench PRIVATE inkpass_render inkpass_core b
 add_executable(inkpass_tam_bench tam_bench.cpp)
 target_link_libraries(inkpass_tam_bench PRIVATE inkpass_tam inkpass_core benchmark::benchmark
   inkpass_warnings)
+
+add_executable(inkpass_comp_bench comp_bench.cpp)
+target_link_libraries(inkpass_comp_bench PRIVATE inkpass_nodes inkpass_graph inkpass_io inkpass_core
+  benchmark::benchmark inkpass_warnings)
