@@ -30,3 +30,6 @@ target_include_directories(inkpass_nodes PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(inkpass_nodes
   PUBLIC inkpass_graph inkpass_core opencv_core opencv_imgproc
   PRIVATE inkpass_io inkpass_tam PkgConfig::HWY inkpass_warnings)
+# The SIMD kernels must round as their scalar references do: GCC contracts a * b + c into
+# an FMA on AVX2/AVX-512 targets unless told not to (tests/nodes/kernel_simd_test.cpp).
+target_compile_options(inkpass_nodes PRIVATE -ffp-contract=off)

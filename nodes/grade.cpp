@@ -28,7 +28,10 @@ void GradeRow(const float* in, kernels::GradeChannel g, float* out, int width) {
       const auto positive = hn::Gt(v, zero);
       // exp(log(v) / gamma); lanes <= 0 keep v (their log is NaN, masked out).
       const auto safe = hn::IfThenElse(positive, v, hn::Set(d, 1.0f));
-      const auto powered = hn::Exp(d, hn::Mul(hn::Log(d, safe), inverse_gamma));
+      // Highway's Exp is valid up to 88.7 (float's largest is e^88.72): above, the result is inf.
+      const auto exponent = hn::Mul(hn::Log(d, safe), inverse_gamma);
+      const auto powered = hn::IfThenElse(hn::Gt(exponent, hn::Set(d, 88.72f)), hn::Inf(d),
+                                          hn::Exp(d, hn::Min(exponent, hn::Set(d, 88.72f))));
       v = hn::IfThenElse(positive, powered, v);
     }
     hn::Store(v, d, out + x);

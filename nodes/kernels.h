@@ -18,7 +18,7 @@ void over_row_simd(const float* fg, const float* fg_alpha, const float* bg, floa
 void over_row_reference(const float* fg, const float* fg_alpha, const float* bg, float* out,
                         int width);
 
-// out = a + (b - a) * mix * mask (mask null: 1)
+// out = a (1 - t) + b t, t = mix * mask (mask null: 1)
 void mix_row_simd(const float* a, const float* b, const float* mask, float mix, float* out,
                   int width);
 void mix_row_reference(const float* a, const float* b, const float* mask, float mix, float* out,

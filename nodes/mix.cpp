@@ -1,4 +1,4 @@
-// Mix: out = a + (b - a) * mix * mask, a linear blend (Blender's Mix factor, Nuke's
+// Mix: out = a (1 - t) + b t with t = mix * mask, a linear blend (Blender's Mix factor, Nuke's
 // Dissolve) with an optional one-channel mask.
 
 #undef HWY_TARGET_INCLUDE
@@ -15,8 +15,10 @@ void MixRow(const float* a, const float* b, const float* mask, float mix, float*
   const auto factor = hn::Set(d, mix);
   for (int x = 0; x < width; x += int(hn::Lanes(d))) {
     auto t = mask ? hn::Mul(factor, hn::Load(d, mask + x)) : factor;
-    const auto va = hn::Load(d, a + x);
-    hn::Store(hn::Add(va, hn::Mul(hn::Sub(hn::Load(d, b + x), va), t)), d, out + x);
+    // a (1 - t) + b t: exactly a at t = 0 and exactly b at t = 1 (a + (b - a) t is not).
+    const auto keep = hn::Sub(hn::Set(d, 1.0f), t);
+    hn::Store(hn::Add(hn::Mul(hn::Load(d, a + x), keep), hn::Mul(hn::Load(d, b + x), t)), d,
+              out + x);
   }
 }
 
@@ -43,9 +45,10 @@ void mix_row_reference(const float* a, const float* b, const float* mask, float 
                        int width) {
   for (int x = 0; x < width; ++x) {
     float t = mask ? mix * mask[x] : mix;
-    float difference = b[x] - a[x];
-    float step = difference * t;
-    out[x] = a[x] + step;
+    float keep = 1.0f - t;
+    float from_a = a[x] * keep;
+    float from_b = b[x] * t;
+    out[x] = from_a + from_b;
   }
 }
 }  // namespace kernels
@@ -89,7 +92,7 @@ const NodeSpec& mix_spec() {
   static const NodeSpec spec{
       "Mix",
       "merge",
-      "Blends a towards b: a + (b - a) * mix * mask. Channels of a that b lacks pass "
+      "Blends a towards b: a (1 - t) + b t with t = mix * mask. Channels of a that b lacks pass "
       "through; a one-channel b blends into every channel.",
       NodeKind::pixel,
       {InputSpec{"a", "The image at mix 0.", false, 0, {}},

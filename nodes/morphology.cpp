@@ -15,9 +15,17 @@ namespace inkpass::nodes {
 
 namespace kernels {
 
+// dx^2 + dy^2 <= r^2 + r, i.e. within r + 0.5 of the centre minus a hair: a disk that is the
+// same under quarter turns (OpenCV's MORPH_ELLIPSE is not: at r = 2 it holds (2, 1) but not
+// (1, 2)), and the 3x3 square at r = 1. Pixel counts 1, 9, 21, 37, 69 for r = 0..4.
 cv::Mat disk_element(int radius_px) {
-  return cv::getStructuringElement(cv::MORPH_ELLIPSE,
-                                   cv::Size(2 * radius_px + 1, 2 * radius_px + 1));
+  const int size = 2 * radius_px + 1;
+  cv::Mat element(size, size, CV_8U);
+  for (int dy = -radius_px; dy <= radius_px; ++dy)
+    for (int dx = -radius_px; dx <= radius_px; ++dx)
+      element.at<unsigned char>(dy + radius_px, dx + radius_px) =
+          dx * dx + dy * dy <= radius_px * radius_px + radius_px ? 1 : 0;
+  return element;
 }
 
 void morphology_reference(const Plane& in, Plane& out, int radius_px, bool dilate) {

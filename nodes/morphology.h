@@ -1,7 +1,7 @@
 #pragma once
 // Dilate and Erode share one node class: a grey-level max (or min) over a disk of
-// `radius_px` (OpenCV's elliptic structuring element, so the scalar reference and OpenCV
-// agree on the disk's pixels exactly).
+// `radius_px` (dx^2 + dy^2 <= r^2 + r, one element shared by the scalar reference and the
+// OpenCV call, so they agree on the disk's pixels exactly).
 
 #include "graph/node.h"
 

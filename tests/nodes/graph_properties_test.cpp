@@ -129,10 +129,9 @@ TEST_F(CompGraph, MixOneGivesBWithinRounding) {
   }
 }
 
-// BUG (nodes/mix.cpp): the doc says "1 gives b", but a + (b - a) * 1 is not b when b - a
-// rounds (a = 0.7, b = 0.01 gives 0.00999999046); IDs or data blended at mix 1 change. Fix:
-// the lerp a * (1 - t) + b * t (exact at both ends), or t == 1 ? b in the kernels.
-TEST_F(CompGraph, DISABLED_MixOneGivesBExactly) {
+// Mix 1 gives b bit for bit (the lerp a (1 - t) + b t; a + (b - a) t would not: a = 0.7,
+// b = 0.01 gives 0.00999999046), so IDs or data blended at mix 1 stay what they were.
+TEST_F(CompGraph, MixOneGivesBExactly) {
   input("a.exr", test::random_image(kWidth, kHeight, {"R", "G", "B", "A"}, -1, 2, 7));
   const Image& b =
       input("b.exr", test::random_image(kWidth, kHeight, {"R", "G", "B", "A"}, -1, 2, 8));

@@ -183,13 +183,10 @@ float grade1_fused(const Plane& in, int x) {
   return std::fma(kGradeLinear.scale, in.at(x, 0), kGradeLinear.add);
 }
 
-// What the design asks: bit for bit on every target. Fails on AVX2/AVX3 (FMA contraction,
-// see target_has_fma): the SIMD kernels round a * b + c once, the references twice, so
-// results differ by up to an ulp of the product (more in relative terms where a + b and
-// a * b cancel in Screen). Fix (nodes/, not this test): -ffp-contract=off for the kernels'
-// target (or hn::MulAdd in the kernels and std::fma in the references). Then enable these
-// and drop the fused allowance of the tests after them.
-TEST(KernelSimd, DISABLED_MulAddKernelsAreBitExactOnEveryTarget) {
+// What the design asks: bit for bit on every target. GCC would contract a * b + c into one
+// FMA on AVX2/AVX3 (rounding once where the references round twice); nodes/ is built with
+// -ffp-contract=off so it does not.
+TEST(KernelSimd, MulAddKernelsAreBitExactOnEveryTarget) {
   compare_on_every_target("screen", 2, kScreen, Rule::bits);
   compare_on_every_target("over", 3, kOver, Rule::bits);
   compare_on_every_target("mix (mask)", 3, kMixMasked, Rule::bits);
@@ -238,7 +235,7 @@ TEST(KernelSimd, MixZeroGivesA) {
 // 2.7e32^(1/2.2)); for v in (0, 4] and gamma 0.45 to 2.2 at most 14 ulp, 3 ulp for gamma 2.2.
 // Tolerance: 2 * (1 + |ln out|) ulp for normal results; results below FLT_MIN (subnormal,
 // where Exp is not ulp-accurate) within FLT_MIN; v <= 0 passes through, equal bits.
-// Results that overflow float are DISABLED_GradeGammaOverflowGivesInfinity's.
+// Results that overflow float are GradeGammaOverflowGivesInfinity's.
 constexpr float kInverseGammas[] = {1 / 2.2f, 2.2f, 0.5f, 1 / 0.45f, 3.0f, 0.1f, 10.0f};
 
 void fill_grade_inputs(Plane& in, std::mt19937& rng) {
@@ -281,7 +278,7 @@ TEST(KernelSimd, GradeGammaIsWithinUlpTolerance) {
             ASSERT_EQ(s, v) << where();
             continue;
           }
-          if (std::isinf(r)) continue;  // overflow: see the DISABLED_ test below
+          if (std::isinf(r)) continue;  // overflow: GradeGammaOverflowGivesInfinity below
           if (r < std::numeric_limits<float>::min()) {
             ASSERT_LE(std::abs(s - r), std::numeric_limits<float>::min()) << where();
             continue;
@@ -319,12 +316,10 @@ TEST(KernelSimd, GradeGammaIsWithin16UlpForDisplayRange) {
   }
 }
 
-// BUG (nodes/grade.cpp): where v^(1/gamma) overflows float the reference gives +inf, but
-// hn::Exp is only valid for arguments up to +104 and returns 0 or garbage beyond: with
-// gamma 0.01 (the parameter's minimum) a highlight of 14.6 grades to 2.6e-38 instead of inf,
-// and 1.2e14 with gamma 0.1 to 3.6e-14. Fix: clamp the Exp argument (or IfThenElse on
-// Log(v) * inverse_gamma > 88.72 giving +inf) in GradeRow.
-TEST(KernelSimd, DISABLED_GradeGammaOverflowGivesInfinity) {
+// Where v^(1/gamma) overflows float the result is +inf, as the reference's: hn::Exp alone
+// is valid only up to an argument of 104 and gave 2.6e-38 for 14.6 at gamma 0.01 (the
+// parameter's minimum), so GradeRow sends arguments above 88.72 to inf.
+TEST(KernelSimd, GradeGammaOverflowGivesInfinity) {
   ResetTargets reset;
   struct Case {
     float v, gamma;

@@ -183,12 +183,12 @@ Plane dilated_dot(int r, int& centre) {
   return run_morphology(true, r, in, 3);
 }
 
-// A single white pixel dilates to the structuring element, OpenCV's MORPH_ELLIPSE (the node's
-// doc names it): it holds every pixel within Euclidean distance r, nothing outside the
-// (2r+1)^2 square, is mirror-symmetric left-right and up-down, leaves out the square's
-// corners for r >= 2, and has the pixel counts OpenCV's ellipse has.
+// A single white pixel dilates to the structuring element, the disk dx^2 + dy^2 <= r^2 + r
+// (nodes/morphology.cpp): it holds every pixel within Euclidean distance r, nothing outside
+// the (2r+1)^2 square, is mirror-symmetric left-right and up-down, leaves out the square's
+// corners for r >= 2, and has that disk's pixel counts.
 TEST(KernelMorphology, DilateOfOnePixelIsTheElement) {
-  const int expected_count[] = {1, 5, 17, 33, 57};
+  const int expected_count[] = {1, 9, 21, 37, 69};
   for (int r = 0; r <= 4; ++r) {
     int c = 0;
     const Plane out = dilated_dot(r, c);
@@ -217,13 +217,8 @@ TEST(KernelMorphology, DilateOfOnePixelIsTheElement) {
   }
 }
 
-// BUG (nodes/morphology.cpp, disk_element): the doc promises a disk, but OpenCV's
-// MORPH_ELLIPSE is not one: for r = 2 it holds (+-2, +-1) but not (+-1, +-2) (rows of 1, 5, 5,
-// 5, 1 pixels; columns of 3, 5, 5, 5, 3), so a dot dilates to a wider-than-tall blob and
-// lines thicken differently by direction; r = 3 and 4 likewise. A disk is the same turned by
-// 90 degrees. Fix: build the element as dx^2 + dy^2 <= r^2 (or (r + 0.5)^2) in disk_element;
-// the reference and OpenCV share it, so they keep agreeing.
-TEST(KernelMorphology, DISABLED_DilateOfOnePixelIsSymmetricUnderQuarterTurns) {
+// The disk is the same turned by 90 degrees, so lines thicken equally in every direction.
+TEST(KernelMorphology, DilateOfOnePixelIsSymmetricUnderQuarterTurns) {
   for (int r = 1; r <= 4; ++r) {
     int c = 0;
     const Plane out = dilated_dot(r, c);
