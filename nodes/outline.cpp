@@ -6,12 +6,97 @@
 // pixel thin; width comes from an anti-aliased splat (outline_kernels.h), optionally
 // scaled by depth; out = line colour * coverage, premultiplied.
 
+#undef HWY_TARGET_INCLUDE
+#define HWY_TARGET_INCLUDE "nodes/outline.cpp"
+#include <hwy/foreach_target.h>  // IWYU pragma: keep
+#include <hwy/highway.h>
+
+#include "nodes/outline_kernels.h"
+
+HWY_BEFORE_NAMESPACE();
+namespace inkpass::nodes::HWY_NAMESPACE {
+namespace hn = hwy::HWY_NAMESPACE;
+using D = hn::ScalableTag<float>;
+
+// 1/Z, 0 for the background (Z >= 1e9) and for Z <= 0, into `out` (one padded row).
+void InverseDepthRow(const float* z, float* out, int width) {
+  const D d;
+  for (int x = 0; x < width; x += int(hn::Lanes(d))) {
+    const auto v = hn::Load(d, z + x);
+    const auto hit = hn::And(hn::Gt(v, hn::Zero(d)), hn::Lt(v, hn::Set(d, 1e9f)));
+    hn::Store(hn::IfThenElseZero(
+                  hit, hn::Div(hn::Set(d, 1.0f), hn::IfThenElse(hit, v, hn::Set(d, 1.0f)))),
+              d, out + x);
+  }
+}
+
+// kernels::depth_edges_row over inverse-depth rows: `w` has one readable float before x = 0
+// and after the row (the caller pads), `above`/`below` are null at the image's first/last row.
+void DepthEdgesRow(const float* above, const float* w, const float* below, int width,
+                   float threshold, float* mask) {
+  const D d;
+  const auto zero = hn::Zero(d);
+  const auto two = hn::Set(d, 2.0f);
+  const auto limit = hn::Set(d, threshold);
+  for (int x = 0; x < width; x += int(hn::Lanes(d))) {
+    const auto c = hn::Load(d, w + x);
+    const auto twice = hn::Mul(two, c);
+    auto strength =
+        hn::Neg(hn::Add(hn::Sub(hn::LoadU(d, w + x - 1), twice), hn::LoadU(d, w + x + 1)));
+    if (above && below)
+      strength =
+          hn::Max(strength,
+                  hn::Neg(hn::Add(hn::Sub(hn::Load(d, above + x), twice), hn::Load(d, below + x))));
+    const auto hit = hn::Gt(c, zero);
+    const auto relative = hn::Div(strength, hn::IfThenElse(hit, c, hn::Set(d, 1.0f)));
+    hn::Store(hn::IfThenElseZero(hn::And(hit, hn::Gt(relative, limit)), hn::Set(d, 1.0f)), d,
+              mask + x);
+  }
+}
+
+// kernels::normal_edges_row: crease where 1 - n.n' > crease against the right neighbour and
+// the row below (null at the last row). Only whole vectors whose right neighbours lie inside
+// the row (a row may have no padding); returns where it stopped, for the caller's scalar tail.
+int NormalEdgesRow(const float* nx, const float* ny, const float* nz, const float* bx,
+                   const float* by, const float* bz, int width, float crease, float* mask) {
+  const D d;
+  const auto quarter = hn::Set(d, 0.25f);
+  const auto one = hn::Set(d, 1.0f);
+  const auto limit = hn::Set(d, crease);
+  int x = 0;
+  for (; x + int(hn::Lanes(d)) < width; x += int(hn::Lanes(d))) {
+    const auto x0 = hn::Load(d, nx + x), y0 = hn::Load(d, ny + x), z0 = hn::Load(d, nz + x);
+    auto length = [&](auto a, auto b, auto c) {
+      return hn::Add(hn::Add(hn::Mul(a, a), hn::Mul(b, b)), hn::Mul(c, c));
+    };
+    auto dot = [&](auto a, auto b, auto c) {
+      return hn::Add(hn::Add(hn::Mul(x0, a), hn::Mul(y0, b)), hn::Mul(z0, c));
+    };
+    const auto foreground = hn::Gt(length(x0, y0, z0), quarter);
+    const auto x1 = hn::LoadU(d, nx + x + 1), y1 = hn::LoadU(d, ny + x + 1),
+               z1 = hn::LoadU(d, nz + x + 1);
+    auto edge =
+        hn::And(hn::Gt(length(x1, y1, z1), quarter), hn::Gt(hn::Sub(one, dot(x1, y1, z1)), limit));
+    if (bx) {
+      const auto x2 = hn::Load(d, bx + x), y2 = hn::Load(d, by + x), z2 = hn::Load(d, bz + x);
+      edge = hn::Or(edge, hn::And(hn::Gt(length(x2, y2, z2), quarter),
+                                  hn::Gt(hn::Sub(one, dot(x2, y2, z2)), limit)));
+    }
+    hn::Store(hn::IfThenElseZero(hn::And(foreground, edge), one), d, mask + x);
+  }
+  return x;
+}
+
+}  // namespace inkpass::nodes::HWY_NAMESPACE
+HWY_AFTER_NAMESPACE();
+
+#if HWY_ONCE
 #include <algorithm>
 #include <cmath>
 
+#include "core/simd.h"
 #include "nodes/all_nodes.h"
 #include "nodes/node_support.h"
-#include "nodes/outline_kernels.h"
 
 namespace inkpass::nodes {
 
@@ -67,6 +152,50 @@ float normal_edge(const Plane& nx, const Plane& ny, const Plane& nz, int x, int 
     edge = std::max(edge, 1 - (n[0] * q[0] + n[1] * q[1] + n[2] * q[2]));
   }
   return edge;
+}
+
+HWY_EXPORT(InverseDepthRow);
+HWY_EXPORT(DepthEdgesRow);
+HWY_EXPORT(NormalEdgesRow);
+
+void depth_edges_row_reference(const Plane& z, int y, float threshold, float* mask) {
+  for (int x = 0; x < z.width(); ++x)
+    mask[x] = depth_edge_planar(z, x, y) > threshold ? 1.0f : 0.0f;
+}
+
+void depth_edges_row_simd(const Plane& z, int y, float threshold, float* mask) {
+  const int w = z.width(), h = z.height();
+  // Three inverse-depth rows, each with a padding vector in front so x - 1 is readable.
+  Plane rows(padded_width(w) + 32, 3);  // aligned, zeroed; row k starts 16 floats in
+  float* inverse[3];
+  for (int k = 0; k < 3; ++k) {
+    inverse[k] = rows.row(k) + 16;
+    int row = y - 1 + k;
+    if (row >= 0 && row < h) HWY_DYNAMIC_DISPATCH(InverseDepthRow)(z.row(row), inverse[k], w);
+  }
+  const bool vertical = y > 0 && y < h - 1;
+  HWY_DYNAMIC_DISPATCH(DepthEdgesRow)
+  (vertical ? inverse[0] : nullptr, inverse[1], vertical ? inverse[2] : nullptr, w, threshold,
+   mask);
+  // The first and last pixels have one horizontal neighbour only: the reference's rule.
+  mask[0] = depth_edge_planar(z, 0, y) > threshold ? 1.0f : 0.0f;
+  mask[w - 1] = depth_edge_planar(z, w - 1, y) > threshold ? 1.0f : 0.0f;
+}
+
+void normal_edges_row_reference(const Plane& nx, const Plane& ny, const Plane& nz, int y,
+                                float crease, float* mask) {
+  for (int x = 0; x < nx.width(); ++x)
+    mask[x] = normal_edge(nx, ny, nz, x, y) > crease ? 1.0f : 0.0f;
+}
+
+void normal_edges_row_simd(const Plane& nx, const Plane& ny, const Plane& nz, int y, float crease,
+                           float* mask) {
+  const int w = nx.width();
+  const bool below = y + 1 < nx.height();
+  const int done = HWY_DYNAMIC_DISPATCH(NormalEdgesRow)(
+      nx.row(y), ny.row(y), nz.row(y), below ? nx.row(y + 1) : nullptr,
+      below ? ny.row(y + 1) : nullptr, below ? nz.row(y + 1) : nullptr, w, crease, mask);
+  for (int x = done; x < w; ++x) mask[x] = normal_edge(nx, ny, nz, x, y) > crease ? 1.0f : 0.0f;
 }
 
 void splat_coverage(const Plane& mask, const Plane& width_px, float max_width_px, Plane& coverage,
@@ -145,18 +274,29 @@ class OutlineNode : public Node {
     // are full height so the kernels index rows as the image does; only [e0, e1) is filled.
     Plane mask(w, h), widths(w, h), coverage(w, h);
     const Plane* z = linked_[kDepth] ? &args.inputs[kDepth]->channels()[0].plane : nullptr;
+    const bool simd = simd_enabled();
+    Plane row_mask(w, 1);  // aligned, as the SIMD kernels store whole vectors
     for (int y = e0; y < e1; ++y) {
+      float* edges = mask.row(y);
+      if (z && depth_threshold_ > 0) {
+        if (planar_) {
+          (simd ? kernels::depth_edges_row_simd : kernels::depth_edges_row_reference)(
+              *z, y, depth_threshold_, edges);
+        } else {
+          for (int x = 0; x < w; ++x)
+            edges[x] = z->at(x, y) < 1e9f && kernels::sobel_magnitude(*z, x, y) > depth_threshold_
+                           ? 1.0f
+                           : 0.0f;
+        }
+      }
+      if (linked_[kNormal] && crease_ > 0) {
+        const auto& n = args.inputs[kNormal]->channels();
+        (simd ? kernels::normal_edges_row_simd : kernels::normal_edges_row_reference)(
+            n[0].plane, n[1].plane, n[2].plane, y, crease_, row_mask.row(0));
+        for (int x = 0; x < w; ++x) edges[x] = std::max(edges[x], row_mask.at(x, 0));
+      }
       for (int x = 0; x < w; ++x) {
-        bool edge = false;
-        if (z && depth_threshold_ > 0) {
-          float strength =
-              planar_ ? kernels::depth_edge_planar(*z, x, y) : kernels::sobel_magnitude(*z, x, y);
-          edge = strength > depth_threshold_ && z->at(x, y) < 1e9f;
-        }
-        if (!edge && linked_[kNormal] && crease_ > 0) {
-          const auto& n = args.inputs[kNormal]->channels();
-          edge = kernels::normal_edge(n[0].plane, n[1].plane, n[2].plane, x, y) > crease_;
-        }
+        bool edge = edges[x] > 0;
         if (!edge && linked_[kColor] && color_threshold_ > 0) {
           const Image& c = *args.inputs[kColor];
           for (int k : color_channels_)
@@ -168,7 +308,7 @@ class OutlineNode : public Node {
           float v = id.at(x, y);
           edge = (x + 1 < w && id.at(x + 1, y) != v) || (y + 1 < h && id.at(x, y + 1) != v);
         }
-        mask.at(x, y) = edge ? 1.0f : 0.0f;
+        edges[x] = edge ? 1.0f : 0.0f;
         float width = width_px_;
         if (reference_depth_ > 0 && z && z->at(x, y) > 0)
           width *=
@@ -282,3 +422,4 @@ const NodeSpec& outline_spec() {
 }
 
 }  // namespace inkpass::nodes
+#endif

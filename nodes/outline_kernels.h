@@ -23,6 +23,17 @@ float depth_edge_planar(const Plane& z, int x, int y);
 // background (|n| < 0.5).
 float normal_edge(const Plane& nx, const Plane& ny, const Plane& nz, int x, int y);
 
+// Whole rows of the two measures above as masks (1 where over the threshold), the SIMD
+// version (Highway) and the scalar reference it equals bit for bit. `mask` is a 64-byte
+// aligned row padded to 16 floats (a Plane row).
+
+void depth_edges_row_simd(const Plane& z, int y, float threshold, float* mask);
+void depth_edges_row_reference(const Plane& z, int y, float threshold, float* mask);
+void normal_edges_row_simd(const Plane& nx, const Plane& ny, const Plane& nz, int y, float crease,
+                           float* mask);
+void normal_edges_row_reference(const Plane& nx, const Plane& ny, const Plane& nz, int y,
+                                float crease, float* mask);
+
 // Line coverage from a one-pixel edge mask: every edge pixel e with width w_e (in pixels)
 // covers p by clamp(w_e / 2 + 0.5 - |p - e|, 0, 1), and coverage is the maximum over edges.
 // Across a straight line the coverage sums to w_e. Fills rows [y0, y1) of `coverage`

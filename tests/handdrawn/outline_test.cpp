@@ -4,6 +4,7 @@
 // with the plain Sobel); width_px gives lines that wide.
 
 #include <gtest/gtest.h>
+#include <hwy/targets.h>
 
 #include <cmath>
 #include <deque>
@@ -155,6 +156,53 @@ TEST(Outline, WidthPxGivesLinesThatWide) {
       for (int x = 0; x < 64; ++x) across += lines.at(x, y);
       EXPECT_NEAR(across, width, 1e-3) << "width " << width << " row " << y;
     }
+  }
+}
+
+TEST(Outline, SimdRowKernelsEqualTheReferenceOnEveryTarget) {
+  // Depth: a sphere and a tilted plane side by side with noise; normals: random unit vectors
+  // in patches, with background holes. Widths around multiples of 16 (rows without padding).
+  for (int width : {15, 16, 17, 64, 96}) {
+    const int height = 24;
+    Plane z(width, height), nx(width, height), ny(width, height), nz(width, height);
+    unsigned seed = 7;
+    auto random = [&] {
+      seed = seed * 1664525u + 1013904223u;
+      return float(seed >> 8) / float(1 << 24);
+    };
+    for (int y = 0; y < height; ++y)
+      for (int x = 0; x < width; ++x) {
+        z.at(x, y) = (x / 5 + y / 4) % 3 == 0 ? kNoHit : 2.0f + 0.05f * float(x) + 0.5f * random();
+        float a = float((x / 4 + y / 3) % 5), b = random() * 0.2f;
+        bool hole = (x * 7 + y * 3) % 11 == 0;
+        nx.at(x, y) = hole ? 0 : std::cos(a) * std::cos(b);
+        ny.at(x, y) = hole ? 0 : std::sin(a) * std::cos(b);
+        nz.at(x, y) = hole ? 0 : std::sin(b);
+      }
+    int compared = 0;
+    float edges[2] = {0, 0};
+    for (int64_t target : hwy::SupportedAndGeneratedTargets()) {
+      hwy::SetSupportedTargetsForTest(target);
+      for (int y = 0; y < height; ++y) {
+        Plane simd(width, 2), reference(width, 2);
+        kernels::depth_edges_row_simd(z, y, 0.1f, simd.row(0));
+        kernels::depth_edges_row_reference(z, y, 0.1f, reference.row(0));
+        kernels::normal_edges_row_simd(nx, ny, nz, y, 0.2f, simd.row(1));
+        kernels::normal_edges_row_reference(nx, ny, nz, y, 0.2f, reference.row(1));
+        for (int r = 0; r < 2; ++r)
+          for (int x = 0; x < width; ++x) {
+            ASSERT_EQ(simd.at(x, r), reference.at(x, r))
+                << (r ? "normal" : "depth") << " at " << x << "," << y << " width " << width
+                << " on " << hwy::TargetName(target);
+            ++compared;
+            edges[r] += reference.at(x, r);
+          }
+      }
+    }
+    hwy::SetSupportedTargetsForTest(0);
+    EXPECT_GT(compared, 0);
+    EXPECT_GT(edges[0], 0) << "the depth data has edges to find";
+    EXPECT_GT(edges[1], 0) << "the normal data has creases to find";
   }
 }
 
