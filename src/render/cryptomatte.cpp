@@ -158,6 +158,10 @@ void CryptomattePixel::add(float id, float weight) {
 
 int CryptomattePixel::resolve(std::pair<float, float>* out, int max) const {
   const int n = std::clamp(max, 0, count_);
+  if (count_ <= 1) {  // one ID (every pixel at 1 spp) or none: nothing to rank
+    if (n == 1) out[0] = {ids_[0], weights_[0]};
+    return n;
+  }
   std::array<int, kCapacity> order;
   std::iota(order.begin(), order.begin() + count_, 0);
   std::partial_sort(order.begin(), order.begin() + n, order.begin() + count_, [&](int a, int b) {
@@ -198,24 +202,44 @@ CryptomatteChannels add_cryptomatte_channels(Image& image, const CryptomatteLaye
   return CryptomatteChannels(image, layers);
 }
 
-void write_cryptomatte_pixel(const CryptomatteChannels& channels, int x, int y,
-                             const CryptomattePixel& pixel) {
+namespace {
+// Calls put(rank, id, coverage) for each of the 2 * ((levels + 1) / 2) ranks the channels
+// hold, with 0, 0 for ranks the pixel has no ID for.
+template <class Put>
+void for_each_rank(const CryptomattePixel& pixel, int levels, Put put) {
   // Room for `levels` ranks only: zero-constructing kCapacity pairs for every pixel was a
   // fifth of a 1080p render. More than 8 levels are rare: a per-thread buffer holds those.
   constexpr int kInlineLevels = 8;
   std::pair<float, float> inline_ranks[kInlineLevels];
   thread_local std::vector<std::pair<float, float>> many_ranks;
   std::pair<float, float>* ranks = inline_ranks;
-  if (channels.levels_ > kInlineLevels) {
-    many_ranks.resize(std::size_t(channels.levels_));
+  if (levels > kInlineLevels) {
+    many_ranks.resize(std::size_t(levels));
     ranks = many_ranks.data();
   }
-  const int n = pixel.resolve(ranks, channels.levels_);
-  for (std::size_t rank = 0; rank < channels.planes_.size() / 2; ++rank) {
-    const bool held = rank < std::size_t(n);
-    channels.planes_[2 * rank]->at(x, y) = held ? ranks[rank].first : 0.0f;
-    channels.planes_[2 * rank + 1]->at(x, y) = held ? ranks[rank].second : 0.0f;
+  const int n = pixel.resolve(ranks, levels);
+  const int slots = (levels + 1) / 2 * 2;
+  for (int rank = 0; rank < slots; ++rank) {
+    const bool held = rank < n;
+    put(rank, held ? ranks[rank].first : 0.0f, held ? ranks[rank].second : 0.0f);
   }
+}
+}  // namespace
+
+void write_cryptomatte_pixel(const CryptomatteChannels& channels, int x, int y,
+                             const CryptomattePixel& pixel) {
+  for_each_rank(pixel, channels.levels_, [&](int rank, float id, float coverage) {
+    channels.planes_[std::size_t(2 * rank)]->at(x, y) = id;
+    channels.planes_[std::size_t(2 * rank + 1)]->at(x, y) = coverage;
+  });
+}
+
+void write_cryptomatte_ranks(const CryptomattePixel& pixel, int levels, float* out,
+                             std::ptrdiff_t stride) {
+  for_each_rank(pixel, levels, [&](int rank, float id, float coverage) {
+    out[std::ptrdiff_t(2 * rank) * stride] = id;
+    out[std::ptrdiff_t(2 * rank + 1) * stride] = coverage;
+  });
 }
 
 Metadata cryptomatte_metadata(const CryptomatteLayers& layers,

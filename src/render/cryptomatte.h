@@ -5,6 +5,7 @@
 // The channels hold raw 32-bit float bit patterns: they must be stored as FLOAT, never HALF.
 
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <string_view>
@@ -87,6 +88,11 @@ CryptomatteChannels add_cryptomatte_channels(Image& image, const CryptomatteLaye
 // the unused B, A of an odd last level) get id 0 and coverage 0.
 void write_cryptomatte_pixel(const CryptomatteChannels& channels, int x, int y,
                              const CryptomattePixel& pixel);
+
+// The same values for a buffer of the renderer's own layout: channel c of the layer (R, G, B, A
+// of each RGBA layer in rank order, (levels + 1) / 2 layers) goes to out[c * stride].
+void write_cryptomatte_ranks(const CryptomattePixel& pixel, int levels, float* out,
+                             std::ptrdiff_t stride);
 
 // cryptomatte/<key>/name, /hash ("MurmurHash3_32"), /conversion ("uint32_to_float32") and
 // /manifest of the objects' names; throws as cryptomatte_channel_names.

@@ -10,8 +10,12 @@
 #include <array>
 #include <atomic>
 #include <cmath>
+#include <cstdint>
 #include <limits>
-#include <optional>
+
+#if defined(__SSE2__)
+#include <immintrin.h>
+#endif
 
 #include "core/diagnostics.h"
 #include "core/parallel.h"
@@ -24,6 +28,71 @@ namespace inkpass::render {
 namespace {
 constexpr float kNoHitDepth = 1e10f;  // design.md: Z where nothing is hit
 constexpr int kBlock = 4;             // 4x4 pixels: one 16-ray packet per sample index
+// A tile is four blocks side by side, 16x4 pixels: each of its rows is one 64-byte line of a
+// plane (rows are 64-byte aligned), written whole from a tile buffer. Writing each block's
+// pixels straight into the 36 planes cost 16-byte pieces of 144 lines per block, each line
+// read from memory before it was written.
+constexpr int kTileWidth = 4 * kBlock;
+constexpr int kTileArea = kTileWidth * kBlock;
+
+// The tile buffer's slots, one per output channel, then the Cryptomatte channels.
+enum Slot : int {
+  kBeauty = 0,  // R, G, B, A
+  kAlbedo = 4,
+  kLight = 7,
+  kDiffuse = 10,
+  kSpecular = 13,
+  kAmbient = 16,
+  kDepth = 19,
+  kNormal = 20,
+  kPosition = 23,
+  kUv = 26,
+  kUvd = 28,
+  kHull = 32,
+  kCrypto = 33
+};
+// The channel of each slot below kCrypto, named as aov_channels() names them.
+// clang-format off
+constexpr const char* kSlotChannels[kCrypto] = {
+    "R", "G", "B", "A",
+    "albedo.R", "albedo.G", "albedo.B",
+    "light.R", "light.G", "light.B",
+    "light_diffuse.R", "light_diffuse.G", "light_diffuse.B",
+    "light_specular.R", "light_specular.G", "light_specular.B",
+    "light_ambient.R", "light_ambient.G", "light_ambient.B",
+    "Z", "N.X", "N.Y", "N.Z", "P.X", "P.Y", "P.Z", "UV.U", "UV.V",
+    "UVd.dUdx", "UVd.dUdy", "UVd.dVdx", "UVd.dVdy", "hull.A"};
+// clang-format on
+
+// Copies a tile to the planes that exist. A whole aligned row is one cache line and goes as
+// non-temporal stores: the renderer never reads the planes back, and an ordinary store would
+// first fetch the line from memory (300 MB of planes at 1080p with every AOV).
+void flush_tile(const std::vector<Plane*>& planes, const float* tile, int x0, int y0, int w,
+                int h) {
+  for (size_t s = 0; s < planes.size(); ++s) {
+    Plane* plane = planes[s];
+    if (!plane) continue;
+    for (int j = 0; j < h; ++j) {
+      const float* src = tile + s * kTileArea + size_t(j) * kTileWidth;
+      float* dst = plane->row(y0 + j) + x0;
+#if defined(__SSE2__)
+      if (w == kTileWidth && reinterpret_cast<uintptr_t>(dst) % 16 == 0) {
+        for (int i = 0; i < kTileWidth; i += 4) _mm_stream_ps(dst + i, _mm_loadu_ps(src + i));
+        continue;
+      }
+#endif
+      std::copy(src, src + w, dst);
+    }
+  }
+}
+
+// Non-temporal stores are weakly ordered: fence them before the task that made them ends,
+// so whoever reads the image after the parallel loop sees them.
+void finish_streaming_stores() {
+#if defined(__SSE2__)
+  _mm_sfence();
+#endif
+}
 
 struct AovInfo {
   Aov aov;
@@ -205,32 +274,26 @@ void render_frame(const RayScene& rays, const Camera& camera, const RenderSettin
     for (const auto& c : aov_channels(plain)) image.add_channel(c.name);
     if (want_id) add_cryptomatte_channels(image, CryptomatteLayers{});
   }
-  std::optional<CryptomatteChannels> crypto;
+  const CryptomatteLayers crypto_layers;
   std::vector<float> mesh_ids;
   image.metadata().clear();
   if (want_id) {
-    crypto.emplace(image, CryptomatteLayers{});
     std::vector<std::string> objects;
     for (const Mesh& m : scene.meshes) {
       mesh_ids.push_back(cryptomatte_id(m.name));
       objects.push_back(m.name);
     }
-    image.metadata() = cryptomatte_metadata(CryptomatteLayers{}, objects);
+    image.metadata() = cryptomatte_metadata(crypto_layers, objects);
   }
-  auto plane = [&](const char* name) { return image.find(name); };
-  Plane *R = plane("R"), *G = plane("G"), *B = plane("B"), *A = plane("A");
-  Plane* alb[3] = {plane("albedo.R"), plane("albedo.G"), plane("albedo.B")};
-  Plane* lit[3] = {plane("light.R"), plane("light.G"), plane("light.B")};
-  Plane* dif[3] = {plane("light_diffuse.R"), plane("light_diffuse.G"), plane("light_diffuse.B")};
-  Plane* spe[3] = {plane("light_specular.R"), plane("light_specular.G"), plane("light_specular.B")};
-  Plane* amb[3] = {plane("light_ambient.R"), plane("light_ambient.G"), plane("light_ambient.B")};
-  Plane *Z = plane("Z"), *NX = plane("N.X"), *NY = plane("N.Y"), *NZ = plane("N.Z");
-  Plane *PX = plane("P.X"), *PY = plane("P.Y"), *PZ = plane("P.Z");
-  Plane *U = plane("UV.U"), *V = plane("UV.V");
-  Plane* UVD[4] = {plane("UVd.dUdx"), plane("UVd.dUdy"), plane("UVd.dVdx"), plane("UVd.dVdy")};
-  Plane* HULL = plane("hull.A");
-  const bool want_hull = HULL != nullptr;
-  const bool want_uvd = UVD[0] != nullptr;
+  // One plane per tile slot; nullptr where the AOV is not rendered.
+  std::vector<Plane*> slot_planes;
+  for (const char* name : kSlotChannels) slot_planes.push_back(image.find(name));
+  if (want_id)
+    for (const std::string& name : cryptomatte_channel_names(crypto_layers))
+      slot_planes.push_back(&image.plane(name));
+  const int n_slots = int(slot_planes.size());
+  const bool want_hull = slot_planes[kHull] != nullptr;
+  const bool want_uvd = slot_planes[kUvd] != nullptr;
 
   // Sample grid: gx by gy strata covering the pixel; sample s is in cell (s % gx, s / gx).
   const int gx = int(std::ceil(std::sqrt(double(spp))));
@@ -241,215 +304,216 @@ void render_frame(const RayScene& rays, const Camera& camera, const RenderSettin
   parallel_rows(0, block_rows, 4, [&](int by0, int by1) {
     uint64_t local_primary = 0, local_shadow = 0, local_hull = 0;
     std::array<CryptomattePixel, 16> ids;
+    // The tile's output, plane by plane: slot s, tile pixel (tx, ty) at
+    // tile[s * kTileArea + ty * kTileWidth + tx]. Every slot of every pixel is written.
+    std::vector<float> tile_buffer(size_t(n_slots) * kTileArea);
+    float* const tile = tile_buffer.data();
     for (int by = by0; by < by1; ++by) {
-      for (int bx = 0; bx * kBlock < width; ++bx) {
-        // Pixels of this block, their generators and their accumulators.
-        int px[16], py[16], count = 0;
-        for (int j = 0; j < kBlock; ++j)
-          for (int i = 0; i < kBlock; ++i) {
-            const int x = bx * kBlock + i, y = by * kBlock + j;
-            if (x < width && y < height) {
-              px[count] = x;
-              py[count] = y;
-              ++count;
-            }
-          }
-        std::array<Pcg32, 16> rng;
-        for (int k = 0; k < count; ++k)
-          rng[size_t(k)] = Pcg32(pixel_seed(settings.seed, settings.frame, px[k], py[k]));
-        struct Accum {
-          Vec3 beauty, albedo, light, diffuse, specular;
-          float coverage = 0, hull = 0;
-          float closest = std::numeric_limits<float>::infinity();
-          Shaded nearest;
-        };
-        std::array<Accum, 16> acc{};
-        for (auto& p : ids) p.clear();
-
-        for (int s = 0; s < spp; ++s) {
-          Ray primary[16];
-          for (int k = 0; k < count; ++k) {
-            float ox = 0.5f, oy = 0.5f;
-            if (spp > 1) {
-              ox = (float(s % gx) + rng[size_t(k)].uniform()) / float(gx);
-              oy = (float(s / gx) + rng[size_t(k)].uniform()) / float(gy);
-            }
-            primary[k] = {frame.origin, frame.direction(float(px[k]) + ox, float(py[k]) + oy), 0,
-                          std::numeric_limits<float>::infinity()};
-          }
-          SurfaceHit hits[16];
-          rays.intersect(primary, count, hits);
-          local_primary += uint64_t(count);
-
-          float hull_t[16];
-          if (want_hull) {
-            rays.hull_back_faces(primary, count, hull_t);
-            local_hull += uint64_t(count);
-          }
-
-          // Shade the hits: interpolate, then one shadow packet per light.
-          Interp it[16];
-          Shaded sh[16];
-          for (int k = 0; k < count; ++k) {
-            if (!hits[k].hit) continue;
-            const Mesh& mesh = scene.meshes[hits[k].mesh];
-            const uint32_t* tri = &mesh.indices[size_t(hits[k].triangle) * 3];
-            const float b1 = hits[k].u, b2 = hits[k].v, b0 = 1 - b1 - b2;
-            const Vec3 dir = primary[k].direction;
-            Interp& in = it[k];
-            in.position = frame.origin + dir * hits[k].t;
-            in.normal = normalize(mesh.normals[tri[0]] * b0 + mesh.normals[tri[1]] * b1 +
-                                  mesh.normals[tri[2]] * b2);
-            Vec3 ng = normalize(hits[k].geometric_normal);
-            if (dot(ng, in.normal) < 0) ng = -ng;  // outward, as the vertex normals say
-            if (dot(ng, dir) > 0) {                // seen from behind: shade the back side
-              ng = -ng;
-              in.normal = -in.normal;
-            }
-            in.facing_normal = ng;
-            in.has_uv = !mesh.uvs.empty();
-            if (in.has_uv) in.uv = lerp_uv(mesh, tri, b0, b1, b2);
-
-            Shaded& out = sh[k];
-            out.position = in.position;
-            out.normal = in.normal;
-            out.uv = in.uv;
-            out.depth = dot(in.position - frame.origin, frame.forward);
-            const Material& mat = scene.materials[size_t(mesh.material)];
-            out.albedo = mat.base_color;
-            if (mat.base_color_texture >= 0 && in.has_uv)
-              out.albedo =
-                  out.albedo * (*scene.textures)[size_t(mat.base_color_texture)].sample_rgb(in.uv);
-            if (want_uvd && in.has_uv) {
-              // Ray differentials: where the next pixel's rays meet this triangle's plane.
-              const Vec3 a = mesh.positions[tri[0]], b = mesh.positions[tri[1]],
-                         c = mesh.positions[tri[2]];
-              const float pxf = float(px[k]) + 0.5f, pyf = float(py[k]) + 0.5f;
-              const Vec3 dirs[2] = {frame.direction(pxf + 1, pyf), frame.direction(pxf, pyf + 1)};
-              for (int d = 0; d < 2; ++d) {
-                const float denom = dot(dirs[d], ng);
-                if (std::abs(denom) < 1e-12f) continue;
-                const float t = dot(in.position - frame.origin, ng) / denom;
-                const auto w = barycentrics(frame.origin + dirs[d] * t, a, b, c);
-                const Vec2 uv2 = lerp_uv(mesh, tri, w[0], w[1], w[2]);
-                out.uvd[size_t(d)] = uv2.x - in.uv.x;      // dU/dx, dU/dy
-                out.uvd[size_t(2 + d)] = uv2.y - in.uv.y;  // dV/dx, dV/dy
+      const int ty0 = by * kBlock, tile_h = std::min(kBlock, height - ty0);
+      for (int tx0 = 0; tx0 < width; tx0 += kTileWidth) {
+        const int tile_w = std::min(kTileWidth, width - tx0);
+        for (int bx0 = tx0; bx0 < tx0 + tile_w; bx0 += kBlock) {
+          // Pixels of this block, their generators and their accumulators.
+          int px[16], py[16], count = 0;
+          for (int j = 0; j < kBlock; ++j)
+            for (int i = 0; i < kBlock; ++i) {
+              const int x = bx0 + i, y = ty0 + j;
+              if (x < width && y < height) {
+                px[count] = x;
+                py[count] = y;
+                ++count;
               }
             }
-            out.light = L.ambient;
-          }
-          for (const Light& light : lights) {
-            Ray shadow[16];
-            float falloff[16], spot[16];
-            Vec3 to_light[16];
-            for (int k = 0; k < count; ++k) {
-              falloff[k] = 0;
-              if (!hits[k].hit) {
-                shadow[k] = {frame.origin, frame.forward, 0, -1};  // empty: t_far < t_near
-                continue;
-              }
-              const Vec3 origin = it[k].position + it[k].facing_normal * ray_epsilon;
-              float t_far;
-              if (light.type == Light::Type::directional) {
-                to_light[k] = -light.direction;
-                falloff[k] = std::min(light.intensity, 1.0f);
-                t_far = std::numeric_limits<float>::infinity();
-                spot[k] = 1;
-              } else {
-                const Vec3 d = light.position - it[k].position;
-                const float r2 = dot(d, d);
-                to_light[k] = normalize(d);
-                const float k_scale = L.falloff_scale >= 0 ? L.falloff_scale : light.intensity;
-                falloff[k] = distance_falloff(k_scale, r2);
-                t_far = std::sqrt(r2) * (1 - 1e-4f);
-                spot[k] = light.type == Light::Type::spot
-                              ? spot_factor(dot(-to_light[k], light.direction), light.inner_cone,
-                                            light.outer_cone)
-                              : 1.0f;
-              }
-              shadow[k] = {origin, to_light[k], 0, t_far};
-            }
-            bool blocked[16] = {};
-            if (L.shadows) {
-              rays.occluded(shadow, count, blocked);
-              for (int k = 0; k < count; ++k) local_shadow += hits[k].hit ? 1 : 0;
-            }
-            for (int k = 0; k < count; ++k) {
-              if (!hits[k].hit || blocked[k] || falloff[k] * spot[k] <= 0) continue;
-              const Vec3 view = -normalize(primary[k].direction);
-              const Lit l = blinn_phong(it[k].normal, to_light[k], view, L.shininess);
-              const float w = falloff[k] * spot[k];
-              const Vec3 d = light.color * (L.diffuse * l.diffuse * w);
-              const Vec3 sp = light.color * (L.specular * l.specular * w);
-              sh[k].diffuse += d;
-              sh[k].specular += sp;
-              sh[k].light += d + sp;
-            }
-          }
-          for (int k = 0; k < count; ++k) {
-            Accum& a = acc[size_t(k)];
-            const bool hit = hits[k].hit;
-            if (want_hull && hull_t[k] < (hit ? hits[k].t : std::numeric_limits<float>::infinity()))
-              a.hull += 1;
-            if (!hit) continue;
-            if (want_id) ids[size_t(k)].add(mesh_ids[hits[k].mesh], 1.0f / float(spp));
-            a.coverage += 1;
-            a.beauty += sh[k].albedo * sh[k].light;
-            a.albedo += sh[k].albedo;
-            a.light += sh[k].light;
-            a.diffuse += sh[k].diffuse;
-            a.specular += sh[k].specular;
-            if (hits[k].t < a.closest) {
-              a.closest = hits[k].t;
-              a.nearest = sh[k];
-            }
-          }
-        }
-
-        const float inv = 1.0f / float(spp);
-        for (int k = 0; k < count; ++k) {
-          const Accum& a = acc[size_t(k)];
-          const int x = px[k], y = py[k];
-          auto put3 = [&](Plane* const* p, Vec3 v) {
-            if (!p[0]) return;
-            p[0]->at(x, y) = v.x * inv;
-            p[1]->at(x, y) = v.y * inv;
-            p[2]->at(x, y) = v.z * inv;
+          std::array<Pcg32, 16> rng;
+          if (spp > 1)  // one sample per pixel is the pixel centre: no random numbers
+            for (int k = 0; k < count; ++k)
+              rng[size_t(k)] = Pcg32(pixel_seed(settings.seed, settings.frame, px[k], py[k]));
+          struct Accum {
+            Vec3 beauty, albedo, light, diffuse, specular;
+            float coverage = 0, hull = 0;
+            float closest = std::numeric_limits<float>::infinity();
+            Shaded nearest;
           };
-          if (R) {
-            R->at(x, y) = a.beauty.x * inv;
-            G->at(x, y) = a.beauty.y * inv;
-            B->at(x, y) = a.beauty.z * inv;
-            A->at(x, y) = a.coverage * inv;
+          std::array<Accum, 16> acc{};
+          for (auto& p : ids) p.clear();
+
+          for (int s = 0; s < spp; ++s) {
+            Ray primary[16];
+            for (int k = 0; k < count; ++k) {
+              float ox = 0.5f, oy = 0.5f;
+              if (spp > 1) {
+                ox = (float(s % gx) + rng[size_t(k)].uniform()) / float(gx);
+                oy = (float(s / gx) + rng[size_t(k)].uniform()) / float(gy);
+              }
+              primary[k] = {frame.origin, frame.direction(float(px[k]) + ox, float(py[k]) + oy), 0,
+                            std::numeric_limits<float>::infinity()};
+            }
+            SurfaceHit hits[16];
+            rays.intersect(primary, count, hits);
+            local_primary += uint64_t(count);
+
+            float hull_t[16];
+            if (want_hull) {
+              rays.hull_back_faces(primary, count, hull_t);
+              local_hull += uint64_t(count);
+            }
+
+            // Shade the hits: interpolate, then one shadow packet per light.
+            Interp it[16];
+            Shaded sh[16];
+            for (int k = 0; k < count; ++k) {
+              if (!hits[k].hit) continue;
+              const Mesh& mesh = scene.meshes[hits[k].mesh];
+              const uint32_t* tri = &mesh.indices[size_t(hits[k].triangle) * 3];
+              const float b1 = hits[k].u, b2 = hits[k].v, b0 = 1 - b1 - b2;
+              const Vec3 dir = primary[k].direction;
+              Interp& in = it[k];
+              in.position = frame.origin + dir * hits[k].t;
+              in.normal = normalize(mesh.normals[tri[0]] * b0 + mesh.normals[tri[1]] * b1 +
+                                    mesh.normals[tri[2]] * b2);
+              Vec3 ng = normalize(hits[k].geometric_normal);
+              if (dot(ng, in.normal) < 0) ng = -ng;  // outward, as the vertex normals say
+              if (dot(ng, dir) > 0) {                // seen from behind: shade the back side
+                ng = -ng;
+                in.normal = -in.normal;
+              }
+              in.facing_normal = ng;
+              in.has_uv = !mesh.uvs.empty();
+              if (in.has_uv) in.uv = lerp_uv(mesh, tri, b0, b1, b2);
+
+              Shaded& out = sh[k];
+              out.position = in.position;
+              out.normal = in.normal;
+              out.uv = in.uv;
+              out.depth = dot(in.position - frame.origin, frame.forward);
+              const Material& mat = scene.materials[size_t(mesh.material)];
+              out.albedo = mat.base_color;
+              if (mat.base_color_texture >= 0 && in.has_uv)
+                out.albedo = out.albedo *
+                             (*scene.textures)[size_t(mat.base_color_texture)].sample_rgb(in.uv);
+              if (want_uvd && in.has_uv) {
+                // Ray differentials: where the next pixel's rays meet this triangle's plane.
+                const Vec3 a = mesh.positions[tri[0]], b = mesh.positions[tri[1]],
+                           c = mesh.positions[tri[2]];
+                const float pxf = float(px[k]) + 0.5f, pyf = float(py[k]) + 0.5f;
+                const Vec3 dirs[2] = {frame.direction(pxf + 1, pyf), frame.direction(pxf, pyf + 1)};
+                for (int d = 0; d < 2; ++d) {
+                  const float denom = dot(dirs[d], ng);
+                  if (std::abs(denom) < 1e-12f) continue;
+                  const float t = dot(in.position - frame.origin, ng) / denom;
+                  const auto w = barycentrics(frame.origin + dirs[d] * t, a, b, c);
+                  const Vec2 uv2 = lerp_uv(mesh, tri, w[0], w[1], w[2]);
+                  out.uvd[size_t(d)] = uv2.x - in.uv.x;      // dU/dx, dU/dy
+                  out.uvd[size_t(2 + d)] = uv2.y - in.uv.y;  // dV/dx, dV/dy
+                }
+              }
+              out.light = L.ambient;
+            }
+            for (const Light& light : lights) {
+              Ray shadow[16];
+              float falloff[16], spot[16];
+              Vec3 to_light[16];
+              for (int k = 0; k < count; ++k) {
+                falloff[k] = 0;
+                if (!hits[k].hit) {
+                  shadow[k] = {frame.origin, frame.forward, 0, -1};  // empty: t_far < t_near
+                  continue;
+                }
+                const Vec3 origin = it[k].position + it[k].facing_normal * ray_epsilon;
+                float t_far;
+                if (light.type == Light::Type::directional) {
+                  to_light[k] = -light.direction;
+                  falloff[k] = std::min(light.intensity, 1.0f);
+                  t_far = std::numeric_limits<float>::infinity();
+                  spot[k] = 1;
+                } else {
+                  const Vec3 d = light.position - it[k].position;
+                  const float r2 = dot(d, d);
+                  to_light[k] = normalize(d);
+                  const float k_scale = L.falloff_scale >= 0 ? L.falloff_scale : light.intensity;
+                  falloff[k] = distance_falloff(k_scale, r2);
+                  t_far = std::sqrt(r2) * (1 - 1e-4f);
+                  spot[k] = light.type == Light::Type::spot
+                                ? spot_factor(dot(-to_light[k], light.direction), light.inner_cone,
+                                              light.outer_cone)
+                                : 1.0f;
+                }
+                shadow[k] = {origin, to_light[k], 0, t_far};
+              }
+              bool blocked[16] = {};
+              if (L.shadows) {
+                rays.occluded(shadow, count, blocked);
+                for (int k = 0; k < count; ++k) local_shadow += hits[k].hit ? 1 : 0;
+              }
+              for (int k = 0; k < count; ++k) {
+                if (!hits[k].hit || blocked[k] || falloff[k] * spot[k] <= 0) continue;
+                const Vec3 view = -normalize(primary[k].direction);
+                const Lit l = blinn_phong(it[k].normal, to_light[k], view, L.shininess);
+                const float w = falloff[k] * spot[k];
+                const Vec3 d = light.color * (L.diffuse * l.diffuse * w);
+                const Vec3 sp = light.color * (L.specular * l.specular * w);
+                sh[k].diffuse += d;
+                sh[k].specular += sp;
+                sh[k].light += d + sp;
+              }
+            }
+            for (int k = 0; k < count; ++k) {
+              Accum& a = acc[size_t(k)];
+              const bool hit = hits[k].hit;
+              if (want_hull &&
+                  hull_t[k] < (hit ? hits[k].t : std::numeric_limits<float>::infinity()))
+                a.hull += 1;
+              if (!hit) continue;
+              if (want_id) ids[size_t(k)].add(mesh_ids[hits[k].mesh], 1.0f / float(spp));
+              a.coverage += 1;
+              a.beauty += sh[k].albedo * sh[k].light;
+              a.albedo += sh[k].albedo;
+              a.light += sh[k].light;
+              a.diffuse += sh[k].diffuse;
+              a.specular += sh[k].specular;
+              if (hits[k].t < a.closest) {
+                a.closest = hits[k].t;
+                a.nearest = sh[k];
+              }
+            }
           }
-          put3(alb, a.albedo);
-          put3(lit, a.light);
-          put3(dif, a.diffuse);
-          put3(spe, a.specular);
-          put3(amb, L.ambient * a.coverage);
-          if (HULL) HULL->at(x, y) = a.hull * inv;
-          if (want_id) write_cryptomatte_pixel(*crypto, x, y, ids[size_t(k)]);
-          const Shaded& n = a.nearest;  // no hit: the no-hit values (Shaded's defaults)
-          if (Z) Z->at(x, y) = n.depth;
-          if (NX) {
-            NX->at(x, y) = n.normal.x;
-            NY->at(x, y) = n.normal.y;
-            NZ->at(x, y) = n.normal.z;
+
+          // Into the tile buffer: every slot, rendered or not (L1 stores; the flush below
+          // copies only the planes that exist).
+          const float inv = 1.0f / float(spp);
+          for (int k = 0; k < count; ++k) {
+            const Accum& a = acc[size_t(k)];
+            float* const t = tile + (py[k] - ty0) * kTileWidth + (px[k] - tx0);
+            auto put = [&](int slot, float v) { t[slot * kTileArea] = v; };
+            auto put3 = [&](int slot, Vec3 v) {
+              put(slot, v.x);
+              put(slot + 1, v.y);
+              put(slot + 2, v.z);
+            };
+            put3(kBeauty, a.beauty * inv);
+            put(kBeauty + 3, a.coverage * inv);
+            put3(kAlbedo, a.albedo * inv);
+            put3(kLight, a.light * inv);
+            put3(kDiffuse, a.diffuse * inv);
+            put3(kSpecular, a.specular * inv);
+            put3(kAmbient, L.ambient * a.coverage * inv);
+            put(kHull, a.hull * inv);
+            const Shaded& n = a.nearest;  // no hit: the no-hit values (Shaded's defaults)
+            put(kDepth, n.depth);
+            put3(kNormal, n.normal);
+            put3(kPosition, n.position);
+            put(kUv, n.uv.x);
+            put(kUv + 1, n.uv.y);
+            for (int d = 0; d < 4; ++d) put(kUvd + d, n.uvd[size_t(d)]);
+            if (want_id)
+              write_cryptomatte_ranks(ids[size_t(k)], crypto_layers.levels, t + kCrypto * kTileArea,
+                                      kTileArea);
           }
-          if (PX) {
-            PX->at(x, y) = n.position.x;
-            PY->at(x, y) = n.position.y;
-            PZ->at(x, y) = n.position.z;
-          }
-          if (U) {
-            U->at(x, y) = n.uv.x;
-            V->at(x, y) = n.uv.y;
-          }
-          if (UVD[0])
-            for (int d = 0; d < 4; ++d) UVD[d]->at(x, y) = n.uvd[size_t(d)];
         }
+        flush_tile(slot_planes, tile, tx0, ty0, tile_w, tile_h);
       }
     }
+    finish_streaming_stores();
     n_primary += local_primary;
     n_shadow += local_shadow;
     n_hull += local_hull;

@@ -337,6 +337,27 @@ TEST(Cryptomatte, WritePixelLaysOutRanksAsIdCoveragePairs) {
     EXPECT_EQ(at(name, 1, 0), 0.0f) << name;
 }
 
+TEST(Cryptomatte, WriteRanksMatchesWritePixelWithAStride) {
+  // The renderer's tile-buffer path must give the channels write_cryptomatte_pixel gives, for
+  // no ID, one ID (the unranked fast path) and several, with an odd level count too.
+  for (const int levels : {6, 5}) {
+    const CryptomatteLayers layers{"CryptoObject", levels};
+    for (const int ids : {0, 1, 4}) {
+      CryptomattePixel pixel;
+      for (int i = 0; i < ids; ++i) pixel.add(float(10 + i), 0.1f * float(i + 1));
+      Image image(1, 1);
+      write_cryptomatte_pixel(add_cryptomatte_channels(image, layers), 0, 0, pixel);
+      const auto names = cryptomatte_channel_names(layers);
+      constexpr std::ptrdiff_t kStride = 3;
+      std::vector<float> out(names.size() * kStride, -1.0f);
+      write_cryptomatte_ranks(pixel, levels, out.data(), kStride);
+      for (size_t c = 0; c < names.size(); ++c)
+        EXPECT_EQ(out[c * kStride], image.plane(names[c]).at(0, 0))
+            << names[c] << ", " << ids << " IDs, " << levels << " levels";
+    }
+  }
+}
+
 TEST(Cryptomatte, WritePixelKeepsOnlyTheLevelsAsked) {
   Image image(1, 1);
   const CryptomatteChannels channels = add_cryptomatte_channels(image, {"CryptoAsset", 3});
