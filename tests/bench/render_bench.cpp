@@ -7,6 +7,8 @@
 
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -74,7 +76,10 @@ void BM_BareTraversal(benchmark::State& state) {
   };
   const Vec3 to_light = -f.scene.lights[0].direction;
   const int blocks_x = kWidth / 4, blocks_y = kHeight / 4;
-  // Precompute the shadow rays from the primary hits, as the render would shoot them.
+  // Precompute the shadow rays from the primary hits exactly as the integrator shoots them:
+  // from the hit point, pushed off along the geometric normal turned towards the viewer.
+  const float ray_epsilon =
+      1e-4f * std::max(length(f.scene.bounds_max - f.scene.bounds_min), 1e-3f);
   std::vector<Ray> shadow(size_t(kWidth) * kHeight);
   std::vector<char> has_shadow(shadow.size(), 0);
   inkpass::parallel_rows(0, blocks_y, 4, [&](int b0, int b1) {
@@ -89,8 +94,16 @@ void BM_BareTraversal(benchmark::State& state) {
         for (int k = 0; k < 16; ++k) {
           const size_t i = size_t(by * 4 + k / 4) * kWidth + size_t(bx * 4 + k % 4);
           if (!h[k].hit) continue;
+          const Mesh& mesh = f.scene.meshes[h[k].mesh];
+          const uint32_t* tri = &mesh.indices[size_t(h[k].triangle) * 3];
+          const float w1 = h[k].u, w2 = h[k].v, w0 = 1 - w1 - w2;
+          const Vec3 n = normalize(mesh.normals[tri[0]] * w0 + mesh.normals[tri[1]] * w1 +
+                                   mesh.normals[tri[2]] * w2);
+          Vec3 ng = normalize(h[k].geometric_normal);
+          if (dot(ng, n) < 0) ng = -ng;
+          if (dot(ng, r[k].direction) > 0) ng = -ng;
           has_shadow[i] = 1;
-          shadow[i] = {origin + r[k].direction * (h[k].t * 0.9999f), to_light, 0,
+          shadow[i] = {origin + r[k].direction * h[k].t + ng * ray_epsilon, to_light, 0,
                        std::numeric_limits<float>::infinity()};
         }
       }
@@ -146,8 +159,18 @@ void BM_FullAovRender(benchmark::State& state) {
   state.counters["triangles"] = double(f.triangles);
 }
 
-BENCHMARK(BM_BareTraversal)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(3);
-BENCHMARK(BM_FullAovRender)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(5);
+BENCHMARK(BM_BareTraversal)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MeasureProcessCPUTime()
+    ->MinTime(3);
+BENCHMARK(BM_FullAovRender)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MeasureProcessCPUTime()
+    ->MinTime(5);
 
 }  // namespace
 
