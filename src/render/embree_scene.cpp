@@ -1,8 +1,8 @@
 // Embree 3.13 (embree3/rtcore.h, RTCIntersectContext): device, surface BVH, hull BVH.
 // Inverted hull in a ray tracer (method.md §4): each mesh is copied with its vertices moved
 // out along their normals; a ray that meets a BACK face of that shell (facing away from the
-// ray, judged by the interpolated shell normal, so mesh winding does not matter) before it
-// meets any surface is an outline pixel.
+// ray, judged by its geometric normal turned to agree with the shell's vertex normals, so mesh
+// winding does not matter) before it meets any surface is an outline pixel.
 
 #include "render/embree_scene.h"
 

@@ -2,7 +2,8 @@
 // colour AOVs (beauty, albedo, light, hull) are box-filtered over the samples; data AOVs
 // (Z, N, P, UV, UVd) come from the sample closest to the camera, never averaged across an
 // edge. Lighting is method.md §1 (render/shading.h). Rays go in packets of 16: one sample
-// of each pixel of a 4x4 block.
+// of each pixel of a 4x4 block; four blocks make a 16x4 tile, buffered and then streamed to
+// the planes. TBB tasks take strips of 4 tile rows (16 pixel rows).
 
 #include "render/renderer.h"
 
