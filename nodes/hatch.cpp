@@ -10,6 +10,7 @@
 #include <cmath>
 
 #include "nodes/all_nodes.h"
+#include "nodes/cel_kernels.h"
 #include "nodes/hatch_kernels.h"
 #include "nodes/node_support.h"
 
@@ -123,10 +124,6 @@ namespace {
 
 enum Port { kLight, kUv, kUvd, kAlpha };
 
-float srgb_encode(float c) {
-  return c <= 0.0031308f ? c * 12.92f : 1.055f * std::pow(c, 1.0f / 2.4f) - 0.055f;
-}
-
 class HatchNode : public Node {
  public:
   explicit HatchNode(const Params& p)
@@ -187,7 +184,7 @@ class HatchNode : public Node {
         for (int k = 0; k < 3; ++k) {
           float v = std::clamp(light.channels()[size_t(light_rgb_[size_t(k)])].plane.at(x, y), 0.0f,
                                1.0f);
-          c[k] = srgb_ ? srgb_encode(v) : v;
+          c[k] = srgb_ ? kernels::srgb_encode(v) : v;
         }
         const float lightness =
             (std::max({c[0], c[1], c[2]}) + std::min({c[0], c[1], c[2]})) * 0.5f;

@@ -12,7 +12,7 @@
 #include "io/image_io.h"
 #include "nodes/all_nodes.h"
 #include "nodes/hatch_kernels.h"
-#include "support/test_support.h"
+#include "support/graph_run.h"
 
 namespace inkpass::nodes {
 namespace {
@@ -111,26 +111,14 @@ Plane hatch_over_uv(const Image& uv) {
   aovs.add_channel("UV.U") = uv.plane("U");
   aovs.add_channel("UV.V") = uv.plane("V");
   for (const char* c : {"light.R", "light.G", "light.B"}) aovs.add_channel(c).fill(0.35f);
-  io::WriteOptions options;
-  options.default_type = io::PixelType::float32;
-  io::write_image(aovs, dir.file("aovs.exr"), options);
+  test::write_float_exr(aovs, dir, "aovs.exr");
   std::string text = std::string(R"({"format": "inkpass-graph", "version": 1, "nodes": {
     "r": {"type": "Read", "params": {"path": "aovs.exr"}},
     "h": {"type": "Hatch", "inputs": {"light": "r.light", "uv": "r.uv"},
           "params": {"space": "uv", "repeat": 1, "tone_table": "measured", "tam": )") +
                      kSmallTam + R"(}},
     "out": {"type": "Write", "inputs": {"image": "h"}, "params": {"path": "h.exr", "type": "float"}}}})";
-  graph::Graph graph;
-  std::vector<Diagnostic> diagnostics;
-  EXPECT_TRUE(
-      graph::load_graph_text(text, dir.file("g.jsonc"), registry(), {}, graph, diagnostics));
-  graph::Plan plan;
-  ExitCode code;
-  EXPECT_TRUE(graph::compile(graph, 1, {}, plan, diagnostics, code))
-      << diagnostics.front().format();
-  graph::Cache cache;
-  graph::RunStats stats;
-  graph::execute(plan, cache, stats);
+  test::run_graph(text, dir);
   return io::read_image(dir.file("h.exr")).plane("R");
 }
 

@@ -14,7 +14,7 @@
 #include "io/image_io.h"
 #include "nodes/all_nodes.h"
 #include "nodes/outline_kernels.h"
-#include "support/test_support.h"
+#include "support/graph_run.h"
 
 namespace inkpass::nodes {
 namespace {
@@ -58,24 +58,13 @@ Plane outline_of(const Plane& depth, const std::string& params) {
   test::ScratchDir dir;
   Image image(depth.width(), depth.height());
   image.add_channel("Z") = depth;
-  io::WriteOptions options;
-  options.default_type = io::PixelType::float32;
-  io::write_image(image, dir.file("z.exr"), options);
+  test::write_float_exr(image, dir, "z.exr");
   std::string text = R"({"format": "inkpass-graph", "version": 1, "nodes": {
     "r": {"type": "Read", "params": {"path": "z.exr"}},
     "ink": {"type": "Outline", "inputs": {"depth": "r.depth"}, "params": )" +
                      params + R"(},
     "out": {"type": "Write", "inputs": {"image": "ink"}, "params": {"path": "ink.exr", "type": "float"}}}})";
-  graph::Graph graph;
-  std::vector<Diagnostic> diagnostics;
-  EXPECT_TRUE(
-      graph::load_graph_text(text, dir.file("g.jsonc"), registry(), {}, graph, diagnostics));
-  graph::Plan plan;
-  ExitCode code;
-  EXPECT_TRUE(graph::compile(graph, 1, {}, plan, diagnostics, code));
-  graph::Cache cache;
-  graph::RunStats stats;
-  graph::execute(plan, cache, stats);
+  test::run_graph(text, dir);
   return io::read_image(dir.file("ink.exr")).plane("A");
 }
 
