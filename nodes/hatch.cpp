@@ -8,7 +8,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <nlohmann/json.hpp>
 
+#include "io/image_io.h"
 #include "nodes/all_nodes.h"
 #include "nodes/cel_kernels.h"
 #include "nodes/hatch_kernels.h"
@@ -124,9 +130,79 @@ namespace {
 
 enum Port { kLight, kUv, kUvd, kAlpha };
 
+int64_t manifest_stamp(const std::string& dir) {
+  std::error_code ec;
+  auto time = std::filesystem::last_write_time(std::filesystem::path(dir) / "tam.json", ec);
+  return ec ? 0 : int64_t(time.time_since_epoch().count());
+}
+
+// A TAM from the files `inkpass tam` wrote: tam.json lists every (tone, level) image with its
+// measured tone, and the threshold maps. Loaded once per folder and manifest time.
+std::shared_ptr<const tam::Tam> load_tam_dir(const std::string& dir) {
+  static std::mutex mutex;
+  static std::map<std::pair<std::string, int64_t>, std::shared_ptr<const tam::Tam>> loaded;
+  const auto key = std::pair{dir, manifest_stamp(dir)};
+  std::lock_guard lock(mutex);
+  if (auto it = loaded.find(key); it != loaded.end()) return it->second;
+  const std::string manifest_path = (std::filesystem::path(dir) / "tam.json").string();
+  std::ifstream in(manifest_path);
+  if (!in)
+    fail_usage("tam-dir", "cannot open " + manifest_path, "write one with inkpass tam -o " + dir);
+  nlohmann::json manifest = nlohmann::json::parse(in, nullptr, false);
+  if (manifest.is_discarded() || !manifest.contains("images") || !manifest["images"].is_array())
+    fail_malformed(manifest_path, "tam-manifest", "not a TAM manifest (tam.json with \"images\")");
+  auto tam = std::make_shared<tam::Tam>();
+  io::ReadOptions raw;
+  raw.input_colorspace = "Raw";  // TAM images are data: 1 = paper, 0 = ink
+  auto read_plane = [&](const nlohmann::json& entry, int size) {
+    const std::string file =
+        (std::filesystem::path(dir) / entry.at("file").get<std::string>()).string();
+    Image image = io::read_image(file, raw);
+    if (image.width() != size || image.height() != size || image.channels().empty())
+      fail_malformed(file, "tam-image",
+                     "expected a " + std::to_string(size) + "x" + std::to_string(size) + " image");
+    return std::move(image.channels().front().plane);
+  };
+  try {
+    int tones = 0;
+    std::map<int, int> sizes;  // level -> size
+    for (const auto& e : manifest["images"]) {
+      tones = std::max(tones, e.at("tone").get<int>() + 1);
+      sizes[e.at("level").get<int>()] = e.at("size").get<int>();
+    }
+    if (tones < 2 || sizes.empty() || sizes.begin()->first != 0 ||
+        int(sizes.size()) != sizes.rbegin()->first + 1)
+      fail_malformed(manifest_path, "tam-manifest",
+                     "tam.json must list levels 0..n-1 and at least 2 tones");
+    tam->params.tones = tones;
+    tam->params.sizes.clear();
+    for (const auto& entry : sizes) tam->params.sizes.push_back(entry.second);
+    tam->images.assign(size_t(tones), std::vector<Plane>(sizes.size()));
+    tam->measured_tone.assign(size_t(tones), std::vector<double>(sizes.size(), -1.0));
+    for (const auto& e : manifest["images"]) {
+      const int t = e.at("tone").get<int>(), l = e.at("level").get<int>();
+      if (t < 0 || l < 0) fail_malformed(manifest_path, "tam-manifest", "negative tone or level");
+      tam->images[size_t(t)][size_t(l)] = read_plane(e, sizes[l]);
+      tam->measured_tone[size_t(t)][size_t(l)] = e.at("measured_tone").get<double>();
+    }
+    for (const auto& tone : tam->measured_tone)
+      for (double m : tone)
+        if (m < 0)
+          fail_malformed(manifest_path, "tam-manifest",
+                         "tam.json misses the image of a tone and level");
+    if (manifest.contains("threshold_maps"))
+      for (const auto& e : manifest["threshold_maps"])
+        tam->threshold.push_back(read_plane(e, sizes[e.at("level").get<int>()]));
+  } catch (const nlohmann::json::exception& e) {
+    fail_malformed(manifest_path, "tam-manifest", std::string("bad entry: ") + e.what());
+  }
+  loaded[key] = tam;
+  return tam;
+}
+
 class HatchNode : public Node {
  public:
-  explicit HatchNode(const Params& p)
+  HatchNode(const Params& p, std::string tam_dir)
       : uv_space_(p.string("space") == "uv"),
         scale_px_(float(p.number("scale_px"))),
         repeat_(float(p.number("repeat"))),
@@ -136,7 +212,8 @@ class HatchNode : public Node {
         no_uv_paper_(p.string("no_uv") == "paper"),
         stroke_(p.color("stroke_color")),
         paper_(p.color("paper_color")),
-        tam_json_(nlohmann::json::parse(p.json("tam").dump())) {}
+        tam_json_(nlohmann::json::parse(p.json("tam").dump())),
+        tam_dir_(std::move(tam_dir)) {}
 
   InferResult infer(const InferArgs& args) override {
     InferResult result;
@@ -147,13 +224,28 @@ class HatchNode : public Node {
       result.problems.push_back(NodeProblem{"input-missing", "space 'uv' needs the uv input",
                                             "space", "uv", "link it to aovs.uv"});
     try {
-      tam_ = tam::cached_tam(tam::tam_params_from_json(tam_json_));
+      tam_ = tam_dir_.empty() ? tam::cached_tam(tam::tam_params_from_json(tam_json_))
+                              : load_tam_dir(tam_dir_);
     } catch (const Failure& f) {
-      result.problems.push_back(
-          NodeProblem{"param-range", "tam: " + f.diagnostic().message, "tam", {}, {}});
+      const Diagnostic& d = f.diagnostic();
+      result.problems.push_back(NodeProblem{d.code,
+                                            (tam_dir_.empty() ? "tam: " : "tam_dir: ") +
+                                                (d.where.file.empty() ? "" : d.where.file + ": ") +
+                                                d.message,
+                                            tam_dir_.empty() ? "tam" : "tam_dir",
+                                            {},
+                                            d.hint,
+                                            f.exit_code()});
       return result;
     }
+    if (table_ == "threshold" && int(tam_->threshold.size()) != tam_->levels())
+      result.problems.push_back(NodeProblem{"param-range",
+                                            "tone_table 'threshold' needs the TAM's threshold maps",
+                                            "tone_table",
+                                            {},
+                                            "the folder's tam.json lists none"});
     if (table_ == "paper" && tam_->tones() != 6)
+
       result.problems.push_back(
           NodeProblem{"param-range",
                       "tone_table 'paper' is the paper's Table 1 for 6 tones; this TAM has " +
@@ -165,7 +257,10 @@ class HatchNode : public Node {
     return result;
   }
 
-  void hash_extra(Hasher& h) const override { h.value(tam::tam_params_hash(tam_->params)); }
+  void hash_extra(Hasher& h) const override {
+    h.value(tam::tam_params_hash(tam_->params)).text(tam_dir_);
+    if (!tam_dir_.empty()) h.value(manifest_stamp(tam_dir_));
+  }
   int halo_px() const override { return 1; }
 
   void run_rows(const RunArgs& args, int y0, int y1) const override {
@@ -224,6 +319,7 @@ class HatchNode : public Node {
   bool srgb_, no_uv_paper_;
   std::array<float, 4> stroke_, paper_;
   nlohmann::json tam_json_;
+  std::string tam_dir_;  // absolute; empty: generate from tam_json_
   std::shared_ptr<const tam::Tam> tam_;
   std::array<bool, 4> linked_{};
   std::array<int, 3> light_rgb_{};
@@ -343,6 +439,15 @@ const NodeSpec& hatch_spec() {
                  0,
                  0,
                  {}},
+       ParamSpec{
+           "tam_dir",
+           ParamType::string,
+           "",
+           "A folder written by 'inkpass tam -o DIR' (its tam.json and images) to use instead of "
+           "generating from tam; relative to the graph file.",
+           0,
+           0,
+           {}},
        ParamSpec{"stroke_color",
                  ParamType::color,
                  Json::array({0.02, 0.02, 0.03}),
@@ -357,7 +462,13 @@ const NodeSpec& hatch_spec() {
                  0.0,
                  1e6,
                  {}}},
-      [](const NodeSetup& setup) { return std::make_unique<HatchNode>(setup.params); }};
+      [](const NodeSetup& setup) {
+        std::filesystem::path dir(setup.params.string("tam_dir"));
+        if (!dir.empty() && dir.is_relative() && !setup.graph_dir.empty())
+          dir = setup.graph_dir / dir;
+        return std::make_unique<HatchNode>(
+            setup.params, dir.empty() ? std::string() : dir.lexically_normal().string());
+      }};
   return spec;
 }
 

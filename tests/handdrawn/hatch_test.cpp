@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "graph/engine.h"
@@ -146,6 +147,50 @@ TEST(Hatch, RotatedUvRotatesTheStrokes) {
     }
   EXPECT_LT(rotated_differences / (n * n), 1e-4);  // the same strokes, turned
   EXPECT_GT(differences / (n * n), 0.05);          // and not merely the same image
+}
+
+}  // namespace
+}  // namespace inkpass::nodes
+
+namespace inkpass::nodes {
+namespace {
+
+TEST(Hatch, ReadsATamFolderWrittenByInkpassTam) {
+  test::ScratchDir dir;
+  auto written = test::run_inkpass(
+      {"tam", "-o", dir.file("tam"), "--sizes", "16", "32", "64", "--candidates", "24"});
+  ASSERT_EQ(written.exit_code, 0) << written.err;
+  Image aovs(48, 40);
+  for (const char* c : {"light.R", "light.G", "light.B"}) aovs.add_channel(c);
+  for (int y = 0; y < 40; ++y)
+    for (int x = 0; x < 48; ++x)
+      for (auto& c : aovs.channels()) c.plane.at(x, y) = float(x) / 48;  // a ramp of light
+  test::write_float_exr(aovs, dir, "aovs.exr");
+  auto graph = [&](const std::string& tam_source, const std::string& out) {
+    return R"({"format": "inkpass-graph", "version": 1, "nodes": {
+      "r": {"type": "Read", "params": {"path": "aovs.exr"}},
+      "h": {"type": "Hatch", "inputs": {"light": "r.light"}, "params": {"scale_px": 64, "tone_table": "measured", )" +
+           tam_source + R"(}},
+      "out": {"type": "Write", "inputs": {"image": "h"}, "params": {"path": ")" +
+           out + R"(", "type": "float"}}}})";
+  };
+  test::run_graph(graph(R"("tam_dir": "tam")", "from_files.exr"), dir);
+  test::run_graph(graph(std::string(R"("tam": )") + kSmallTam, "generated.exr"), dir);
+  Plane files = io::read_image(dir.file("from_files.exr")).plane("R");
+  Plane generated = io::read_image(dir.file("generated.exr")).plane("R");
+  double difference = 0;
+  for (int y = 0; y < 40; ++y)
+    for (int x = 0; x < 48; ++x) difference += std::fabs(files.at(x, y) - generated.at(x, y));
+  // The same TAM, once through 8-bit PNGs: only their rounding differs.
+  EXPECT_LT(difference / (48 * 40), 0.005);
+
+  std::ofstream(dir.file("missing.jsonc")) << graph(R"("tam_dir": "nowhere")", "x.exr");
+  auto missing = test::run_inkpass({"validate", dir.file("missing.jsonc")});
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_NE(missing.err.find("error[tam-dir]: node 'h' (Hatch): tam_dir: cannot open " +
+                             dir.file("nowhere/tam.json")),
+            std::string::npos)
+      << missing.err;
 }
 
 }  // namespace
