@@ -6,6 +6,90 @@
 // wrap-around addressing; out = stroke + (paper - stroke) * tam. threshold mode uses
 // Webb 2002's threshold maps instead: continuous tone from one lookup per level.
 
+#undef HWY_TARGET_INCLUDE
+#define HWY_TARGET_INCLUDE "nodes/hatch.cpp"
+#include <hwy/foreach_target.h>  // IWYU pragma: keep
+#include <hwy/highway.h>
+
+#include "nodes/hatch_kernels.h"
+
+HWY_BEFORE_NAMESPACE();
+namespace inkpass::nodes::HWY_NAMESPACE {
+namespace hn = hwy::HWY_NAMESPACE;
+using D = hn::ScalableTag<float>;
+using DI = hn::RebindToSigned<D>;
+using V = hn::Vec<D>;
+using VI = hn::Vec<DI>;
+
+// Bilinear, wrap-around lookup of image `index` at each lane's level (sizes are powers of
+// two, so wrapping is a mask), as kernels::sample_wrapped computes it.
+V Bilinear(const float* base, VI level_offset, VI size, VI image, V u, V v) {
+  const D d;
+  const DI di;
+  const auto x = hn::Sub(u, hn::Set(d, 0.5f)), y = hn::Sub(v, hn::Set(d, 0.5f));
+  const auto fx = hn::Floor(x), fy = hn::Floor(y);
+  const auto tx = hn::Sub(x, fx), ty = hn::Sub(y, fy);
+  const auto mask = hn::Sub(size, hn::Set(di, 1));
+  const auto ix = hn::ConvertTo(di, fx), iy = hn::ConvertTo(di, fy);
+  const auto x0 = hn::And(ix, mask), x1 = hn::And(hn::Add(ix, hn::Set(di, 1)), mask);
+  const auto y0 = hn::And(iy, mask), y1 = hn::And(hn::Add(iy, hn::Set(di, 1)), mask);
+  const auto start = hn::Add(level_offset, hn::Mul(image, hn::Mul(size, size)));
+  const auto row0 = hn::Add(start, hn::Mul(y0, size)), row1 = hn::Add(start, hn::Mul(y1, size));
+  const auto a = hn::GatherIndex(d, base, hn::Add(row0, x0)),
+             b = hn::GatherIndex(d, base, hn::Add(row0, x1));
+  const auto c = hn::GatherIndex(d, base, hn::Add(row1, x0)),
+             e = hn::GatherIndex(d, base, hn::Add(row1, x1));
+  const auto top = hn::Add(a, hn::Mul(hn::Sub(b, a), tx));
+  const auto bottom = hn::Add(c, hn::Mul(hn::Sub(e, c), tx));
+  return hn::Add(top, hn::Mul(hn::Sub(bottom, top), ty));
+}
+
+void HatchLookupRow(const kernels::PackedTam& packed, const kernels::LookupRow& row, int width,
+                    float* out) {
+  const D d;
+  const DI di;
+  const int finest_size = packed.size[0];
+  const auto last = hn::Set(d, float(packed.levels - 1));
+  for (int x = 0; x < width; x += int(hn::Lanes(d))) {
+    // Levels around lod, counted from the finest (kernels::level_blend).
+    const auto lod = hn::Min(hn::Max(hn::Load(d, row.lod + x), hn::Zero(d)), last);
+    const auto kf_float = hn::Min(hn::Floor(lod), last);
+    const auto at_last = hn::Eq(kf_float, last);
+    const auto coarse_weight = hn::IfThenZeroElse(at_last, hn::Sub(lod, kf_float));
+    const auto kf = hn::ConvertTo(di, kf_float);
+    const auto kc = hn::Min(hn::Add(kf, hn::Set(di, 1)), hn::Set(di, packed.levels - 1));
+    const auto u = hn::Load(d, row.u + x), v = hn::Load(d, row.v + x);
+    auto at_level = [&](VI k) {
+      const auto size = hn::GatherIndex(di, packed.size.data(), k);
+      const auto scale = hn::Div(hn::ConvertTo(d, size), hn::Set(d, float(finest_size)));
+      const auto lu = hn::Mul(u, scale), lv = hn::Mul(v, scale);
+      if (row.darkness) {
+        const auto offset = hn::GatherIndex(di, packed.threshold_offset.data(), k);
+        const auto threshold =
+            Bilinear(packed.thresholds.data(), offset, size, hn::Zero(di), lu, lv);
+        const auto step = hn::Add(
+            hn::Div(hn::Sub(threshold, hn::Load(d, row.darkness + x)), hn::Set(d, row.softness)),
+            hn::Set(d, 0.5f));
+        return hn::Min(hn::Max(step, hn::Zero(d)), hn::Set(d, 1.0f));
+      }
+      const auto offset = hn::GatherIndex(di, packed.offset.data(), k);
+      // Tone -1 (paper) is image 0, tone t is image t + 1, ink is image tones + 1.
+      const auto dark_image = hn::Add(hn::LoadU(di, row.dark + x), hn::Set(di, 1));
+      const auto light_image = hn::Add(hn::LoadU(di, row.light + x), hn::Set(di, 1));
+      const auto dark = Bilinear(packed.texels.data(), offset, size, dark_image, lu, lv);
+      const auto light = Bilinear(packed.texels.data(), offset, size, light_image, lu, lv);
+      return hn::Add(dark, hn::Mul(hn::Sub(light, dark), hn::Load(d, row.light_weight + x)));
+    };
+    const auto fine = at_level(kf);
+    const auto coarse = at_level(kc);
+    hn::Store(hn::Add(fine, hn::Mul(hn::Sub(coarse, fine), coarse_weight)), d, out + x);
+  }
+}
+
+}  // namespace inkpass::nodes::HWY_NAMESPACE
+HWY_AFTER_NAMESPACE();
+
+#if HWY_ONCE
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -14,6 +98,7 @@
 #include <mutex>
 #include <nlohmann/json.hpp>
 
+#include "core/simd.h"
 #include "io/image_io.h"
 #include "nodes/all_nodes.h"
 #include "nodes/cel_kernels.h"
@@ -122,6 +207,52 @@ float threshold_value(const tam::Tam& tam, float darkness, float u, float v, flo
   };
   const float fine = at_level(lv.fine);
   return lv.coarse_weight > 0 ? fine + (at_level(lv.coarse) - fine) * lv.coarse_weight : fine;
+}
+
+HWY_EXPORT(HatchLookupRow);
+
+PackedTam pack_tam(const tam::Tam& tam) {
+  PackedTam packed;
+  packed.levels = tam.levels();
+  packed.tones = tam.tones();
+  for (int k = 0; k < tam.levels(); ++k) {
+    const int level = tam.levels() - 1 - k;  // finest first
+    const int size = tam.size(level);
+    const size_t area = size_t(size) * size_t(size);
+    packed.size.push_back(size);
+    packed.offset.push_back(int32_t(packed.texels.size()));
+    packed.texels.insert(packed.texels.end(), area, 1.0f);  // blank paper
+    for (int t = 0; t < tam.tones(); ++t) {
+      const Plane& image = tam.images[size_t(t)][size_t(level)];
+      for (int y = 0; y < size; ++y)
+        packed.texels.insert(packed.texels.end(), image.row(y), image.row(y) + size);
+    }
+    packed.texels.insert(packed.texels.end(), area, 0.0f);  // solid ink
+    packed.threshold_offset.push_back(int32_t(packed.thresholds.size()));
+    if (size_t(level) < tam.threshold.size()) {
+      const Plane& threshold = tam.threshold[size_t(level)];
+      for (int y = 0; y < size; ++y)
+        packed.thresholds.insert(packed.thresholds.end(), threshold.row(y),
+                                 threshold.row(y) + size);
+    } else {
+      packed.thresholds.insert(packed.thresholds.end(), area, 1.0f);
+    }
+  }
+  return packed;
+}
+
+void hatch_lookup_row_simd(const PackedTam& packed, const LookupRow& row, int width, float* out) {
+  HWY_DYNAMIC_DISPATCH(HatchLookupRow)(packed, row, width, out);
+}
+
+void hatch_lookup_row_reference(const tam::Tam& tam, const LookupRow& row, int width, float* out) {
+  for (int x = 0; x < width; ++x) {
+    out[x] =
+        row.darkness
+            ? threshold_value(tam, row.darkness[x], row.u[x], row.v[x], row.lod[x], row.softness)
+            : hatch_value(tam, ToneBlend{row.dark[x], row.light[x], row.light_weight[x]}, row.u[x],
+                          row.v[x], row.lod[x]);
+  }
 }
 
 }  // namespace kernels
@@ -238,6 +369,7 @@ class HatchNode : public Node {
                                             f.exit_code()});
       return result;
     }
+    packed_ = std::make_shared<const kernels::PackedTam>(kernels::pack_tam(*tam_));
     if (table_ == "threshold" && int(tam_->threshold.size()) != tam_->levels())
       result.problems.push_back(NodeProblem{"param-range",
                                             "tone_table 'threshold' needs the TAM's threshold maps",
@@ -272,6 +404,15 @@ class HatchNode : public Node {
     const Plane* u_plane = linked_[kUv] ? &args.inputs[kUv]->channels()[0].plane : nullptr;
     const Plane* v_plane = linked_[kUv] ? &args.inputs[kUv]->channels()[1].plane : nullptr;
     const Plane* alpha = linked_[kAlpha] ? &args.inputs[kAlpha]->channels()[0].plane : nullptr;
+    const bool threshold = table_ == "threshold";
+    // Per pixel of a row: the lookup's inputs (scalar: tone tables, footprints), then the
+    // lookups themselves, the expensive part, as one SIMD row (or the reference).
+    Plane rows(w, 6);  // u, v, lod, weight, darkness, value: aligned rows
+    std::vector<int32_t> dark(size_t(padded_width(w))), light_tone(size_t(padded_width(w)));
+    std::vector<bool> paper(static_cast<size_t>(w));
+    kernels::LookupRow lookup{
+        dark.data(), light_tone.data(), rows.row(3), threshold ? rows.row(4) : nullptr,
+        rows.row(0), rows.row(1),       rows.row(2), 0.04f};
     auto& channels = out.channels();
     for (int y = y0; y < y1; ++y) {
       for (int x = 0; x < w; ++x) {
@@ -284,31 +425,37 @@ class HatchNode : public Node {
         const float lightness =
             (std::max({c[0], c[1], c[2]}) + std::min({c[0], c[1], c[2]})) * 0.5f;
         const bool covered = !alpha || alpha->at(x, y) > 0;
+        paper[size_t(x)] = uv_space_ && !covered && no_uv_paper_;
         float tu, tv, lod;
         if (uv_space_ && covered) {
           tu = u_plane->at(x, y) * repeat_ * finest;
           tv = v_plane->at(x, y) * repeat_ * finest;
           lod = kernels::footprint_lod(footprint(args, x, y, w, h) * repeat_ * finest);
-        } else if (uv_space_ && no_uv_paper_) {
-          write(channels, x, y, 1.0f);
-          continue;
         } else {
           tu = (float(x) + 0.5f) * finest / scale_px_;
           tv = (float(y) + 0.5f) * finest / scale_px_;
           lod = kernels::footprint_lod(finest / scale_px_);
         }
-        const float ru = cos_r * tu - sin_r * tv, rv = sin_r * tu + cos_r * tv;
-        float value;
-        if (table_ == "threshold") {
-          value = kernels::threshold_value(*tam_, 1.0f - lightness, ru, rv, lod, 0.04f);
+        rows.at(x, 0) = cos_r * tu - sin_r * tv;
+        rows.at(x, 1) = sin_r * tu + cos_r * tv;
+        rows.at(x, 2) = lod;
+        if (threshold) {
+          rows.at(x, 4) = 1.0f - lightness;
         } else {
           kernels::ToneBlend blend = table_ == "paper"
                                          ? kernels::paper_tone_blend(lightness)
                                          : kernels::measured_tone_blend(*tam_, lightness);
-          value = kernels::hatch_value(*tam_, blend, ru, rv, lod);
+          dark[size_t(x)] = blend.dark;
+          light_tone[size_t(x)] = blend.light;
+          rows.at(x, 3) = blend.light_weight;
         }
-        write(channels, x, y, value);
       }
+      if (simd_enabled()) {
+        kernels::hatch_lookup_row_simd(*packed_, lookup, w, rows.row(5));
+      } else {
+        kernels::hatch_lookup_row_reference(*tam_, lookup, w, rows.row(5));
+      }
+      for (int x = 0; x < w; ++x) write(channels, x, y, paper[size_t(x)] ? 1.0f : rows.at(x, 5));
     }
   }
 
@@ -321,6 +468,7 @@ class HatchNode : public Node {
   nlohmann::json tam_json_;
   std::string tam_dir_;  // absolute; empty: generate from tam_json_
   std::shared_ptr<const tam::Tam> tam_;
+  std::shared_ptr<const kernels::PackedTam> packed_;
   std::array<bool, 4> linked_{};
   std::array<int, 3> light_rgb_{};
 
@@ -473,3 +621,4 @@ const NodeSpec& hatch_spec() {
 }
 
 }  // namespace inkpass::nodes
+#endif

@@ -2,6 +2,9 @@
 // Hatch's pieces (nodes/hatch.cpp), exposed for tests: the tone tables of method.md §3 and
 // filtered, wrap-around TAM lookups.
 
+#include <cstdint>
+#include <vector>
+
 #include "tam/tam.h"
 
 namespace inkpass::nodes::kernels {
@@ -37,5 +40,35 @@ float footprint_lod(float texels_per_pixel);
 // per level, with a soft step `softness` wide in tone units.
 float threshold_value(const tam::Tam& tam, float darkness, float u, float v, float lod,
                       float softness);
+
+// The TAM laid out for SIMD gathers: every level (finest first) holds tones + 2 images, index
+// 0 blank paper, 1..tones the TAM's tones, tones + 1 solid ink; threshold maps likewise, one
+// per level. Sizes must halve from level to level (the mip chain hatch_value assumes).
+struct PackedTam {
+  std::vector<float> texels;      // all images of all levels
+  std::vector<float> thresholds;  // all threshold maps
+  std::vector<int32_t> offset;    // per level from the finest: first texel of image 0
+  std::vector<int32_t> threshold_offset;
+  std::vector<int32_t> size;  // per level from the finest
+  int levels = 0;
+  int tones = 0;
+};
+PackedTam pack_tam(const tam::Tam& tam);
+
+// Per-pixel lookups of one row: what the reference computes with hatch_value (blends) or
+// threshold_value (darkness[x] >= 0 selects it), for x < width. `dark`/`light` are tone
+// indices as in ToneBlend (-1 paper, tones ink); (u, v) in texels of the finest level.
+struct LookupRow {
+  const int32_t* dark;
+  const int32_t* light;
+  const float* light_weight;
+  const float* darkness;  // threshold mode; null otherwise
+  const float* u;
+  const float* v;
+  const float* lod;
+  float softness;
+};
+void hatch_lookup_row_simd(const PackedTam& packed, const LookupRow& row, int width, float* out);
+void hatch_lookup_row_reference(const tam::Tam& tam, const LookupRow& row, int width, float* out);
 
 }  // namespace inkpass::nodes::kernels

@@ -3,6 +3,7 @@
 // the strokes; the mip level follows the footprint.
 
 #include <gtest/gtest.h>
+#include <hwy/targets.h>
 
 #include <cmath>
 #include <fstream>
@@ -191,6 +192,55 @@ TEST(Hatch, ReadsATamFolderWrittenByInkpassTam) {
                              dir.file("nowhere/tam.json")),
             std::string::npos)
       << missing.err;
+}
+
+}  // namespace
+}  // namespace inkpass::nodes
+
+namespace inkpass::nodes {
+namespace {
+
+TEST(Hatch, SimdLookupsEqualTheReferenceOnEveryTarget) {
+  auto tam = small_tam();
+  const kernels::PackedTam packed = kernels::pack_tam(*tam);
+  const int width = 203;
+  Plane rows(width, 6);
+  std::vector<int32_t> dark(256), light(256);
+  unsigned seed = 3;
+  auto random = [&] {
+    seed = seed * 1664525u + 1013904223u;
+    return float(seed >> 8) / float(1 << 24);
+  };
+  for (int x = 0; x < width; ++x) {
+    float l = random();
+    auto blend = x % 3 ? kernels::paper_tone_blend(l) : kernels::measured_tone_blend(*tam, l);
+    dark[size_t(x)] = blend.dark;
+    light[size_t(x)] = blend.light;
+    rows.at(x, 3) = blend.light_weight;
+    rows.at(x, 4) = random();                 // darkness, threshold mode
+    rows.at(x, 0) = (random() - 0.3f) * 500;  // u, v: negative and many tiles away
+    rows.at(x, 1) = (random() - 0.3f) * 500;
+    rows.at(x, 2) = random() * 4 - 0.5f;  // lod below 0 and beyond the coarsest level
+  }
+  int compared = 0;
+  for (bool threshold : {false, true}) {
+    kernels::LookupRow row{
+        dark.data(), light.data(), rows.row(3), threshold ? rows.row(4) : nullptr,
+        rows.row(0), rows.row(1),  rows.row(2), 0.04f};
+    Plane reference(width, 1);
+    kernels::hatch_lookup_row_reference(*tam, row, width, reference.row(0));
+    for (int64_t target : hwy::SupportedAndGeneratedTargets()) {
+      hwy::SetSupportedTargetsForTest(target);
+      Plane simd(width, 1);
+      kernels::hatch_lookup_row_simd(packed, row, width, simd.row(0));
+      for (int x = 0; x < width; ++x, ++compared)
+        ASSERT_EQ(simd.at(x, 0), reference.at(x, 0))
+            << "x " << x << (threshold ? " threshold" : " blend") << " on "
+            << hwy::TargetName(target);
+    }
+    hwy::SetSupportedTargetsForTest(0);
+  }
+  EXPECT_GT(compared, 2 * width);
 }
 
 }  // namespace
