@@ -87,6 +87,30 @@ int NormalEdgesRow(const float* nx, const float* ny, const float* nz, const floa
   return x;
 }
 
+// kernels::sobel_edges_row over three rows with their borders replicated one float beyond
+// each end (the caller pads): 1 where sqrt(gx^2 + gy^2) > threshold.
+void SobelEdgesRow(const float* a, const float* m, const float* b, int width, float threshold,
+                   float* mask) {
+  const D d;
+  const auto two = hn::Set(d, 2.0f);
+  const auto limit = hn::Set(d, threshold);
+  for (int x = 0; x < width; x += int(hn::Lanes(d))) {
+    auto column = [&](int offset) {
+      return hn::Add(
+          hn::Add(hn::LoadU(d, a + x + offset), hn::Mul(two, hn::LoadU(d, m + x + offset))),
+          hn::LoadU(d, b + x + offset));
+    };
+    auto row = [&](const float* r) {
+      return hn::Add(hn::Add(hn::LoadU(d, r + x - 1), hn::Mul(two, hn::Load(d, r + x))),
+                     hn::LoadU(d, r + x + 1));
+    };
+    const auto gx = hn::Sub(column(1), column(-1));
+    const auto gy = hn::Sub(row(b), row(a));
+    const auto magnitude = hn::Sqrt(hn::Add(hn::Mul(gx, gx), hn::Mul(gy, gy)));
+    hn::Store(hn::IfThenElseZero(hn::Gt(magnitude, limit), hn::Set(d, 1.0f)), d, mask + x);
+  }
+}
+
 }  // namespace inkpass::nodes::HWY_NAMESPACE
 HWY_AFTER_NAMESPACE();
 
@@ -157,6 +181,25 @@ float normal_edge(const Plane& nx, const Plane& ny, const Plane& nz, int x, int 
 HWY_EXPORT(InverseDepthRow);
 HWY_EXPORT(DepthEdgesRow);
 HWY_EXPORT(NormalEdgesRow);
+HWY_EXPORT(SobelEdgesRow);
+
+void sobel_edges_row_reference(const Plane& p, int y, float threshold, float* mask) {
+  for (int x = 0; x < p.width(); ++x) mask[x] = sobel_magnitude(p, x, y) > threshold ? 1.0f : 0.0f;
+}
+
+void sobel_edges_row_simd(const Plane& p, int y, float threshold, float* mask) {
+  const int w = p.width(), h = p.height();
+  Plane rows(padded_width(w) + 32, 3);  // rows y-1, y, y+1 clamped, borders replicated
+  float* r[3];
+  for (int k = 0; k < 3; ++k) {
+    r[k] = rows.row(k) + 16;
+    const float* source = p.row(std::clamp(y - 1 + k, 0, h - 1));
+    std::copy(source, source + w, r[k]);
+    r[k][-1] = source[0];
+    r[k][w] = source[w - 1];
+  }
+  HWY_DYNAMIC_DISPATCH(SobelEdgesRow)(r[0], r[1], r[2], w, threshold, mask);
+}
 
 void depth_edges_row_reference(const Plane& z, int y, float threshold, float* mask) {
   for (int x = 0; x < z.width(); ++x)
@@ -295,14 +338,16 @@ class OutlineNode : public Node {
             n[0].plane, n[1].plane, n[2].plane, y, crease_, row_mask.row(0));
         for (int x = 0; x < w; ++x) edges[x] = std::max(edges[x], row_mask.at(x, 0));
       }
+      if (linked_[kColor] && color_threshold_ > 0) {
+        for (int k : color_channels_) {
+          (simd ? kernels::sobel_edges_row_simd : kernels::sobel_edges_row_reference)(
+              args.inputs[kColor]->channels()[size_t(k)].plane, y, color_threshold_,
+              row_mask.row(0));
+          for (int x = 0; x < w; ++x) edges[x] = std::max(edges[x], row_mask.at(x, 0));
+        }
+      }
       for (int x = 0; x < w; ++x) {
         bool edge = edges[x] > 0;
-        if (!edge && linked_[kColor] && color_threshold_ > 0) {
-          const Image& c = *args.inputs[kColor];
-          for (int k : color_channels_)
-            edge = edge ||
-                   kernels::sobel_magnitude(c.channels()[size_t(k)].plane, x, y) > color_threshold_;
-        }
         if (!edge && linked_[kId]) {
           const Plane& id = args.inputs[kId]->channels()[0].plane;
           float v = id.at(x, y);

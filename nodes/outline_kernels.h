@@ -31,6 +31,8 @@ void depth_edges_row_simd(const Plane& z, int y, float threshold, float* mask);
 void depth_edges_row_reference(const Plane& z, int y, float threshold, float* mask);
 void normal_edges_row_simd(const Plane& nx, const Plane& ny, const Plane& nz, int y, float crease,
                            float* mask);
+void sobel_edges_row_simd(const Plane& p, int y, float threshold, float* mask);
+void sobel_edges_row_reference(const Plane& p, int y, float threshold, float* mask);
 void normal_edges_row_reference(const Plane& nx, const Plane& ny, const Plane& nz, int y,
                                 float crease, float* mask);
 

@@ -169,20 +169,25 @@ TEST(Outline, SimdRowKernelsEqualTheReferenceOnEveryTarget) {
         nz.at(x, y) = hole ? 0 : std::sin(b);
       }
     int compared = 0;
-    float edges[2] = {0, 0};
+    float edges[3] = {0, 0, 0};
     for (int64_t target : hwy::SupportedAndGeneratedTargets()) {
       hwy::SetSupportedTargetsForTest(target);
       for (int y = 0; y < height; ++y) {
-        Plane simd(width, 2), reference(width, 2);
+        Plane simd(width, 3), reference(width, 3);
         kernels::depth_edges_row_simd(z, y, 0.1f, simd.row(0));
         kernels::depth_edges_row_reference(z, y, 0.1f, reference.row(0));
         kernels::normal_edges_row_simd(nx, ny, nz, y, 0.2f, simd.row(1));
         kernels::normal_edges_row_reference(nx, ny, nz, y, 0.2f, reference.row(1));
-        for (int r = 0; r < 2; ++r)
+        kernels::sobel_edges_row_simd(nx, y, 0.5f, simd.row(2));
+        kernels::sobel_edges_row_reference(nx, y, 0.5f, reference.row(2));
+        for (int r = 0; r < 3; ++r)
           for (int x = 0; x < width; ++x) {
             ASSERT_EQ(simd.at(x, r), reference.at(x, r))
-                << (r ? "normal" : "depth") << " at " << x << "," << y << " width " << width
-                << " on " << hwy::TargetName(target);
+                << (r == 0   ? "depth"
+                    : r == 1 ? "normal"
+                             : "sobel")
+                << " at " << x << "," << y << " width " << width << " on "
+                << hwy::TargetName(target);
             ++compared;
             edges[r] += reference.at(x, r);
           }
@@ -192,6 +197,7 @@ TEST(Outline, SimdRowKernelsEqualTheReferenceOnEveryTarget) {
     EXPECT_GT(compared, 0);
     EXPECT_GT(edges[0], 0) << "the depth data has edges to find";
     EXPECT_GT(edges[1], 0) << "the normal data has creases to find";
+    EXPECT_GT(edges[2], 0) << "the Sobel of the normals' x has edges to find";
   }
 }
 
