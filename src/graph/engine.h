@@ -56,7 +56,9 @@ struct Plan {
   int width = 0, height = 0;    // the graph's size: the first source's
 };
 
-// Compiles `graph` for one frame. Appends diagnostics; returns false on any error, and
+// Compiles `graph` for one frame; the plan points into the graph, which must outlive it.
+// Appends diagnostics; returns false on any error, and
+
 // then sets `exit_code` to usage (a graph problem) or malformed_input (a bad input file).
 bool compile(const Graph& graph, int frame, const CompileOptions& options, Plan& plan,
              std::vector<Diagnostic>& diagnostics, ExitCode& exit_code);

@@ -193,7 +193,8 @@ TEST_F(Engine, HashesDependOnParamsAndInputsOnly) {
   auto base = hashes_of({});
   auto changed = hashes_of({"grade.gamma=2"});
   EXPECT_EQ(base, hashes_of({}));  // deterministic
-  Plan plan = compile_ok(load());
+  Graph graph = load();            // a plan points into its graph: keep the graph alive
+  Plan plan = compile_ok(graph);
   for (size_t p = 0; p < plan.nodes.size(); ++p) {
     const std::string& id = plan.nodes[p].source->id;
     bool downstream = id == "grade" || id == "tint" || id == "comp" || id == "out";
