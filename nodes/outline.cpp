@@ -111,6 +111,42 @@ void SobelEdgesRow(const float* a, const float* m, const float* b, int width, fl
   }
 }
 
+// kernels::id_edges_row: 1 where the right neighbour or the one below holds another ID.
+// Whole vectors whose right neighbours lie inside the row; returns where it stopped.
+int IdEdgesRow(const float* id, const float* below, int width, float* mask) {
+  const D d;
+  int x = 0;
+  for (; x + int(hn::Lanes(d)) < width; x += int(hn::Lanes(d))) {
+    const auto v = hn::Load(d, id + x);
+    auto edge = hn::Ne(hn::LoadU(d, id + x + 1), v);
+    if (below) edge = hn::Or(edge, hn::Ne(hn::Load(d, below + x), v));
+    hn::Store(hn::IfThenElseZero(edge, hn::Set(d, 1.0f)), d, mask + x);
+  }
+  return x;
+}
+
+// kernels::splat_coverage as a gather: every output pixel takes the maximum over the offsets
+// (dx, dy) of clamp(reach(x + dx, y + dy) - |(dx, dy)|, 0, 1), where reach is w / 2 + 0.5 at
+// an edge pixel and -1e30 elsewhere (rows padded by `pad` with -1e30 on both sides).
+void SplatRow(const float* const* reach_rows, int rows, int pad, int width, float* out) {
+  const D d;
+  const auto zero = hn::Zero(d), one = hn::Set(d, 1.0f);
+  const int centre = rows / 2;
+  for (int x = 0; x < width; x += int(hn::Lanes(d))) {
+    auto coverage = zero;
+    for (int r = 0; r < rows; ++r) {
+      if (!reach_rows[r]) continue;  // outside the image
+      const float dy = float(r - centre);
+      for (int dx = -pad; dx <= pad; ++dx) {
+        const float distance = std::sqrt(float(dx) * float(dx) + dy * dy);
+        const auto c = hn::Sub(hn::LoadU(d, reach_rows[r] + x + dx), hn::Set(d, distance));
+        coverage = hn::Max(coverage, hn::Min(hn::Max(c, zero), one));
+      }
+    }
+    hn::Store(coverage, d, out + x);
+  }
+}
+
 }  // namespace inkpass::nodes::HWY_NAMESPACE
 HWY_AFTER_NAMESPACE();
 
@@ -182,6 +218,55 @@ HWY_EXPORT(InverseDepthRow);
 HWY_EXPORT(DepthEdgesRow);
 HWY_EXPORT(NormalEdgesRow);
 HWY_EXPORT(SobelEdgesRow);
+HWY_EXPORT(IdEdgesRow);
+HWY_EXPORT(SplatRow);
+
+float id_edge(const Plane& id, int x, int y) {
+  const float v = id.at(x, y);
+  return (x + 1 < id.width() && id.at(x + 1, y) != v) ||
+                 (y + 1 < id.height() && id.at(x, y + 1) != v)
+             ? 1.0f
+             : 0.0f;
+}
+
+void id_edges_row_reference(const Plane& id, int y, float* mask) {
+  for (int x = 0; x < id.width(); ++x) mask[x] = id_edge(id, x, y);
+}
+
+void id_edges_row_simd(const Plane& id, int y, float* mask) {
+  const int w = id.width();
+  const int done = HWY_DYNAMIC_DISPATCH(IdEdgesRow)(
+      id.row(y), y + 1 < id.height() ? id.row(y + 1) : nullptr, w, mask);
+  for (int x = done; x < w; ++x) mask[x] = id_edge(id, x, y);
+}
+
+void splat_coverage_simd(const Plane& mask, const Plane& width_px, int first_row,
+                         float max_width_px, Plane& coverage, int y0, int y1) {
+  const int reach = int(std::ceil(max_width_px / 2 + 0.5f));
+  const int w = mask.width();
+  // Each source row as "reach" values with `pad` (at least `reach`, a whole vector) of -1e30
+  // on both sides, so the row kernel reads neighbours without bounds checks.
+  const int pad = reach;
+  const int margin = (reach + 15) & ~15;
+  const int e0 = std::max(first_row, y0 - reach),
+            e1 = std::min(first_row + mask.height(), y1 + reach);
+  Plane rows(padded_width(w) + 2 * margin + 16, std::max(1, e1 - e0));
+  for (int ey = e0; ey < e1; ++ey) {
+    float* r = rows.row(ey - e0);
+    std::fill_n(r, rows.width(), -1e30f);
+    float* row = r + margin;
+    for (int x = 0; x < w; ++x)
+      row[x] = mask.at(x, ey - first_row) > 0 ? width_px.at(x, ey - first_row) / 2 + 0.5f : -1e30f;
+  }
+  std::vector<const float*> window(size_t(2 * reach + 1));
+  for (int y = y0; y < y1; ++y) {
+    for (int k = -reach; k <= reach; ++k) {
+      const int ey = y + k;
+      window[size_t(k + reach)] = ey >= e0 && ey < e1 ? rows.row(ey - e0) + margin : nullptr;
+    }
+    HWY_DYNAMIC_DISPATCH(SplatRow)(window.data(), 2 * reach + 1, pad, w, coverage.row(y - y0));
+  }
+}
 
 void sobel_edges_row_reference(const Plane& p, int y, float threshold, float* mask) {
   for (int x = 0; x < p.width(); ++x) mask[x] = sobel_magnitude(p, x, y) > threshold ? 1.0f : 0.0f;
@@ -241,19 +326,21 @@ void normal_edges_row_simd(const Plane& nx, const Plane& ny, const Plane& nz, in
   for (int x = done; x < w; ++x) mask[x] = normal_edge(nx, ny, nz, x, y) > crease ? 1.0f : 0.0f;
 }
 
-void splat_coverage(const Plane& mask, const Plane& width_px, float max_width_px, Plane& coverage,
-                    int y0, int y1) {
+void splat_coverage(const Plane& mask, const Plane& width_px, int first_row, float max_width_px,
+                    Plane& coverage, int y0, int y1) {
   const int reach = int(std::ceil(max_width_px / 2 + 0.5f));
   const int w = mask.width();
-  for (int y = y0; y < y1; ++y) std::fill_n(coverage.row(y), w, 0.0f);
-  for (int ey = std::max(0, y0 - reach); ey < std::min(mask.height(), y1 + reach); ++ey) {
-    const float* edges = mask.row(ey);
+  for (int y = y0; y < y1; ++y) std::fill_n(coverage.row(y - y0), w, 0.0f);
+  const int e0 = std::max(first_row, y0 - reach),
+            e1 = std::min(first_row + mask.height(), y1 + reach);
+  for (int ey = e0; ey < e1; ++ey) {
+    const float* edges = mask.row(ey - first_row);
     for (int ex = 0; ex < w; ++ex) {
       if (edges[ex] <= 0) continue;
-      const float half = width_px.at(ex, ey) / 2 + 0.5f;
+      const float half = width_px.at(ex, ey - first_row) / 2 + 0.5f;
       const int r = int(std::ceil(half));
       for (int y = std::max(y0, ey - r); y < std::min(y1, ey + r + 1); ++y) {
-        float* out = coverage.row(y);
+        float* out = coverage.row(y - y0);
         const float dy = float(y - ey);
         for (int x = std::max(0, ex - r); x < std::min(w, ex + r + 1); ++x) {
           const float dx = float(x - ex);
@@ -313,14 +400,15 @@ class OutlineNode : public Node {
     const int w = out.width(), h = out.height();
     const int reach = int(std::ceil(max_width() / 2 + 0.5f));
     const int e0 = std::max(0, y0 - reach), e1 = std::min(h, y1 + reach);
-    // One-pixel edges (and their widths) for the rows this strip's lines can come from. Planes
-    // are full height so the kernels index rows as the image does; only [e0, e1) is filled.
-    Plane mask(w, h), widths(w, h), coverage(w, h);
+    // One-pixel edges (and their widths) for the rows [e0, e1) this strip's lines can come
+    // from, and the strip's coverage: small planes, so no huge page is zeroed per strip
+    // (full-height planes per strip cost 30-140 ms a 1080p frame in page clearing).
+    Plane mask(w, e1 - e0), widths(w, e1 - e0), coverage(w, y1 - y0);
     const Plane* z = linked_[kDepth] ? &args.inputs[kDepth]->channels()[0].plane : nullptr;
     const bool simd = simd_enabled();
     Plane row_mask(w, 1);  // aligned, as the SIMD kernels store whole vectors
     for (int y = e0; y < e1; ++y) {
-      float* edges = mask.row(y);
+      float* edges = mask.row(y - e0);
       if (z && depth_threshold_ > 0) {
         if (planar_) {
           (simd ? kernels::depth_edges_row_simd : kernels::depth_edges_row_reference)(
@@ -346,26 +434,27 @@ class OutlineNode : public Node {
           for (int x = 0; x < w; ++x) edges[x] = std::max(edges[x], row_mask.at(x, 0));
         }
       }
+      if (linked_[kId]) {
+        (simd ? kernels::id_edges_row_simd : kernels::id_edges_row_reference)(
+            args.inputs[kId]->channels()[0].plane, y, row_mask.row(0));
+        for (int x = 0; x < w; ++x) edges[x] = std::max(edges[x], row_mask.at(x, 0));
+      }
       for (int x = 0; x < w; ++x) {
         bool edge = edges[x] > 0;
-        if (!edge && linked_[kId]) {
-          const Plane& id = args.inputs[kId]->channels()[0].plane;
-          float v = id.at(x, y);
-          edge = (x + 1 < w && id.at(x + 1, y) != v) || (y + 1 < h && id.at(x, y + 1) != v);
-        }
         edges[x] = edge ? 1.0f : 0.0f;
         float width = width_px_;
         if (reference_depth_ > 0 && z && z->at(x, y) > 0)
           width *=
               std::clamp(reference_depth_ / z->at(x, y), 1.0f / kMaxDepthScale, kMaxDepthScale);
-        widths.at(x, y) = width;
+        widths.at(x, y - e0) = width;
       }
     }
-    kernels::splat_coverage(mask, widths, max_width(), coverage, y0, y1);
+    (simd ? kernels::splat_coverage_simd : kernels::splat_coverage)(mask, widths, e0, max_width(),
+                                                                    coverage, y0, y1);
     const Plane* hull = linked_[kHull] ? &args.inputs[kHull]->channels()[0].plane : nullptr;
     auto& channels = out.channels();
     for (int y = y0; y < y1; ++y) {
-      const float* c = coverage.row(y);
+      const float* c = coverage.row(y - y0);
       for (int x = 0; x < w; ++x) {
         float a = hull ? std::max(c[x], std::clamp(hull->at(x, y), 0.0f, 1.0f)) : c[x];
         a *= color_[3];

@@ -38,9 +38,16 @@ void normal_edges_row_reference(const Plane& nx, const Plane& ny, const Plane& n
 
 // Line coverage from a one-pixel edge mask: every edge pixel e with width w_e (in pixels)
 // covers p by clamp(w_e / 2 + 0.5 - |p - e|, 0, 1), and coverage is the maximum over edges.
-// Across a straight line the coverage sums to w_e. Fills rows [y0, y1) of `coverage`
-// (width of `mask`) from the edges in rows [y0 - reach, y1 + reach).
-void splat_coverage(const Plane& mask, const Plane& width_px, float max_width_px, Plane& coverage,
-                    int y0, int y1);
+// Across a straight line the coverage sums to w_e. `mask` and `width_px` hold image rows
+// [first_row, first_row + height); `coverage` holds rows [y0, y1) (its row 0 is image row y0).
+void splat_coverage(const Plane& mask, const Plane& width_px, int first_row, float max_width_px,
+                    Plane& coverage, int y0, int y1);
+// The same as a gather over the disk's offsets, a Highway row kernel: equal bit for bit.
+void splat_coverage_simd(const Plane& mask, const Plane& width_px, int first_row,
+                         float max_width_px, Plane& coverage, int y0, int y1);
+
+// Object-ID edges: 1 where the right neighbour or the one below holds another ID.
+void id_edges_row_simd(const Plane& id, int y, float* mask);
+void id_edges_row_reference(const Plane& id, int y, float* mask);
 
 }  // namespace inkpass::nodes::kernels

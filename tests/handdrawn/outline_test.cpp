@@ -201,21 +201,65 @@ TEST(Outline, SimdRowKernelsEqualTheReferenceOnEveryTarget) {
   }
 }
 
+TEST(Outline, SimdSplatAndIdEdgesEqualTheReferenceOnEveryTarget) {
+  for (int width : {7, 16, 33, 80}) {
+    const int height = 40;
+    Plane mask(width, height), widths(width, height), ids(width, height);
+    unsigned seed = 11;
+    auto random = [&] {
+      seed = seed * 1664525u + 1013904223u;
+      return float(seed >> 8) / float(1 << 24);
+    };
+    for (int y = 0; y < height; ++y)
+      for (int x = 0; x < width; ++x) {
+        mask.at(x, y) = random() < 0.08f ? 1.0f : 0.0f;
+        widths.at(x, y) = 0.5f + 5.5f * random();  // as depth-scaled widths vary
+        ids.at(x, y) = float((x / 6 + y / 5) % 4);
+      }
+    int compared = 0;
+    for (int64_t target : hwy::SupportedAndGeneratedTargets()) {
+      hwy::SetSupportedTargetsForTest(target);
+      for (auto [y0, y1] : {std::pair{0, height}, std::pair{5, 17}}) {
+        Plane simd(width, y1 - y0), reference(width, y1 - y0);
+        kernels::splat_coverage_simd(mask, widths, 0, 6.0f, simd, y0, y1);
+        kernels::splat_coverage(mask, widths, 0, 6.0f, reference, y0, y1);
+        for (int y = y0; y < y1; ++y)
+          for (int x = 0; x < width; ++x, ++compared)
+            ASSERT_EQ(simd.at(x, y - y0), reference.at(x, y - y0))
+                << "splat at " << x << "," << y << " width " << width << " on "
+                << hwy::TargetName(target);
+      }
+      for (int y = 0; y < height; ++y) {
+        Plane simd(width, 1), reference(width, 1);
+        kernels::id_edges_row_simd(ids, y, simd.row(0));
+        kernels::id_edges_row_reference(ids, y, reference.row(0));
+        for (int x = 0; x < width; ++x, ++compared)
+          ASSERT_EQ(simd.at(x, 0), reference.at(x, 0))
+              << "id at " << x << "," << y << " width " << width << " on "
+              << hwy::TargetName(target);
+      }
+    }
+    hwy::SetSupportedTargetsForTest(0);
+    EXPECT_GT(compared, 0);
+  }
+}
+
 TEST(Outline, CoverageSplatIsTheMaximumOfDisks) {
   Plane mask(9, 9), widths(9, 9), coverage(9, 9);
   mask.at(4, 4) = 1;
   widths.fill(3.0f);
-  kernels::splat_coverage(mask, widths, 3.0f, coverage, 0, 9);
+  kernels::splat_coverage(mask, widths, 0, 3.0f, coverage, 0, 9);
   EXPECT_EQ(coverage.at(4, 4), 1.0f);
   EXPECT_EQ(coverage.at(5, 4), 1.0f);                            // 2 - 1
   EXPECT_NEAR(coverage.at(5, 5), 2.0f - std::sqrt(2.0f), 1e-6);  // diagonal
   EXPECT_EQ(coverage.at(6, 4), 0.0f);
-  // Rows outside [y0, y1) are not written.
-  Plane part(9, 9);
-  part.fill(-1);
-  kernels::splat_coverage(mask, widths, 3.0f, part, 4, 5);
-  EXPECT_EQ(part.at(4, 3), -1.0f);
-  EXPECT_EQ(part.at(5, 4), 1.0f);
+  // A strip of one row, from edges given as a window of rows 3..5.
+  Plane window_mask(9, 3), window_widths(9, 3), part(9, 1);
+  window_mask.at(4, 1) = 1;  // image row 4
+  window_widths.fill(3.0f);
+  kernels::splat_coverage(window_mask, window_widths, 3, 3.0f, part, 5, 6);
+  EXPECT_EQ(part.at(4, 0), 1.0f);  // image (4, 5), one below the edge
+  EXPECT_NEAR(part.at(5, 0), 2.0f - std::sqrt(2.0f), 1e-6);
 }
 
 }  // namespace
