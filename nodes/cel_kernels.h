@@ -30,6 +30,14 @@ void cel_rows_reference(const float* r, const float* g, const float* b, const fl
                         float* out_r, float* out_g, float* out_b, int width, const CelParams& p);
 
 float quantize_reference(float c, const CelParams::Quantizer& q);
+
+// HSL lightness (max + min) / 2 of a row of colour clamped to [0, 1], sRGB-encoded first when
+// `srgb` (Hatch's tone). The SIMD version's sRGB curve uses Highway's exp/log: it matches
+// the reference's powf within two float epsilons (tests/handdrawn/hatch_test.cpp).
+void lightness_row_simd(const float* r, const float* g, const float* b, int width, bool srgb,
+                        float* out);
+void lightness_row_reference(const float* r, const float* g, const float* b, int width, bool srgb,
+                             float* out);
 float srgb_encode(float c);
 float srgb_decode(float c);
 

@@ -128,6 +128,22 @@ void CelRows(const float* r, const float* g, const float* b, const float* a, flo
   }
 }
 
+// kernels::lightness_row: HSL lightness (max + min) / 2 of colour clamped to [0, 1], in the
+// sRGB encoding or linear (Hatch's tone comes from it).
+void LightnessRow(const float* r, const float* g, const float* b, int width, bool srgb,
+                  float* out) {
+  const D d;
+  for (int x = 0; x < width; x += int(hn::Lanes(d))) {
+    V c[3] = {Clamp01(d, hn::Load(d, r + x)), Clamp01(d, hn::Load(d, g + x)),
+              Clamp01(d, hn::Load(d, b + x))};
+    if (srgb)
+      for (auto& v : c) v = SrgbEncode(d, v);
+    const auto M = hn::Max(hn::Max(c[0], c[1]), c[2]);
+    const auto m = hn::Min(hn::Min(c[0], c[1]), c[2]);
+    hn::Store(hn::Mul(hn::Add(M, m), hn::Set(d, 0.5f)), d, out + x);
+  }
+}
+
 }  // namespace inkpass::nodes::HWY_NAMESPACE
 HWY_AFTER_NAMESPACE();
 
@@ -142,6 +158,7 @@ HWY_AFTER_NAMESPACE();
 
 namespace inkpass::nodes {
 HWY_EXPORT(CelRows);
+HWY_EXPORT(LightnessRow);
 
 namespace kernels {
 
@@ -169,6 +186,22 @@ float quantize_reference(float c, const CelParams::Quantizer& q) {
 float srgb_encode(float c) {
   return c <= 0.0031308f ? c * 12.92f : 1.055f * std::pow(c, 1.0f / 2.4f) - 0.055f;
 }
+void lightness_row_simd(const float* r, const float* g, const float* b, int width, bool srgb,
+                        float* out) {
+  HWY_DYNAMIC_DISPATCH(LightnessRow)(r, g, b, width, srgb, out);
+}
+
+void lightness_row_reference(const float* r, const float* g, const float* b, int width, bool srgb,
+                             float* out) {
+  for (int x = 0; x < width; ++x) {
+    float c[3] = {std::clamp(r[x], 0.0f, 1.0f), std::clamp(g[x], 0.0f, 1.0f),
+                  std::clamp(b[x], 0.0f, 1.0f)};
+    if (srgb)
+      for (float& v : c) v = srgb_encode(v);
+    out[x] = (std::max({c[0], c[1], c[2]}) + std::min({c[0], c[1], c[2]})) * 0.5f;
+  }
+}
+
 float srgb_decode(float c) {
   return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);
 }

@@ -408,6 +408,8 @@ class HatchNode : public Node {
     // Per pixel of a row: the lookup's inputs (scalar: tone tables, footprints), then the
     // lookups themselves, the expensive part, as one SIMD row (or the reference).
     Plane rows(w, 6);  // u, v, lod, weight, darkness, value: aligned rows
+    Plane lightness_row(w, 1);
+    const bool simd = simd_enabled();
     std::vector<int32_t> dark(size_t(padded_width(w))), light_tone(size_t(padded_width(w)));
     std::vector<bool> paper(static_cast<size_t>(w));
     kernels::LookupRow lookup{
@@ -415,15 +417,11 @@ class HatchNode : public Node {
         rows.row(0), rows.row(1),       rows.row(2), 0.04f};
     auto& channels = out.channels();
     for (int y = y0; y < y1; ++y) {
+      (simd ? kernels::lightness_row_simd : kernels::lightness_row_reference)(
+          light_channel(light, 0).row(y), light_channel(light, 1).row(y),
+          light_channel(light, 2).row(y), w, srgb_, lightness_row.row(0));
       for (int x = 0; x < w; ++x) {
-        float c[3];
-        for (int k = 0; k < 3; ++k) {
-          float v = std::clamp(light.channels()[size_t(light_rgb_[size_t(k)])].plane.at(x, y), 0.0f,
-                               1.0f);
-          c[k] = srgb_ ? kernels::srgb_encode(v) : v;
-        }
-        const float lightness =
-            (std::max({c[0], c[1], c[2]}) + std::min({c[0], c[1], c[2]})) * 0.5f;
+        const float lightness = lightness_row.at(x, 0);
         const bool covered = !alpha || alpha->at(x, y) > 0;
         paper[size_t(x)] = uv_space_ && !covered && no_uv_paper_;
         float tu, tv, lod;
@@ -450,7 +448,7 @@ class HatchNode : public Node {
           rows.at(x, 3) = blend.light_weight;
         }
       }
-      if (simd_enabled()) {
+      if (simd) {
         kernels::hatch_lookup_row_simd(*packed_, lookup, w, rows.row(5));
       } else {
         kernels::hatch_lookup_row_reference(*tam_, lookup, w, rows.row(5));
@@ -471,6 +469,10 @@ class HatchNode : public Node {
   std::shared_ptr<const kernels::PackedTam> packed_;
   std::array<bool, 4> linked_{};
   std::array<int, 3> light_rgb_{};
+
+  const Plane& light_channel(const Image& light, int k) const {
+    return light.channels()[size_t(light_rgb_[size_t(k)])].plane;
+  }
 
   void write(std::deque<Channel>& channels, int x, int y, float value) const {
     for (int k = 0; k < 3; ++k)

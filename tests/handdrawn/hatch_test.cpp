@@ -7,12 +7,14 @@
 
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 
 #include "graph/engine.h"
 #include "graph/graph.h"
 #include "io/image_io.h"
 #include "nodes/all_nodes.h"
+#include "nodes/cel_kernels.h"
 #include "nodes/hatch_kernels.h"
 #include "support/graph_run.h"
 
@@ -241,6 +243,40 @@ TEST(Hatch, SimdLookupsEqualTheReferenceOnEveryTarget) {
     hwy::SetSupportedTargetsForTest(0);
   }
   EXPECT_GT(compared, 2 * width);
+}
+
+}  // namespace
+}  // namespace inkpass::nodes
+
+namespace inkpass::nodes {
+namespace {
+
+TEST(Hatch, SimdLightnessIsWithinTwoUlpsOfTheReferenceOnEveryTarget) {
+  const int width = 1000;
+  Plane r(width, 1), g(width, 1), b(width, 1);
+  unsigned seed = 5;
+  auto random = [&] {
+    seed = seed * 1664525u + 1013904223u;
+    return float(seed >> 8) / float(1 << 24) * 1.4f - 0.2f;  // some outside [0, 1]
+  };
+  for (int x = 0; x < width; ++x)
+    r.at(x, 0) = random(), g.at(x, 0) = random(), b.at(x, 0) = random();
+  for (bool srgb : {true, false}) {
+    Plane reference(width, 1);
+    kernels::lightness_row_reference(r.row(0), g.row(0), b.row(0), width, srgb, reference.row(0));
+    for (int64_t target : hwy::SupportedAndGeneratedTargets()) {
+      hwy::SetSupportedTargetsForTest(target);
+      Plane simd(width, 1);
+      kernels::lightness_row_simd(r.row(0), g.row(0), b.row(0), width, srgb, simd.row(0));
+      for (int x = 0; x < width; ++x) {
+        // Linear: the same operations, bit for bit. sRGB: Highway's exp/log against powf.
+        const float tolerance = srgb ? 2 * std::numeric_limits<float>::epsilon() : 0.0f;
+        ASSERT_NEAR(simd.at(x, 0), reference.at(x, 0), tolerance)
+            << "x " << x << " srgb " << srgb << " on " << hwy::TargetName(target);
+      }
+    }
+    hwy::SetSupportedTargetsForTest(0);
+  }
 }
 
 }  // namespace
