@@ -414,10 +414,11 @@ class OutlineNode : public Node {
           (simd ? kernels::depth_edges_row_simd : kernels::depth_edges_row_reference)(
               *z, y, depth_threshold_, edges);
         } else {
+          // The plain Sobel on Z, on object pixels only (the background's 1e10 is no depth).
+          (simd ? kernels::sobel_edges_row_simd : kernels::sobel_edges_row_reference)(
+              *z, y, depth_threshold_, edges);
           for (int x = 0; x < w; ++x)
-            edges[x] = z->at(x, y) < 1e9f && kernels::sobel_magnitude(*z, x, y) > depth_threshold_
-                           ? 1.0f
-                           : 0.0f;
+            if (z->at(x, y) >= 1e9f) edges[x] = 0.0f;
         }
       }
       if (linked_[kNormal] && crease_ > 0) {
