@@ -12,9 +12,8 @@
 #include <hwy/foreach_target.h>  // IWYU pragma: keep
 #include <hwy/highway.h>
 // After highway.h: it is re-included once per target.
-#include <hwy/contrib/math/math-inl.h>
-
 #include "nodes/cel_kernels.h"
+#include "nodes/simd_pow-inl.h"
 
 HWY_BEFORE_NAMESPACE();
 namespace inkpass::nodes::HWY_NAMESPACE {
@@ -28,9 +27,7 @@ V Clamp01(D d, V v) {
 
 // x^p for x > 0, 0 otherwise.
 V Power(D d, V x, float p) {
-  const auto positive = hn::Gt(x, hn::Zero(d));
-  const auto safe = hn::IfThenElse(positive, x, hn::Set(d, 1.0f));
-  return hn::IfThenElseZero(positive, hn::Exp(d, hn::Mul(hn::Log(d, safe), hn::Set(d, p))));
+  return hn::IfThenElseZero(hn::Gt(x, hn::Zero(d)), PowerOfPositive(d, x, hn::Set(d, p)));
 }
 
 V SrgbEncode(D d, V c) {

@@ -7,9 +7,8 @@
 #include <hwy/foreach_target.h>  // IWYU pragma: keep
 #include <hwy/highway.h>
 // After highway.h: it is re-included once per target.
-#include <hwy/contrib/math/math-inl.h>
-
 #include "nodes/kernels.h"
+#include "nodes/simd_pow-inl.h"
 
 HWY_BEFORE_NAMESPACE();
 namespace inkpass::nodes::HWY_NAMESPACE {
@@ -25,14 +24,8 @@ void GradeRow(const float* in, kernels::GradeChannel g, float* out, int width) {
   for (int x = 0; x < width; x += int(hn::Lanes(d))) {
     auto v = hn::Add(hn::Mul(scale, hn::Load(d, in + x)), add);
     if (apply_gamma) {
-      const auto positive = hn::Gt(v, zero);
-      // exp(log(v) / gamma); lanes <= 0 keep v (their log is NaN, masked out).
-      const auto safe = hn::IfThenElse(positive, v, hn::Set(d, 1.0f));
-      // Highway's Exp is valid up to 88.7 (float's largest is e^88.72): above, the result is inf.
-      const auto exponent = hn::Mul(hn::Log(d, safe), inverse_gamma);
-      const auto powered = hn::IfThenElse(hn::Gt(exponent, hn::Set(d, 88.72f)), hn::Inf(d),
-                                          hn::Exp(d, hn::Min(exponent, hn::Set(d, 88.72f))));
-      v = hn::IfThenElse(positive, powered, v);
+      // v^(1/gamma); lanes <= 0 keep v.
+      v = hn::IfThenElse(hn::Gt(v, zero), PowerOfPositive(d, v, inverse_gamma), v);
     }
     hn::Store(v, d, out + x);
   }

@@ -125,20 +125,25 @@ ToneBlend paper_tone_blend(float l) {
   return {0, -1, 1.0f};
 }
 
-ToneBlend measured_tone_blend(const tam::Tam& tam, float l) {
-  const float darkness = 1.0f - std::clamp(l, 0.0f, 1.0f);
-  auto mean = [&](int t) {
-    if (t < 0) return 0.0f;
-    if (t >= tam.tones()) return 1.0f;
+std::vector<float> measured_tone_means(const tam::Tam& tam) {
+  std::vector<float> means;
+  for (const auto& levels : tam.measured_tone) {
     double sum = 0;
-    for (double m : tam.measured_tone[size_t(t)]) sum += m;
-    return float(sum / double(tam.levels()));
-  };
-  for (int t = -1; t < tam.tones(); ++t) {
+    for (double m : levels) sum += m;
+    means.push_back(float(sum / double(levels.size())));
+  }
+  return means;
+}
+
+ToneBlend measured_tone_blend(const std::vector<float>& means, float l) {
+  const float darkness = 1.0f - std::clamp(l, 0.0f, 1.0f);
+  const int tones = int(means.size());
+  auto mean = [&](int t) { return t < 0 ? 0.0f : t >= tones ? 1.0f : means[size_t(t)]; };
+  for (int t = -1; t < tones; ++t) {
     float lighter = mean(t), darker = mean(t + 1);
     if (darkness <= darker) return {t + 1, t, (darker - darkness) / (darker - lighter)};
   }
-  return {tam.tones(), tam.tones() - 1, 0.0f};
+  return {tones, tones - 1, 0.0f};
 }
 
 float sample_wrapped(const Plane& image, float u, float v) {
@@ -338,7 +343,9 @@ class HatchNode : public Node {
         scale_px_(float(p.number("scale_px"))),
         repeat_(float(p.number("repeat"))),
         rotation_(float(p.number("rotation_deg") * M_PI / 180.0)),
-        table_(p.string("tone_table")),
+        table_(p.string("tone_table") == "paper"      ? ToneTable::paper
+               : p.string("tone_table") == "measured" ? ToneTable::measured
+                                                      : ToneTable::threshold),
         srgb_(p.string("encoding") == "srgb"),
         no_uv_paper_(p.string("no_uv") == "paper"),
         stroke_(p.color("stroke_color")),
@@ -370,13 +377,14 @@ class HatchNode : public Node {
       return result;
     }
     packed_ = std::make_shared<const kernels::PackedTam>(kernels::pack_tam(*tam_));
-    if (table_ == "threshold" && int(tam_->threshold.size()) != tam_->levels())
+    tone_means_ = kernels::measured_tone_means(*tam_);
+    if (table_ == ToneTable::threshold && int(tam_->threshold.size()) != tam_->levels())
       result.problems.push_back(NodeProblem{"param-range",
                                             "tone_table 'threshold' needs the TAM's threshold maps",
                                             "tone_table",
                                             {},
                                             "the folder's tam.json lists none"});
-    if (table_ == "paper" && tam_->tones() != 6)
+    if (table_ == ToneTable::paper && tam_->tones() != 6)
 
       result.problems.push_back(
           NodeProblem{"param-range",
@@ -404,7 +412,7 @@ class HatchNode : public Node {
     const Plane* u_plane = linked_[kUv] ? &args.inputs[kUv]->channels()[0].plane : nullptr;
     const Plane* v_plane = linked_[kUv] ? &args.inputs[kUv]->channels()[1].plane : nullptr;
     const Plane* alpha = linked_[kAlpha] ? &args.inputs[kAlpha]->channels()[0].plane : nullptr;
-    const bool threshold = table_ == "threshold";
+    const bool threshold = table_ == ToneTable::threshold;
     // Per pixel of a row: the lookup's inputs (scalar: tone tables, footprints), then the
     // lookups themselves, the expensive part, as one SIMD row (or the reference).
     Plane rows(w, 6);  // u, v, lod, weight, darkness, value: aligned rows
@@ -440,9 +448,9 @@ class HatchNode : public Node {
         if (threshold) {
           rows.at(x, 4) = 1.0f - lightness;
         } else {
-          kernels::ToneBlend blend = table_ == "paper"
+          kernels::ToneBlend blend = table_ == ToneTable::paper
                                          ? kernels::paper_tone_blend(lightness)
-                                         : kernels::measured_tone_blend(*tam_, lightness);
+                                         : kernels::measured_tone_blend(tone_means_, lightness);
           dark[size_t(x)] = blend.dark;
           light_tone[size_t(x)] = blend.light;
           rows.at(x, 3) = blend.light_weight;
@@ -460,7 +468,8 @@ class HatchNode : public Node {
  private:
   bool uv_space_;
   float scale_px_, repeat_, rotation_;
-  std::string table_;
+  enum class ToneTable { paper, measured, threshold } table_;
+  std::vector<float> tone_means_;  // per tone, over levels: the measured table's breakpoints
   bool srgb_, no_uv_paper_;
   std::array<float, 4> stroke_, paper_;
   nlohmann::json tam_json_;

@@ -22,7 +22,9 @@ struct ToneBlend {
 ToneBlend paper_tone_blend(float lightness);
 // Breakpoints from the TAM's measured tones: darkness D = 1 - L falls between the two
 // images whose mean darkness brackets it, so the expected ink coverage is D itself.
-ToneBlend measured_tone_blend(const tam::Tam& tam, float lightness);
+// `means`: each tone's measured darkness averaged over the levels (measured_tone_means).
+ToneBlend measured_tone_blend(const std::vector<float>& means, float lightness);
+std::vector<float> measured_tone_means(const tam::Tam& tam);
 
 // Bilinear lookup with wrap-around addressing (the TAM tiles on the torus); (u, v) in texels
 // of that image, pixel centres at half-integers.

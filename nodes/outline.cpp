@@ -23,7 +23,8 @@ void InverseDepthRow(const float* z, float* out, int width) {
   const D d;
   for (int x = 0; x < width; x += int(hn::Lanes(d))) {
     const auto v = hn::Load(d, z + x);
-    const auto hit = hn::And(hn::Gt(v, hn::Zero(d)), hn::Lt(v, hn::Set(d, 1e9f)));
+    const auto hit =
+        hn::And(hn::Gt(v, hn::Zero(d)), hn::Lt(v, hn::Set(d, kernels::kBackgroundDepth)));
     hn::Store(hn::IfThenElseZero(
                   hit, hn::Div(hn::Set(d, 1.0f), hn::IfThenElse(hit, v, hn::Set(d, 1.0f)))),
               d, out + x);
@@ -163,7 +164,6 @@ namespace inkpass::nodes {
 namespace kernels {
 
 namespace {
-constexpr float kBackgroundDepth = 1e9f;  // the renderer writes 1e10 where nothing is hit
 
 float clamped(const Plane& p, int x, int y) {
   return p.at(std::clamp(x, 0, p.width() - 1), std::clamp(y, 0, p.height() - 1));
@@ -418,7 +418,7 @@ class OutlineNode : public Node {
           (simd ? kernels::sobel_edges_row_simd : kernels::sobel_edges_row_reference)(
               *z, y, depth_threshold_, edges);
           for (int x = 0; x < w; ++x)
-            if (z->at(x, y) >= 1e9f) edges[x] = 0.0f;
+            if (z->at(x, y) >= kernels::kBackgroundDepth) edges[x] = 0.0f;
         }
       }
       if (linked_[kNormal] && crease_ > 0) {

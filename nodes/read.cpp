@@ -144,7 +144,6 @@ class ReadNode : public Node {
       all.channels.push_back(c.name);
       plan_.back().emplace_back(c.name, c.name);
     }
-    used_ = args.outputs_used;
     return result;
   }
 
@@ -190,7 +189,6 @@ class ReadNode : public Node {
   std::string path_;
   bool black_ = false;
   std::vector<std::vector<std::pair<std::string, std::string>>> plan_;  // per port
-  std::vector<bool> used_;
 
   static size_t first_used(const RunArgs& args) {
     for (size_t p = 0; p < args.outputs.size(); ++p)

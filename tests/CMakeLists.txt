@@ -3,7 +3,6 @@ include(GoogleTest)
 
 add_executable(inkpass_tests
   support/test_support.cpp
-  support/graph_run.cpp
   golden/golden.cpp
   golden/render_golden_test.cpp
   golden/comp_golden_test.cpp

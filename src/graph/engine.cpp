@@ -15,9 +15,6 @@ using Clock = std::chrono::steady_clock;
 std::string quote(std::string_view s) {
   return "'" + std::string(s) + "'";
 }
-std::string node_name(const GraphNode& n) {
-  return "node " + quote(n.id) + " (" + n.type + ")";
-}
 std::string size_text(const ImageFormat& f) {
   return std::to_string(f.width) + "x" + std::to_string(f.height);
 }

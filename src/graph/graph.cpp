@@ -26,6 +26,10 @@ ParamOverride parse_param_override(const std::string& text) {
   return o;
 }
 
+std::string node_name(const GraphNode& node) {
+  return "node '" + node.id + "' (" + node.type + ")";
+}
+
 const GraphNode* Graph::find(std::string_view id) const {
   int i = index_of(id);
   return i < 0 ? nullptr : &nodes[size_t(i)];
@@ -257,10 +261,6 @@ class Loader {
       error("key-unknown", what + " has no key " + quote(key) + " (allowed: " + join(allowed) + ")",
             at(pointer_child(pointer, key), true), hint);
     }
-  }
-
-  std::string node_name(const GraphNode& n) const {
-    return "node " + quote(n.id) + " (" + n.type + ")";
   }
 
   static bool valid_id(const std::string& id) {
@@ -520,36 +520,22 @@ bool load_graph_text(std::string_view text, const std::string& path, const Regis
 bool load_graph(const std::string& path, const Registry& registry,
                 const std::vector<ParamOverride>& overrides, Graph& graph,
                 std::vector<Diagnostic>& diagnostics) {
+  auto unreadable = [&](const char* message) {
+    diagnostics.push_back(
+        Diagnostic{Severity::error, "graph-unreadable", message, SourceLocation{path, 0, 0}, {}});
+    return false;
+  };
   std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) {
-    diagnostics.push_back(Diagnostic{Severity::error,
-                                     "graph-unreadable",
-                                     "is a directory, not a graph file",
-                                     SourceLocation{path, 0, 0},
-                                     {}});
-    return false;
-  }
+  if (std::filesystem::is_directory(path, ec))
+    return unreadable("is a directory, not a graph file");
+  constexpr uintmax_t kMaxGraphBytes = 16 << 20;  // a graph is text; 16 MiB is absurd already
+  const uintmax_t size = std::filesystem::file_size(path, ec);
   std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    diagnostics.push_back(Diagnostic{Severity::error,
-                                     "graph-unreadable",
-                                     "cannot open the graph file",
-                                     SourceLocation{path, 0, 0},
-                                     {}});
-    return false;
-  }
-  constexpr std::streamsize kMaxGraphBytes = 16 << 20;  // a graph is text; 16 MiB is absurd already
-  std::string text(size_t(kMaxGraphBytes) + 1, '\0');
-  in.read(text.data(), kMaxGraphBytes + 1);
+  if (ec || !in) return unreadable("cannot open the graph file");
+  if (size > kMaxGraphBytes) return unreadable("the graph file is larger than 16 MiB");
+  std::string text(size_t(size), '\0');
+  in.read(text.data(), std::streamsize(size));
   text.resize(size_t(in.gcount()));
-  if (text.size() > size_t(kMaxGraphBytes)) {
-    diagnostics.push_back(Diagnostic{Severity::error,
-                                     "graph-unreadable",
-                                     "the graph file is larger than 16 MiB",
-                                     SourceLocation{path, 0, 0},
-                                     {}});
-    return false;
-  }
   return load_graph_text(text, path, registry, overrides, graph, diagnostics);
 }
 

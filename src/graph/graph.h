@@ -37,6 +37,9 @@ struct GraphNode {
   std::string pointer;                      // JSON pointer of the node: "/nodes/<id>"
 };
 
+// "node 'ink' (Outline)": how messages name a node.
+std::string node_name(const GraphNode& node);
+
 // `--set node.param=value`; the value is JSON when it parses as JSON, else a string.
 struct ParamOverride {
   std::string node;

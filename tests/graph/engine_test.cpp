@@ -8,6 +8,7 @@
 #include "core/parallel.h"
 #include "io/image_io.h"
 #include "nodes/all_nodes.h"
+#include "nodes/node_test_support.h"
 #include "support/test_support.h"
 
 namespace inkpass::graph {
@@ -142,19 +143,9 @@ TEST_F(Engine, ChangedInputFileIsReadAgain) {
   EXPECT_EQ(executions(second)["paper"], 0);
 }
 
-Image read_float(const std::string& path) {
-  return io::read_image(path);
-}
-
+// Same channels, same bits (tests/nodes/node_test_support.h).
 void expect_identical(const Image& a, const Image& b) {
-  ASSERT_EQ(a.channel_names(), b.channel_names());
-  for (const auto& c : a.channels()) {
-    const Plane& pa = c.plane;
-    const Plane& pb = b.plane(c.name);
-    for (int y = 0; y < pa.height(); ++y)
-      for (int x = 0; x < pa.width(); ++x)
-        ASSERT_EQ(pa.at(x, y), pb.at(x, y)) << c.name << " at " << x << "," << y;
-  }
+  EXPECT_EQ(test::first_bit_difference(a, b), "");
 }
 
 TEST_F(Engine, FusedAndUnfusedGiveIdenticalOutput) {
@@ -162,13 +153,13 @@ TEST_F(Engine, FusedAndUnfusedGiveIdenticalOutput) {
   Cache cache_fused, cache_unfused;
   RunStats stats;
   execute(compile_ok(graph), cache_fused, stats);
-  Image fused = read_float(dir.file("comp.exr"));
+  Image fused = io::read_image(dir.file("comp.exr"));
   CompileOptions unfused_options;
   unfused_options.fuse = false;
   Plan unfused = compile_ok(graph, unfused_options);
   EXPECT_EQ(unfused.steps.size(), unfused.nodes.size());
   execute(unfused, cache_unfused, stats);
-  expect_identical(fused, read_float(dir.file("comp.exr")));
+  expect_identical(fused, io::read_image(dir.file("comp.exr")));
 }
 
 TEST_F(Engine, OneAndTwoThreadsGiveIdenticalOutput) {
@@ -177,13 +168,13 @@ TEST_F(Engine, OneAndTwoThreadsGiveIdenticalOutput) {
   Cache one, two;
   RunStats stats;
   execute(compile_ok(graph), one, stats);
-  Image single = read_float(dir.file("comp.exr"));
-  Image single_mask = read_float(dir.file("mask.exr"));
+  Image single = io::read_image(dir.file("comp.exr"));
+  Image single_mask = io::read_image(dir.file("mask.exr"));
   set_thread_count(2);
   execute(compile_ok(graph), two, stats);
   set_thread_count(0);
-  expect_identical(single, read_float(dir.file("comp.exr")));
-  expect_identical(single_mask, read_float(dir.file("mask.exr")));
+  expect_identical(single, io::read_image(dir.file("comp.exr")));
+  expect_identical(single_mask, io::read_image(dir.file("mask.exr")));
 }
 
 TEST_F(Engine, HashesDependOnParamsAndInputsOnly) {

@@ -16,7 +16,8 @@
 #include "nodes/all_nodes.h"
 #include "nodes/cel_kernels.h"
 #include "nodes/hatch_kernels.h"
-#include "support/graph_run.h"
+#include "nodes/node_test_support.h"
+#include "support/test_support.h"
 
 namespace inkpass::nodes {
 namespace {
@@ -60,7 +61,8 @@ TEST(Hatch, InkCoverageIsMonotonicInLight) {
       double previous = -1;
       for (int i = 100; i >= 0; --i) {
         float l = float(i) / 100;
-        auto blend = paper ? kernels::paper_tone_blend(l) : kernels::measured_tone_blend(*tam, l);
+        auto blend = paper ? kernels::paper_tone_blend(l)
+                           : kernels::measured_tone_blend(kernels::measured_tone_means(*tam), l);
         double ink = mean_ink(*tam, blend, lod);
         EXPECT_GE(ink, previous - 1e-9)
             << (paper ? "paper" : "measured") << " lod " << lod << " L " << l;
@@ -68,7 +70,8 @@ TEST(Hatch, InkCoverageIsMonotonicInLight) {
       }
       EXPECT_LT(
           mean_ink(*tam,
-                   paper ? kernels::paper_tone_blend(1) : kernels::measured_tone_blend(*tam, 1),
+                   paper ? kernels::paper_tone_blend(1)
+                         : kernels::measured_tone_blend(kernels::measured_tone_means(*tam), 1),
                    lod),
           1e-9);  // white at full light
     }
@@ -80,7 +83,8 @@ TEST(Hatch, ConstantLightGivesTheToneMeasuredMean) {
   for (int t = 0; t < tam->tones(); ++t) {
     double average = 0;
     for (double m : tam->measured_tone[size_t(t)]) average += m / double(tam->levels());
-    auto blend = kernels::measured_tone_blend(*tam, float(1 - average));
+    auto blend =
+        kernels::measured_tone_blend(kernels::measured_tone_means(*tam), float(1 - average));
     for (int level = 0; level < tam->levels(); ++level) {
       float lod = float(tam->levels() - 1 - level);
       // Bilinear lookups at texel centres of the finest level resample coarser levels, which
@@ -115,15 +119,15 @@ Plane hatch_over_uv(const Image& uv) {
   aovs.add_channel("UV.U") = uv.plane("U");
   aovs.add_channel("UV.V") = uv.plane("V");
   for (const char* c : {"light.R", "light.G", "light.B"}) aovs.add_channel(c).fill(0.35f);
-  test::write_float_exr(aovs, dir, "aovs.exr");
+  test::write_float_exr(aovs, dir.file("aovs.exr"));
   std::string text = std::string(R"({"format": "inkpass-graph", "version": 1, "nodes": {
     "r": {"type": "Read", "params": {"path": "aovs.exr"}},
     "h": {"type": "Hatch", "inputs": {"light": "r.light", "uv": "r.uv"},
           "params": {"space": "uv", "repeat": 1, "tone_table": "measured", "tam": )") +
                      kSmallTam + R"(}},
     "out": {"type": "Write", "inputs": {"image": "h"}, "params": {"path": "h.exr", "type": "float"}}}})";
-  test::run_graph(text, dir);
-  return io::read_image(dir.file("h.exr")).plane("R");
+  graph::Cache cache;
+  return test::run_graph(text, dir.file("g.jsonc"), "h", cache)->plane("R");
 }
 
 TEST(Hatch, RotatedUvRotatesTheStrokes) {
@@ -168,7 +172,7 @@ TEST(Hatch, ReadsATamFolderWrittenByInkpassTam) {
   for (int y = 0; y < 40; ++y)
     for (int x = 0; x < 48; ++x)
       for (auto& c : aovs.channels()) c.plane.at(x, y) = float(x) / 48;  // a ramp of light
-  test::write_float_exr(aovs, dir, "aovs.exr");
+  test::write_float_exr(aovs, dir.file("aovs.exr"));
   auto graph = [&](const std::string& tam_source, const std::string& out) {
     return R"({"format": "inkpass-graph", "version": 1, "nodes": {
       "r": {"type": "Read", "params": {"path": "aovs.exr"}},
@@ -177,10 +181,13 @@ TEST(Hatch, ReadsATamFolderWrittenByInkpassTam) {
       "out": {"type": "Write", "inputs": {"image": "h"}, "params": {"path": ")" +
            out + R"(", "type": "float"}}}})";
   };
-  test::run_graph(graph(R"("tam_dir": "tam")", "from_files.exr"), dir);
-  test::run_graph(graph(std::string(R"("tam": )") + kSmallTam, "generated.exr"), dir);
-  Plane files = io::read_image(dir.file("from_files.exr")).plane("R");
-  Plane generated = io::read_image(dir.file("generated.exr")).plane("R");
+  graph::Cache cache;
+  const auto from_files =
+      test::run_graph(graph(R"("tam_dir": "tam")", "x.exr"), dir.file("g.jsonc"), "h", cache);
+  const auto from_params = test::run_graph(graph(std::string(R"("tam": )") + kSmallTam, "x.exr"),
+                                           dir.file("g.jsonc"), "h", cache);
+  const Plane& files = from_files->plane("R");
+  const Plane& generated = from_params->plane("R");
   double difference = 0;
   for (int y = 0; y < 40; ++y)
     for (int x = 0; x < 48; ++x) difference += std::fabs(files.at(x, y) - generated.at(x, y));
@@ -215,7 +222,8 @@ TEST(Hatch, SimdLookupsEqualTheReferenceOnEveryTarget) {
   };
   for (int x = 0; x < width; ++x) {
     float l = random();
-    auto blend = x % 3 ? kernels::paper_tone_blend(l) : kernels::measured_tone_blend(*tam, l);
+    auto blend = x % 3 ? kernels::paper_tone_blend(l)
+                       : kernels::measured_tone_blend(kernels::measured_tone_means(*tam), l);
     dark[size_t(x)] = blend.dark;
     light[size_t(x)] = blend.light;
     rows.at(x, 3) = blend.light_weight;

@@ -13,8 +13,9 @@
 #include "graph/graph.h"
 #include "io/image_io.h"
 #include "nodes/all_nodes.h"
+#include "nodes/node_test_support.h"
 #include "nodes/outline_kernels.h"
-#include "support/graph_run.h"
+#include "support/test_support.h"
 
 namespace inkpass::nodes {
 namespace {
@@ -58,14 +59,14 @@ Plane outline_of(const Plane& depth, const std::string& params) {
   test::ScratchDir dir;
   Image image(depth.width(), depth.height());
   image.add_channel("Z") = depth;
-  test::write_float_exr(image, dir, "z.exr");
+  test::write_float_exr(image, dir.file("z.exr"));
   std::string text = R"({"format": "inkpass-graph", "version": 1, "nodes": {
     "r": {"type": "Read", "params": {"path": "z.exr"}},
     "ink": {"type": "Outline", "inputs": {"depth": "r.depth"}, "params": )" +
                      params + R"(},
     "out": {"type": "Write", "inputs": {"image": "ink"}, "params": {"path": "ink.exr", "type": "float"}}}})";
-  test::run_graph(text, dir);
-  return io::read_image(dir.file("ink.exr")).plane("A");
+  graph::Cache cache;
+  return test::run_graph(text, dir.file("g.jsonc"), "ink", cache)->plane("A");
 }
 
 TEST(Outline, SobelOfAConstantImageIsZeroEverywhere) {
