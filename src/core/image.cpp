@@ -5,8 +5,11 @@
 #include <algorithm>
 #include <cstdlib>
 #include <cstring>
+#include <mutex>
 #include <new>
 #include <stdexcept>
+#include <utility>
+#include <vector>
 
 namespace inkpass {
 
@@ -17,17 +20,96 @@ namespace {
 // Measured on a 13-channel 1080p EXR read: memset and page faults were half the read time.
 constexpr size_t kMapThreshold = size_t(1) << 20;
 constexpr size_t kHugePage = size_t(2) << 20;
+
+// Freed mapped blocks kept for reuse (set_plane_recycling_limit), oldest first.
+class BlockPool {
+ public:
+  void* take(size_t bytes) {
+    std::lock_guard lock(mutex_);
+    for (size_t i = blocks_.size(); i-- > 0;)
+      if (blocks_[i].first == bytes) {
+        void* p = blocks_[i].second;
+        blocks_.erase(blocks_.begin() + std::ptrdiff_t(i));
+        held_ -= bytes;
+        return p;
+      }
+    return nullptr;
+  }
+
+  void give(void* p, size_t bytes) {
+    std::lock_guard lock(mutex_);
+    if (bytes > limit_) {
+      ::munmap(p, bytes);
+      return;
+    }
+    blocks_.emplace_back(bytes, p);
+    held_ += bytes;
+    trim();
+  }
+
+  void set_limit(size_t bytes) {
+    std::lock_guard lock(mutex_);
+    limit_ = bytes;
+    trim();
+  }
+
+  size_t held() const {
+    std::lock_guard lock(mutex_);
+    return held_;
+  }
+
+ private:
+  void trim() {
+    size_t drop = 0;
+    while (held_ > limit_) {
+      ::munmap(blocks_[drop].second, blocks_[drop].first);
+      held_ -= blocks_[drop].first;
+      ++drop;
+    }
+    blocks_.erase(blocks_.begin(), blocks_.begin() + std::ptrdiff_t(drop));
+  }
+
+  mutable std::mutex mutex_;
+  std::vector<std::pair<size_t, void*>> blocks_;
+  size_t held_ = 0;
+  size_t limit_ = size_t(512) << 20;
+};
+
+// Never destroyed: planes in static objects are freed after every function-local static.
+BlockPool& block_pool() {
+  static auto* pool = new BlockPool;
+  return *pool;
+}
 }  // namespace
+
+void set_plane_recycling_limit(size_t bytes) {
+  block_pool().set_limit(bytes);
+}
+
+size_t recycled_plane_bytes() {
+  return block_pool().held();
+}
 
 void PlaneMemory::operator()(float* p) const {
   if (mapped_bytes > 0) {
-    ::munmap(p, mapped_bytes);
+    block_pool().give(p, mapped_bytes);
   } else {
     std::free(p);
   }
 }
 
-Plane::Plane(int width, int height) : width_(width), height_(height) {
+Plane Plane::uninitialized(int width, int height) {
+  Plane plane(width, height, false);
+  // Row padding stays zero, as in a zero-filled plane: SIMD kernels read it.
+  if (plane.stride_ > width)
+    for (int y = 0; y < height; ++y)
+      std::memset(plane.row(y) + width, 0, size_t(plane.stride_ - width) * sizeof(float));
+  return plane;
+}
+
+Plane::Plane(int width, int height) : Plane(width, height, true) {}
+
+Plane::Plane(int width, int height, bool zero) : width_(width), height_(height) {
   if (width < 0 || height < 0) throw std::length_error("negative plane size");
   stride_ = std::max<std::ptrdiff_t>(
       (std::ptrdiff_t(width) + kRowAlignFloats - 1) / kRowAlignFloats * kRowAlignFloats,
@@ -36,6 +118,11 @@ Plane::Plane(int width, int height) : width_(width), height_(height) {
   const size_t bytes = size_t(stride_) * size_t(std::max(height, 1)) * sizeof(float);
   if (bytes >= kMapThreshold) {
     const size_t mapped = (bytes + kHugePage - 1) / kHugePage * kHugePage;
+    if (void* kept = block_pool().take(mapped)) {
+      if (zero) std::memset(kept, 0, bytes);
+      data_ = std::unique_ptr<float[], PlaneMemory>(static_cast<float*>(kept), PlaneMemory{mapped});
+      return;
+    }
     void* p = ::mmap(nullptr, mapped, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
     if (p == MAP_FAILED) throw std::bad_alloc();
     ::madvise(p, mapped, MADV_HUGEPAGE);  // a hint: failure only costs speed
@@ -44,7 +131,7 @@ Plane::Plane(int width, int height) : width_(width), height_(height) {
   }
   void* p = std::aligned_alloc(64, bytes);  // bytes is a multiple of 64 by construction
   if (!p) throw std::bad_alloc();
-  std::memset(p, 0, bytes);
+  if (zero) std::memset(p, 0, bytes);
   data_.reset(static_cast<float*>(p));
 }
 
@@ -58,7 +145,7 @@ Plane& Plane::operator=(const Plane& other) {
     *this = Plane();
     return *this;
   }
-  Plane copy(other.width_, other.height_);
+  Plane copy = uninitialized(other.width_, other.height_);
   std::memcpy(copy.data_.get(), other.data_.get(),
               size_t(other.stride_) * size_t(other.height_) * sizeof(float));
   *this = std::move(copy);
@@ -82,6 +169,12 @@ std::string_view base_of(std::string_view channel_name) {
 Plane& Image::add_channel(std::string name) {
   if (has_channel(name)) throw std::invalid_argument("channel '" + name + "' already exists");
   channels_.push_back({std::move(name), Plane(width_, height_)});
+  return channels_.back().plane;
+}
+
+Plane& Image::add_uninitialized_channel(std::string name) {
+  if (has_channel(name)) throw std::invalid_argument("channel '" + name + "' already exists");
+  channels_.push_back({std::move(name), Plane::uninitialized(width_, height_)});
   return channels_.back().plane;
 }
 

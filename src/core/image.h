@@ -19,7 +19,8 @@ namespace inkpass {
 // Floats per row are rounded up to this (64 bytes: one AVX-512 vector, one cache line).
 inline constexpr int kRowAlignFloats = 16;
 
-// Frees a plane's block: munmap for the large ones that came from mmap, free otherwise.
+// Frees a plane's block: large ones that came from mmap go back to the recycling pool (below)
+// or are unmapped, small ones are freed.
 struct PlaneMemory {
   size_t mapped_bytes = 0;  // > 0: the block came from mmap and is that long
   void operator()(float* p) const;
@@ -30,6 +31,9 @@ class Plane {
   Plane() = default;
   // Zero-filled. Throws std::bad_alloc (or std::length_error on absurd sizes).
   Plane(int width, int height);
+  // Contents unspecified (a recycled block keeps its old pixels): only for planes that are
+  // written whole before anything reads them. Saves the zero fill of a recycled block.
+  static Plane uninitialized(int width, int height);
   Plane(const Plane& other);
   Plane& operator=(const Plane& other);
   Plane(Plane&&) noexcept = default;
@@ -51,6 +55,8 @@ class Plane {
   void fill(float value);
 
  private:
+  Plane(int width, int height, bool zero);
+
   int width_ = 0;
   int height_ = 0;
   std::ptrdiff_t stride_ = 0;
@@ -61,6 +67,16 @@ class Plane {
 std::string_view layer_of(std::string_view channel_name);
 // "light.R" -> "R"; "Z" -> "Z".
 std::string_view base_of(std::string_view channel_name);
+
+// Large plane blocks (1 MiB and more) are mmap'd; when such a plane is freed its block is
+// kept, up to this many bytes in all, and handed to the next plane of the same block size,
+// already faulted in: a compositor re-running a graph allocates the same planes every time,
+// and fresh pages cost more to fault in than the kernels take to fill them (performance.md).
+// The oldest kept blocks are unmapped first. 0 switches recycling off (and unmaps what is
+// kept). Default: 512 MiB. Thread-safe.
+void set_plane_recycling_limit(size_t bytes);
+// Bytes held by kept blocks (not by live planes).
+size_t recycled_plane_bytes();
 
 struct Channel {
   std::string name;
@@ -79,6 +95,8 @@ class Image {
   // Adds a zero-filled channel; throws std::invalid_argument if the name exists.
   // References to planes stay valid as channels are added.
   Plane& add_channel(std::string name);
+  // The same with Plane::uninitialized: for channels written whole before they are read.
+  Plane& add_uninitialized_channel(std::string name);
   bool has_channel(std::string_view name) const { return find(name) != nullptr; }
   Plane* find(std::string_view name);
   const Plane* find(std::string_view name) const;

@@ -326,9 +326,12 @@ size_t Cache::bytes() const {
 
 namespace {
 
-std::shared_ptr<Image> allocate(const ImageFormat& format) {
+// Pixel steps write every row of every output channel (process_row's contract), so their
+// outputs need no zero fill; other nodes get zero-filled outputs.
+std::shared_ptr<Image> allocate(const ImageFormat& format, bool written_whole) {
   auto image = std::make_shared<Image>(format.width, format.height);
-  for (const auto& c : format.channels) image->add_channel(c);
+  for (const auto& c : format.channels)
+    written_whole ? image->add_uninitialized_channel(c) : image->add_channel(c);
   return image;
 }
 
@@ -503,7 +506,7 @@ void execute(const Plan& plan, Cache& cache, RunStats& stats) {
     std::vector<std::pair<std::pair<int, int>, std::shared_ptr<Image>>> produced;
     try {
       if (root.source->spec->kind == NodeKind::pixel) {
-        auto out = allocate(root.output_formats[0]);
+        auto out = allocate(root.output_formats[0], true);
         run_pixel_step(plan, step, materialized, *out);
         produced.emplace_back(std::pair{step.nodes.back(), 0}, out);
       } else {
@@ -516,7 +519,8 @@ void execute(const Plan& plan, Cache& cache, RunStats& stats) {
             args.outputs.push_back(nullptr);
             continue;
           }
-          auto out = allocate(root.output_formats[o]);
+          auto out = allocate(root.output_formats[o], false);
+
           args.outputs.push_back(out.get());
           produced.emplace_back(std::pair{step.nodes.back(), int(o)}, out);
         }

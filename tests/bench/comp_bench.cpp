@@ -21,7 +21,6 @@
 //     --benchmark_report_aggregates_only=true  (one line)
 
 #include <benchmark/benchmark.h>
-#include <sys/prctl.h>
 
 #include <chrono>
 #include <cstdio>
@@ -368,28 +367,33 @@ void graph_full_run(benchmark::State& state) {
 // (b), (c) The interactive re-run: one Grade gain change (a new value each time, so nothing
 // downstream of the Read is cached), compile, execute with the warm Cache. Timed: compile
 // plus execute without the sinks (a viewer has none); the writes are reported apart.
-void graph_rerun(benchmark::State& state, bool fuse, bool huge_pages = true) {
-  // Planes of 1 MiB and more are mmap'd with MADV_HUGEPAGE (core/image.cpp); every step
-  // allocates fresh output images, whose first touch is then huge-page faults. The variant
-  // without them turns THP off for this process (Linux) to show what those faults cost.
-  if (!huge_pages) ::prctl(PR_SET_THP_DISABLE, 1, 0, 0, 0);
+// The cache has a 512 MiB budget and is full before timing starts, as in a viewer session
+// after a few changes: every run evicts the outputs of older runs. Planes of 1 MiB and more
+// are mmap'd (core/image.cpp); evicted ones are recycled for the next run's outputs, already
+// faulted in. The variants without recycling get fresh pages every time (the page faults).
+void graph_rerun(benchmark::State& state, bool fuse, bool recycling) {
+  inkpass::set_plane_recycling_limit(recycling ? size_t(512) << 20 : 0);
   inkpass::set_thread_count(2);
   inkpass::io::configure_codec_threads();
   graph::Graph g = load_graph();
   graph::GraphNode* grade = nullptr;
   for (auto& n : g.nodes)
     if (n.id == "grade") grade = &n;
-  graph::Cache cache;
-  {
+  graph::Cache cache(size_t(512) << 20);
+  int change = 0;
+  const auto change_grade = [&] {
+    grade->params["gain"] = graph::Json::array({1.1 + 1e-4 * ++change, 1.0, 0.9});
+  };
+  for (int warm = 0; warm < 8; ++warm) {  // the first reads and caches the EXR
+    change_grade();
     const graph::Plan plan = compile(g, fuse);
     graph::RunStats stats;
-    graph::execute(plan, cache, stats);  // the first run: reads and caches the EXR
+    graph::execute(plan, cache, stats);
   }
   double compile_total = 0, sinks_total = 0;
-  int change = 0;
   size_t fused_steps = 0;
   for (auto _ : state) {
-    grade->params["gain"] = graph::Json::array({1.1 + 1e-4 * ++change, 1.0, 0.9});
+    change_grade();
     const auto t0 = std::chrono::steady_clock::now();
     const graph::Plan plan = compile(g, fuse);
     const auto t1 = std::chrono::steady_clock::now();
@@ -415,7 +419,7 @@ void graph_rerun(benchmark::State& state, bool fuse, bool huge_pages = true) {
       benchmark::Counter(sinks_total * 1e3, benchmark::Counter::kAvgIterations);
   state.counters["fused_steps"] = double(fused_steps);
   inkpass::set_thread_count(0);
-  if (!huge_pages) ::prctl(PR_SET_THP_DISABLE, 0, 0, 0, 0);
+  inkpass::set_plane_recycling_limit(size_t(512) << 20);
 }
 
 void register_graph() {
@@ -423,23 +427,16 @@ void register_graph() {
       ->Unit(benchmark::kMillisecond)
       ->UseRealTime()
       ->Iterations(2);
-  benchmark::RegisterBenchmark("Graph/rerun_after_grade_change/fused",
-                               [](benchmark::State& s) { graph_rerun(s, true); })
-      ->Unit(benchmark::kMillisecond)
-      ->UseManualTime()
-      ->Iterations(5);
-  benchmark::RegisterBenchmark("Graph/rerun_after_grade_change/unfused",
-                               [](benchmark::State& s) { graph_rerun(s, false); })
-      ->Unit(benchmark::kMillisecond)
-      ->UseManualTime()
-      ->Iterations(5);
-  for (bool fuse : {true, false})
-    benchmark::RegisterBenchmark(fuse ? "Graph/rerun_after_grade_change/fused_without_huge_pages"
-                                      : "Graph/rerun_after_grade_change/unfused_without_huge_pages",
-                                 [fuse](benchmark::State& s) { graph_rerun(s, fuse, false); })
-        ->Unit(benchmark::kMillisecond)
-        ->UseManualTime()
-        ->Iterations(5);
+  for (bool recycling : {true, false})
+    for (bool fuse : {true, false})
+      benchmark::RegisterBenchmark(
+          (std::string("Graph/rerun_after_grade_change/") + (fuse ? "fused" : "unfused") +
+           (recycling ? "" : "_without_recycling"))
+              .c_str(),
+          [fuse, recycling](benchmark::State& s) { graph_rerun(s, fuse, recycling); })
+          ->Unit(benchmark::kMillisecond)
+          ->UseManualTime()
+          ->Iterations(10);
 }
 
 }  // namespace

@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdint>
+#include <vector>
 
 #include "core/diagnostics.h"
 
@@ -32,6 +34,71 @@ TEST(Plane, CopyIsDeep) {
 
 TEST(Plane, NegativeSizeThrows) {
   EXPECT_THROW(Plane(-1, 4), std::length_error);
+}
+
+// Restores the default recycling limit, emptying the pool first so tests start alike.
+struct RecyclingLimit {
+  explicit RecyclingLimit(size_t bytes) {
+    set_plane_recycling_limit(0);
+    set_plane_recycling_limit(bytes);
+  }
+  ~RecyclingLimit() {
+    set_plane_recycling_limit(0);
+    set_plane_recycling_limit(size_t(512) << 20);
+  }
+};
+
+constexpr int kBigWidth = 600, kBigHeight = 500;  // 1.2 MB: mmap'd in one 2 MiB block
+constexpr size_t kBigBlock = size_t(2) << 20;
+
+TEST(PlaneRecycling, AFreedBlockServesTheNextPlaneOfItsSizeZeroed) {
+  RecyclingLimit limit(size_t(64) << 20);
+  const float* first = nullptr;
+  {
+    Plane a = Plane::uninitialized(kBigWidth, kBigHeight);
+    a.fill(7.0f);
+    first = a.data();
+  }
+  EXPECT_EQ(recycled_plane_bytes(), kBigBlock);
+  Plane b(kBigWidth, kBigHeight);
+  EXPECT_EQ(b.data(), first);  // the same block, taken from the pool
+  EXPECT_EQ(recycled_plane_bytes(), 0u);
+  for (int y = 0; y < kBigHeight; ++y)
+    for (int x = 0; x < kBigWidth; ++x) ASSERT_EQ(b.at(x, y), 0.0f) << x << "," << y;
+}
+
+TEST(PlaneRecycling, UninitializedPlanesKeepTheirRowPaddingZero) {
+  RecyclingLimit limit(size_t(64) << 20);
+  {
+    Plane poisoned = Plane::uninitialized(kBigWidth, kBigHeight);
+    std::fill_n(poisoned.data(), size_t(poisoned.stride()) * kBigHeight, -1.0f);
+  }
+  Plane p = Plane::uninitialized(kBigWidth, kBigHeight);
+  ASSERT_GT(p.stride(), kBigWidth);
+  EXPECT_EQ(p.at(0, 0), -1.0f);  // the recycled block's old pixels: not cleared
+  for (int y = 0; y < kBigHeight; ++y)
+    for (std::ptrdiff_t x = kBigWidth; x < p.stride(); ++x) ASSERT_EQ(p.row(y)[x], 0.0f) << y;
+}
+
+TEST(PlaneRecycling, TheLimitBoundsWhatIsKeptOldestOut) {
+  RecyclingLimit limit(3 * kBigBlock);
+  std::vector<Plane> planes;
+  for (int i = 0; i < 5; ++i) planes.push_back(Plane::uninitialized(kBigWidth, kBigHeight));
+  const float* newest = planes.back().data();
+  for (Plane& p : planes) p = Plane();  // frees in order: the last three evict the first two
+  EXPECT_EQ(recycled_plane_bytes(), 3 * kBigBlock);
+  Plane again(kBigWidth, kBigHeight);
+  EXPECT_EQ(again.data(), newest);  // the most recently freed block is taken first
+  set_plane_recycling_limit(0);
+  EXPECT_EQ(recycled_plane_bytes(), 0u);
+  { Plane freed_without_pool(kBigWidth, kBigHeight); }
+  EXPECT_EQ(recycled_plane_bytes(), 0u);
+}
+
+TEST(PlaneRecycling, SmallPlanesAreNotKept) {
+  RecyclingLimit limit(size_t(64) << 20);
+  { Plane small(100, 100); }
+  EXPECT_EQ(recycled_plane_bytes(), 0u);
 }
 
 TEST(Image, ChannelsAndLayers) {
