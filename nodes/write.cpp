@@ -24,6 +24,8 @@ class WriteNode : public Node {
     options_.display = p.string("display");
     options_.view = p.string("view");
     options_.bits = int(p.integer("bits"));
+    options_.png_compression = int(p.integer("png_compression"));
+    options_.jpeg_quality = int(p.integer("jpeg_quality"));
   }
 
   InferResult infer(const InferArgs& args) override {
@@ -37,8 +39,16 @@ class WriteNode : public Node {
                       "path",
                       {},
                       "put #### in the file name"});
+    if (options_.bits != 8 && options_.bits != 16)
+      result.problems.push_back(
+          NodeProblem{"param-range",
+                      "'bits' must be 8 or 16, got " + std::to_string(options_.bits),
+                      "bits",
+                      {},
+                      {}});
     for (const auto& c : args.inputs[0]->channels)
       if (c != "R" && c != "G" && c != "B") options_.data_channels.push_back(c);
+
     if (options_.data_channels.size() == args.inputs[0]->channels.size())
       options_.data_channels.clear();
     return result;
@@ -108,7 +118,17 @@ const NodeSpec& write_spec() {
                  {}},
        ParamSpec{
            "view", ParamType::string, "", "OCIO view (empty: the display's default).", 0, 0, {}},
-       ParamSpec{"bits", ParamType::integer, 8, "PNG/TIFF bits per channel: 8 or 16.", 8, 16, {}}},
+       ParamSpec{"bits", ParamType::integer, 8, "PNG/TIFF bits per channel: 8 or 16.", 8, 16, {}},
+       ParamSpec{"png_compression",
+                 ParamType::integer,
+                 3,
+                 "PNG zlib level: 0 stored (fastest) .. 9 smallest. 3 takes half the time of "
+                 "libpng's default 6 for files about 8% larger.",
+                 0,
+                 9,
+                 {}},
+       ParamSpec{"jpeg_quality", ParamType::integer, 95, "JPEG quality.", 1, 100, {}}},
+
       [](const NodeSetup& setup) { return std::make_unique<WriteNode>(setup); }};
   return spec;
 }

@@ -95,6 +95,9 @@ struct WriteOptions {
   std::string view;     // empty: the display's default view
   int bits = 8;         // 8 or 16 (PNG, TIFF); JPEG is always 8
   int jpeg_quality = 95;
+  // PNG zlib level, 0 (stored: fastest, largest) .. 9 (smallest). 3 writes a 1080p frame in
+  // half the time of libpng's default 6 for a file about 8% larger (performance.md).
+  int png_compression = 3;
 
   // Called between blocks of rows with the rows written so far; may throw to abandon the
   // write (interrupts; fault injection in tests). The partial file is then removed.

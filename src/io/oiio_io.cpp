@@ -241,8 +241,13 @@ void write_oiio(const Image& image, const std::string& temp_path, const std::str
     planes.push_back(alpha);
     names.emplace_back("A");
   }
+  const bool is_png = std::string(out->format_name()) == "png";
   const int bits = is_jpeg ? 8 : options.bits;
   if (bits != 8 && bits != 16) fail("write-bits", "bits must be 8 or 16", ExitCode::usage);
+  if (options.png_compression < 0 || options.png_compression > 9)
+    fail("write-png-compression", "PNG compression must be 0..9", ExitCode::usage);
+  if (options.jpeg_quality < 1 || options.jpeg_quality > 100)
+    fail("write-jpeg-quality", "JPEG quality must be 1..100", ExitCode::usage);
 
   const int w = image.width(), h = image.height();
   const int nch = int(planes.size());
@@ -252,6 +257,8 @@ void write_oiio(const Image& image, const std::string& temp_path, const std::str
   // We unpremultiply ourselves (before the display transform, where it is correct).
   spec.attribute("oiio:UnassociatedAlpha", 1);
   if (is_jpeg) spec.attribute("CompressionQuality", options.jpeg_quality);
+  if (is_png) spec.attribute("png:compressionLevel", options.png_compression);
+
   for (const auto& [name, value] : image.metadata())
     if (auto* s = std::get_if<std::string>(&value)) spec.attribute(name, *s);
   for (const auto& [name, value] : options.metadata)

@@ -167,6 +167,14 @@ TEST_F(GraphDiagnostics, ParamTypeRangeEnumMissing) {
               "zip, zips, piz, rle, none, dwaa; got 'zipp'\n  hint: did you mean 'zip'?"});
 }
 
+// A Write's bits are in [8, 16] as a parameter, and only 8 or 16 make a file.
+TEST_F(GraphDiagnostics, WriteBitsOtherThan8Or16) {
+  EXPECT_DIAGNOSTICS(
+      diagnose(R"({"c": {"type": "Constant", "params": {"size": [4, 4]}},
+"out": {"type": "Write", "inputs": {"image": "c"}, "params": {"path": "o.png", "bits": 12}}})"),
+      Lines{at(3, 88) + "error[param-range]: node 'out' (Write): 'bits' must be 8 or 16, got 12"});
+}
+
 TEST_F(GraphDiagnostics, InputUnknownAndMissing) {
   EXPECT_DIAGNOSTICS(
       diagnose(R"({"r": {"type": "Read", "params": {"path": "aov.exr"}},

@@ -8,6 +8,8 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
+#include <vector>
 
 #include "core/diagnostics.h"
 #include "io/image_io.h"
@@ -95,6 +97,45 @@ TEST(ColorIo, AlphaIsUnpremultipliedBeforeTheDisplayTransform) {
   ASSERT_EQ(nch, 4);
   EXPECT_EQ(int(px[0]), 118);
   EXPECT_EQ(int(px[3]), 128);
+}
+
+// The zlib level changes the file's size, never its pixels; outside 0..9 it is refused and
+// no file is left.
+TEST(ColorIo, PngCompressionLevelChangesSizeNotPixels) {
+  test::ScratchDir dir;
+  Image image(256, 128);
+  for (const char* name : {"R", "G", "B"}) {
+    Plane& p = image.add_channel(name);
+    for (int y = 0; y < 128; ++y)
+      for (int x = 0; x < 256; ++x) p.at(x, y) = float((x * 7 + y * 3 + name[0]) % 97) / 97.0f;
+  }
+  std::vector<uintmax_t> sizes;
+  std::vector<std::vector<unsigned char>> pixels;
+  for (int level : {0, 3, 9}) {
+    io::WriteOptions options;
+    options.png_compression = level;
+    const std::string path = dir.file("level" + std::to_string(level) + ".png");
+    io::write_image(image, path, options);
+    sizes.push_back(std::filesystem::file_size(path));
+    int nch = 0;
+    pixels.push_back(raw_png_pixels(path, &nch));
+  }
+  EXPECT_GE(sizes[0], uintmax_t(256 * 128 * 3));  // stored: at least the raw bytes
+  EXPECT_LT(sizes[1], sizes[0]);
+  EXPECT_LE(sizes[2], sizes[1]);
+  EXPECT_EQ(pixels[1], pixels[0]);
+  EXPECT_EQ(pixels[2], pixels[0]);
+
+  io::WriteOptions bad;
+  bad.png_compression = 10;
+  try {
+    io::write_image(image, dir.file("bad.png"), bad);
+    ADD_FAILURE() << "level 10 was accepted";
+  } catch (const Failure& f) {
+    EXPECT_EQ(f.diagnostic().code, "write-png-compression");
+    EXPECT_EQ(f.exit_code(), ExitCode::usage);
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir.file("bad.png")));
 }
 
 TEST(ColorIo, PngReadsBackLinearAndPremultiplied) {
