@@ -56,4 +56,6 @@ target_compile_definitions(inkpass_tests PRIVATE
   INKPASS_BINARY="$<TARGET_FILE:inkpass>"
   INKPASS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(inkpass_tests inkpass)
-gtest_discover_tests(inkpass_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+# Tests never share generated TAMs through a user cache folder (main.cpp, --tam-cache).
+gtest_discover_tests(inkpass_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300
+                     ENVIRONMENT "INKPASS_TAM_CACHE=off")

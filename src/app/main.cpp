@@ -5,6 +5,7 @@
 #include <CLI/CLI.hpp>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <exception>
 #include <iostream>
 #include <new>
@@ -17,6 +18,7 @@
 #include "io/atomic_file.h"
 #include "io/color.h"
 #include "io/image_io.h"
+#include "tam/tam.h"
 
 namespace inkpass::app {
 
@@ -26,6 +28,19 @@ void add_version_flag(CLI::App& app) {
 }
 
 namespace {
+
+// Where generated Tonal Art Maps are kept between runs: $INKPASS_TAM_CACHE, else
+// $XDG_CACHE_HOME/inkpass/tam, else ~/.cache/inkpass/tam (the XDG default); "off" without
+// a home. (Read here, not with CLI11's envname: that would also override the option given
+// after the subcommand, which shares the variable.)
+std::string default_tam_cache() {
+  if (const char* env = std::getenv("INKPASS_TAM_CACHE"); env && *env) return env;
+  if (const char* xdg = std::getenv("XDG_CACHE_HOME"); xdg && *xdg)
+    return std::string(xdg) + "/inkpass/tam";
+  if (const char* home = std::getenv("HOME"); home && *home)
+    return std::string(home) + "/.cache/inkpass/tam";
+  return "off";
+}
 
 // Ctrl-C: no partial output may survive. Remove the temporary files of writes in flight and
 // exit with 130, as shells expect after SIGINT.
@@ -50,6 +65,14 @@ int run(int argc, char** argv) {
   std::string colorconfig;
   root.add_option("--colorconfig", colorconfig,
                   "OCIO config file (default: $OCIO, then the bundled one)");
+  // Generating the default TAM takes about half a second; a render farm that runs one
+  // process per frame would pay it every frame.
+  std::string tam_cache = default_tam_cache();
+  const char* tam_cache_help =
+      "Folder where generated Tonal Art Maps are kept for later runs (default: "
+      "$INKPASS_TAM_CACHE, else $XDG_CACHE_HOME/inkpass/tam or ~/.cache/inkpass/tam; 'off': "
+      "none)";
+  root.add_option("--tam-cache", tam_cache, tam_cache_help);
 
   std::vector<Subcommand> commands = {
       add_diff_command(root),   add_info_command(root), add_convert_command(root),
@@ -64,6 +87,7 @@ int run(int argc, char** argv) {
         ->check(CLI::NonNegativeNumber);
     c.cli->add_option("--colorconfig", colorconfig,
                       "OCIO config file (default: $OCIO, then bundled)");
+    c.cli->add_option("--tam-cache", tam_cache, tam_cache_help);
   }
 
   try {
@@ -88,6 +112,7 @@ int run(int argc, char** argv) {
   set_thread_count(threads);
   io::configure_codec_threads();
   if (!colorconfig.empty()) io::set_color_config_override(colorconfig);
+  if (!tam_cache.empty() && tam_cache != "off") tam::set_tam_disk_cache(tam_cache);
   for (auto& c : commands) {
     if (c.cli->parsed()) return c.run();
   }

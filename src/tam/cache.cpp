@@ -82,6 +82,8 @@ void save(const fs::path& dir, std::uint64_t hash, const std::string& key, const
   const fs::path temp = dir / ("." + final_path.filename().string() + "." +
                                std::to_string(::getpid()) + "-" + std::to_string(counter++));
   {
+    std::error_code made;
+    fs::create_directories(dir, made);  // a failure shows as the open failing
     std::ofstream out(temp, std::ios::binary | std::ios::trunc);
     if (!out) return;  // the disk cache is an optimisation: a read-only folder only costs time
     Writer w(out);

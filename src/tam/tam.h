@@ -146,8 +146,10 @@ Tam generate_tam(const TamParams& params);
 // The process-wide cache: the first call for some parameters generates the TAM, later
 // calls (from any thread) share it; concurrent first calls generate it once.
 std::shared_ptr<const Tam> cached_tam(const TamParams& params);
-// Also keep generated TAMs in this folder (one binary file per hash) and load them from
-// there in later processes; an empty path switches the disk cache off (the default).
+// Also keep generated TAMs in this folder (one binary file per hash; made when first needed)
+// and load them from there in later processes; an empty path switches the disk cache off
+// (the library's default; the command line's is the user's cache folder, --tam-cache).
+// Unwritable folders and damaged files only cost a regeneration.
 void set_tam_disk_cache(const std::filesystem::path& dir);
 void clear_tam_memory_cache();
 

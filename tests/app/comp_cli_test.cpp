@@ -77,6 +77,48 @@ TEST_F(CompCli, RunsTheGraphsFramesAndPrintsOneSavedLinePerFile) {
   EXPECT_EQ(result.plane("A").at(5, 5), input.plane("A").at(5, 5));
 }
 
+// Generated TAMs are kept in --tam-cache (or $INKPASS_TAM_CACHE) for later runs; a damaged
+// cache file is regenerated and replaced; "off" keeps nothing.
+TEST_F(CompCli, TamCacheFolderIsFilledReusedAndRepaired) {
+  std::ofstream(dir.file("hatch.jsonc")) << R"({ "format": "inkpass-graph", "version": 1,
+  "nodes": {
+    "r": {"type": "Read", "params": {"path": "in/shot.0001.exr"}},
+    "h": {"type": "Hatch", "inputs": {"light": "r"},
+          "params": {"tone_table": "measured",
+                     "tam": {"tones": 3, "sizes": [16, 32], "candidates": 10}}},
+    "out": {"type": "Write", "inputs": {"image": "h"}, "params": {"path": "out/hatch.exr"}}
+  }
+})";
+  const std::string cache = dir.file("cache");
+  const auto comp = [&](const std::string& tam_cache) {
+    const auto r = run_inkpass({"comp", dir.file("hatch.jsonc"), "--tam-cache", tam_cache});
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return test::read_bytes(dir.file("out/hatch.exr"));
+  };
+  const auto cache_files = [&] {
+    std::vector<std::filesystem::path> files;
+    if (exists(cache))
+      for (const auto& e : std::filesystem::directory_iterator(cache)) files.push_back(e.path());
+    return files;
+  };
+
+  const std::string first = comp(cache);
+  const auto files = cache_files();
+  ASSERT_EQ(files.size(), 1u);
+  EXPECT_EQ(files[0].extension(), ".bin");
+  const auto size = std::filesystem::file_size(files[0]);
+
+  EXPECT_EQ(comp(cache), first);  // loaded: the same TAM, the same pixels
+  std::ofstream(files[0], std::ios::trunc) << "not a TAM";
+  EXPECT_EQ(comp(cache), first);
+  EXPECT_EQ(cache_files(), files);
+  EXPECT_EQ(std::filesystem::file_size(files[0]), size);  // replaced by a whole one
+
+  std::filesystem::remove_all(cache);
+  EXPECT_EQ(comp("off"), first);
+  EXPECT_FALSE(exists(cache));
+}
+
 TEST_F(CompCli, SetChangesAParameterAndFramesOverrideTheGraph) {
   auto r = run_inkpass({"comp", dir.file("g.jsonc"), "--frames", "3", "--set", "g.gain=0.25"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
