@@ -520,7 +520,6 @@ void execute(const Plan& plan, Cache& cache, RunStats& stats) {
             continue;
           }
           auto out = allocate(root.output_formats[o], false);
-
           args.outputs.push_back(out.get());
           produced.emplace_back(std::pair{step.nodes.back(), int(o)}, out);
         }

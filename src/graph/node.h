@@ -10,7 +10,6 @@
 //   source   run(args)                                no inputs; outputs to fill
 //   pixel    process_row(args) per row, fused chains  one row of every input channel;
 //                                                     writes all of every output row
-
 //   stencil  run_rows(args, y0, y1) per strip          whole inputs (halo = neighbours)
 //   global   run(args) once                           whole inputs
 //   sink     run(args) once                           whole inputs; writes files

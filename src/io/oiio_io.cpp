@@ -282,38 +282,49 @@ void write_oiio(const Image& image, const std::string& temp_path, const std::str
     buf8.resize(block_values);
   for (int y0 = 0; y0 < h; y0 += block) {
     const int rows = std::min(block, h - y0);
-    // Scratch planes for this block: the colour path modifies values.
+    // Scratch planes for this block: the colour path modifies values. A grey image goes
+    // through the display transform as R = G = B (two more planes).
     Image scratch(w, rows);
     std::vector<Plane*> work;
-    for (int c = 0; c < nch; ++c) {
-      Plane& p = scratch.add_channel(names[c]);
-      for (int r = 0; r < rows; ++r) std::copy_n(planes[size_t(c)]->row(y0 + r), w, p.row(r));
-      work.push_back(&p);
+    for (int c = 0; c < nch; ++c) work.push_back(&scratch.add_uninitialized_channel(names[c]));
+    Plane* grey_g = nullptr;
+    Plane* grey_b = nullptr;
+    if (!options.data && !colour_rgb) {
+      grey_g = &scratch.add_uninitialized_channel("grey.G");
+      grey_b = &scratch.add_uninitialized_channel("grey.B");
     }
-    if (!options.data) {
-      const int colour_channels = colour_rgb ? 3 : 1;
-      // Only a file that keeps alpha stores unassociated colour; without it (JPEG) the
-      // premultiplied colour is the picture over black, as Nuke writes it.
-      if (keep_alpha) {
-        const Plane& a = *alpha;
-        for (int c = 0; c < colour_channels; ++c)
-          for (int r = 0; r < rows; ++r) {
-            float* v = work[size_t(c)]->row(r);
-            const float* av = a.row(y0 + r);
-            for (int x = 0; x < w; ++x)
-              if (av[x] > 0.0f) v[x] /= av[x];
-          }
-      }
-      if (colour_rgb) {
-        display.apply_rows(work[0]->row(0), work[1]->row(0), work[2]->row(0), nullptr, w, rows,
-                           work[0]->stride());
-      } else {
-        Plane g2 = *work[0], b2 = *work[0];
-        display.apply_rows(work[0]->row(0), g2.row(0), b2.row(0), nullptr, w, rows,
-                           work[0]->stride());
-      }
-    }
+    // Copy, unpremultiply, display transform and quantise, all per strip of rows (the OCIO
+    // processor is thread-safe); only the encoder is serial.
     parallel_rows(0, rows, 8, [&](int r0, int r1) {
+      for (int c = 0; c < nch; ++c)
+        for (int r = r0; r < r1; ++r)
+          std::copy_n(planes[size_t(c)]->row(y0 + r), w, work[size_t(c)]->row(r));
+      if (!options.data) {
+        const int colour_channels = colour_rgb ? 3 : 1;
+        // Only a file that keeps alpha stores unassociated colour; without it (JPEG) the
+        // premultiplied colour is the picture over black, as Nuke writes it.
+        if (keep_alpha) {
+          const Plane& a = *alpha;
+          for (int c = 0; c < colour_channels; ++c)
+            for (int r = r0; r < r1; ++r) {
+              float* v = work[size_t(c)]->row(r);
+              const float* av = a.row(y0 + r);
+              for (int x = 0; x < w; ++x)
+                if (av[x] > 0.0f) v[x] /= av[x];
+            }
+        }
+        if (colour_rgb) {
+          display.apply_rows(work[0]->row(r0), work[1]->row(r0), work[2]->row(r0), nullptr, w,
+                             r1 - r0, work[0]->stride());
+        } else {
+          for (int r = r0; r < r1; ++r) {
+            std::copy_n(work[0]->row(r), w, grey_g->row(r));
+            std::copy_n(work[0]->row(r), w, grey_b->row(r));
+          }
+          display.apply_rows(work[0]->row(r0), grey_g->row(r0), grey_b->row(r0), nullptr, w,
+                             r1 - r0, work[0]->stride());
+        }
+      }
       for (int r = r0; r < r1; ++r)
         for (int c = 0; c < nch; ++c) {
           const float* v = work[size_t(c)]->row(r);

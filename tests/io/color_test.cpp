@@ -63,6 +63,22 @@ TEST(ColorIo, MidGreyIs118InAnSrgbPng) {
   EXPECT_EQ(int(px[2]), 118);
 }
 
+// A one-channel image is a grey PNG through the same display transform as R = G = B, on
+// every row of a frame taller than one block of rows.
+TEST(ColorIo, OneChannelImageIsAGreyPngThroughTheDisplayTransform) {
+  test::ScratchDir dir;
+  Image image(7, 150);
+  Plane& y = image.add_channel("Y");
+  for (int row = 0; row < 150; ++row)
+    for (int x = 0; x < 7; ++x) y.at(x, row) = row % 2 ? 0.18f : 1.0f;
+  io::write_image(image, dir.file("y.png"));
+  int nch = 0;
+  const auto px = raw_png_pixels(dir.file("y.png"), &nch);
+  ASSERT_EQ(nch, 1);
+  for (int row = 0; row < 150; ++row)
+    ASSERT_EQ(int(px[size_t(row) * 7 + 3]), row % 2 ? 118 : 255) << "row " << row;
+}
+
 TEST(ColorIo, SrgbCurveEndpointsAndLinearToe) {
   test::ScratchDir dir;
   Image image = flat_rgb(0.0f, 1.0f, 0.002f);
