@@ -48,7 +48,6 @@ class WriteNode : public Node {
                       {}});
     for (const auto& c : args.inputs[0]->channels)
       if (c != "R" && c != "G" && c != "B") options_.data_channels.push_back(c);
-
     if (options_.data_channels.size() == args.inputs[0]->channels.size())
       options_.data_channels.clear();
     return result;
@@ -128,7 +127,6 @@ const NodeSpec& write_spec() {
                  9,
                  {}},
        ParamSpec{"jpeg_quality", ParamType::integer, 95, "JPEG quality.", 1, 100, {}}},
-
       [](const NodeSetup& setup) { return std::make_unique<WriteNode>(setup); }};
   return spec;
 }

@@ -258,7 +258,6 @@ void write_oiio(const Image& image, const std::string& temp_path, const std::str
   spec.attribute("oiio:UnassociatedAlpha", 1);
   if (is_jpeg) spec.attribute("CompressionQuality", options.jpeg_quality);
   if (is_png) spec.attribute("png:compressionLevel", options.png_compression);
-
   for (const auto& [name, value] : image.metadata())
     if (auto* s = std::get_if<std::string>(&value)) spec.attribute(name, *s);
   for (const auto& [name, value] : options.metadata)

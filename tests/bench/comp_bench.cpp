@@ -11,7 +11,8 @@
 //   Graph/...                      a 13-channel AOV EXR -> Grade -> Multiply(Constant) -> Blur
 //                                  -> Over -> Write PNG + EXR: (a) a full run with I/O, (b) the
 //                                  interactive re-run after one Grade change with the Read
-//                                  cached (compile + engine, sinks excluded), (c) (b) unfused
+//                                  cached (compile + engine, sinks excluded), (c) (b) unfused;
+//                                  both also without plane recycling (fresh pages)
 //
 // Rates are per channel plane: Mpixel/s is pixels of one plane per second; GB/s counts every
 // byte read and written (10^9 bytes). One-thread passes (Kernel/*, Floor/*/threads:1) rate on
