@@ -72,7 +72,7 @@ class BlockPool {
   mutable std::mutex mutex_;
   std::vector<std::pair<size_t, void*>> blocks_;
   size_t held_ = 0;
-  size_t limit_ = size_t(512) << 20;
+  size_t limit_ = kDefaultPlaneRecyclingBytes;
 };
 
 // Never destroyed: planes in static objects are freed after every function-local static.
@@ -167,14 +167,17 @@ std::string_view base_of(std::string_view channel_name) {
 }
 
 Plane& Image::add_channel(std::string name) {
-  if (has_channel(name)) throw std::invalid_argument("channel '" + name + "' already exists");
-  channels_.push_back({std::move(name), Plane(width_, height_)});
-  return channels_.back().plane;
+  return add_plane(std::move(name), true);
 }
 
 Plane& Image::add_uninitialized_channel(std::string name) {
+  return add_plane(std::move(name), false);
+}
+
+Plane& Image::add_plane(std::string name, bool zero) {
   if (has_channel(name)) throw std::invalid_argument("channel '" + name + "' already exists");
-  channels_.push_back({std::move(name), Plane::uninitialized(width_, height_)});
+  channels_.push_back(
+      {std::move(name), zero ? Plane(width_, height_) : Plane::uninitialized(width_, height_)});
   return channels_.back().plane;
 }
 

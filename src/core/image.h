@@ -73,7 +73,8 @@ std::string_view base_of(std::string_view channel_name);
 // already faulted in: a compositor re-running a graph allocates the same planes every time,
 // and fresh pages cost more to fault in than the kernels take to fill them (performance.md).
 // The oldest kept blocks are unmapped first. 0 switches recycling off (and unmaps what is
-// kept). Default: 512 MiB. Thread-safe.
+// kept). Thread-safe.
+inline constexpr size_t kDefaultPlaneRecyclingBytes = size_t(512) << 20;
 void set_plane_recycling_limit(size_t bytes);
 // Bytes held by kept blocks (not by live planes).
 size_t recycled_plane_bytes();
@@ -115,6 +116,8 @@ class Image {
   const Metadata& metadata() const { return metadata_; }
 
  private:
+  Plane& add_plane(std::string name, bool zero);
+
   int width_ = 0;
   int height_ = 0;
   std::deque<Channel> channels_;  // a deque: add_channel never moves existing planes

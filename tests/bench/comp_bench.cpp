@@ -373,7 +373,7 @@ void graph_full_run(benchmark::State& state) {
 // are mmap'd (core/image.cpp); evicted ones are recycled for the next run's outputs, already
 // faulted in. The variants without recycling get fresh pages every time (the page faults).
 void graph_rerun(benchmark::State& state, bool fuse, bool recycling) {
-  inkpass::set_plane_recycling_limit(recycling ? size_t(512) << 20 : 0);
+  inkpass::set_plane_recycling_limit(recycling ? inkpass::kDefaultPlaneRecyclingBytes : 0);
   inkpass::set_thread_count(2);
   inkpass::io::configure_codec_threads();
   graph::Graph g = load_graph();
@@ -420,7 +420,7 @@ void graph_rerun(benchmark::State& state, bool fuse, bool recycling) {
       benchmark::Counter(sinks_total * 1e3, benchmark::Counter::kAvgIterations);
   state.counters["fused_steps"] = double(fused_steps);
   inkpass::set_thread_count(0);
-  inkpass::set_plane_recycling_limit(size_t(512) << 20);
+  inkpass::set_plane_recycling_limit(inkpass::kDefaultPlaneRecyclingBytes);
 }
 
 void register_graph() {

@@ -44,7 +44,7 @@ struct RecyclingLimit {
   }
   ~RecyclingLimit() {
     set_plane_recycling_limit(0);
-    set_plane_recycling_limit(size_t(512) << 20);
+    set_plane_recycling_limit(kDefaultPlaneRecyclingBytes);
   }
 };
 

@@ -266,7 +266,7 @@ TEST_F(CompGraph, PixelNodesWriteAllOfTheirRecycledOutputs) {
   unfused.fuse = false;
   set_plane_recycling_limit(0);
   auto fresh = run(nodes, "shuffle", unfused);
-  set_plane_recycling_limit(size_t(512) << 20);
+  set_plane_recycling_limit(kDefaultPlaneRecyclingBytes);
   {
     std::vector<Plane> poison;
     for (int i = 0; i < 80; ++i) {
