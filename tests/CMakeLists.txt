@@ -19,6 +19,7 @@ add_executable(inkpass_tests
   graph/engine_test.cpp
   graph/jsonc_test.cpp
   io/atomic_write_test.cpp
+  io/write_faults_test.cpp
   io/bad_input_test.cpp
   io/color_test.cpp
   io/exr_roundtrip_test.cpp
@@ -31,6 +32,7 @@ add_executable(inkpass_tests
   app/diff_cli_test.cpp
   app/render_cli_test.cpp
   app/comp_cli_test.cpp
+  app/hardening_cli_test.cpp
   nodes/node_test_support.cpp
   nodes/kernel_simd_test.cpp
   nodes/stencil_test.cpp

@@ -5,6 +5,7 @@
 
 #include <CLI/CLI.hpp>
 #include <functional>
+#include <string>
 
 namespace inkpass::app {
 
@@ -15,6 +16,10 @@ struct Subcommand {
 
 // Adds --version to a (sub)command.
 void add_version_flag(CLI::App& app);
+
+// A CLI11 check that the value is a number in [lo, hi]: NaN never is, and infinities only
+// where a bound is one (a typed 1e308 is a mistake, not a scene).
+CLI::Validator number_in(double lo, double hi, const std::string& description);
 
 Subcommand add_diff_command(CLI::App& root);
 Subcommand add_info_command(CLI::App& root);

@@ -15,6 +15,7 @@
 #include "app/commands.h"
 #include "app/graph_support.h"
 #include "graph/engine.h"
+#include "io/atomic_file.h"
 
 namespace inkpass::app {
 
@@ -99,6 +100,9 @@ int run_comp(const Options& o) {
   auto run_frame = [&](int frame, bool first) -> ExitCode {
     std::vector<std::string> outputs = written_files(graph, frame);
     if (o.skip_existing && all_exist(outputs)) {
+      // A resumed batch clears what killed runs left, also in folders it writes nothing to.
+      for (const auto& f : outputs)
+        io::remove_stale_temporaries(std::filesystem::path(f).parent_path());
       std::lock_guard lock(output_mutex);
       ++done;
       std::cerr << "inkpass: info[skip-existing]: frame " << frame << ": output exists, skipped\n";

@@ -7,6 +7,7 @@
 
 #include "app/commands.h"
 #include "core/diagnostics.h"
+#include "io/atomic_file.h"
 #include "io/image_io.h"
 
 namespace inkpass::app {
@@ -30,6 +31,7 @@ io::PixelType parse_type(const std::string& t) {
 }
 
 int run_convert(const Options& o) {
+  io::refuse_writing_over_inputs(o.output, {o.input});
   io::ReadOptions read;
   std::vector<std::string> rename;  // output names, parallel to read.channels
   if (!o.layer.empty()) {

@@ -9,6 +9,7 @@
 #include <iostream>
 #include <limits>
 #include <memory>
+#include <new>
 #include <sstream>
 #include <string>
 #include <utility>
@@ -17,6 +18,7 @@
 #include "app/commands.h"
 #include "core/compare.h"
 #include "core/diagnostics.h"
+#include "io/atomic_file.h"
 #include "io/image_io.h"
 
 namespace inkpass::app {
@@ -46,20 +48,6 @@ struct DiffOptions {
 
 // CLI11's own ranges let NaN through (every comparison with it is false), and a NaN
 // threshold would silently pass any pair of images.
-CLI::Validator number_in(double lo, double hi, const std::string& description) {
-  return CLI::Validator(
-      [lo, hi](std::string& input) -> std::string {
-        double value = 0;
-        if (!CLI::detail::lexical_cast(input, value) || !(value >= lo && value <= hi)) {
-          std::ostringstream out;
-          out << "Value " << input << " not in [" << lo << ", " << hi << "]";
-          return out.str();
-        }
-        return {};
-      },
-      description);
-}
-
 std::string number(double v) {
   if (std::isnan(v)) return "nan";
   if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
@@ -221,6 +209,7 @@ std::string report(const DiffOptions& o, const Image& a, const Image& b, const C
 }
 
 int run_diff(const DiffOptions& o) {
+  if (!o.out.empty()) io::refuse_writing_over_inputs(o.out, {o.a, o.b});  // exit 2
   if (!o.quiet) std::cout << "Comparing \"" << o.a << "\" and \"" << o.b << "\"\n";
 
   // Headers first: a size or channel mismatch is reported without decoding any pixels, and
@@ -247,6 +236,13 @@ int run_diff(const DiffOptions& o) {
     b = io::read_image(o.b, read);
   } catch (const Failure& f) {
     print_error(f.diagnostic());
+    return kExitFile;
+  } catch (const std::bad_alloc&) {  // idiff's code for a file it cannot read, not WARNING
+    print_error({Severity::error,
+                 "out-of-memory",
+                 "not enough memory to read both images",
+                 {a.width() == 0 ? o.a : o.b},
+                 {}});
     return kExitFile;
   }
 

@@ -9,6 +9,7 @@
 #include <exception>
 #include <iostream>
 #include <new>
+#include <sstream>
 #include <vector>
 
 #include "app/commands.h"
@@ -27,6 +28,20 @@ void add_version_flag(CLI::App& app) {
                        "Print the version and exit");
 }
 
+CLI::Validator number_in(double lo, double hi, const std::string& description) {
+  return CLI::Validator(
+      [lo, hi](std::string& input) -> std::string {
+        double value = 0;
+        if (!CLI::detail::lexical_cast(input, value) || !(value >= lo && value <= hi)) {
+          std::ostringstream out;
+          out << "Value " << input << " not in [" << lo << ", " << hi << "]";
+          return out.str();
+        }
+        return {};
+      },
+      description);
+}
+
 namespace {
 
 // Where generated Tonal Art Maps are kept between runs: $INKPASS_TAM_CACHE, else
@@ -42,14 +57,18 @@ std::string default_tam_cache() {
   return "off";
 }
 
-// Ctrl-C: no partial output may survive. Remove the temporary files of writes in flight and
-// exit with 130, as shells expect after SIGINT.
-extern "C" void on_interrupt(int) {
+// Ctrl-C or a scheduler's SIGTERM: no partial output may survive. Remove the temporary
+// files of writes in flight and exit with 128 + the signal (130, 143), as shells expect.
+extern "C" void on_interrupt(int signal_number) {
   io::remove_pending_outputs_signal_safe();
   static const char message[] = "inkpass: interrupted\n";
   [[maybe_unused]] auto n = ::write(2, message, sizeof(message) - 1);
-  ::_exit(int(ExitCode::interrupted));
+  ::_exit(128 + signal_number);
 }
+
+// More threads than any machine has is a typing error, not a request (TBB would fail to
+// make them, later and less clearly).
+constexpr int kMaxThreads = 1024;
 
 int run(int argc, char** argv) {
   CLI::App root{"inkpass: a hand-drawn look for rendered 3D scenes (cel bands, hatching, ink)",
@@ -60,7 +79,7 @@ int run(int argc, char** argv) {
   root.require_subcommand(0, 1);
   int threads = 0;
   root.add_option("--threads", threads, "Worker threads for every stage (0 = all cores)")
-      ->check(CLI::NonNegativeNumber)
+      ->check(CLI::Range(0, kMaxThreads))
       ->envname("INKPASS_THREADS");
   std::string colorconfig;
   root.add_option("--colorconfig", colorconfig,
@@ -84,7 +103,7 @@ int run(int argc, char** argv) {
     add_version_flag(*c.cli);
     // --threads also after the subcommand name, where users type it.
     c.cli->add_option("--threads", threads, "Worker threads (0 = all cores)")
-        ->check(CLI::NonNegativeNumber);
+        ->check(CLI::Range(0, kMaxThreads));
     c.cli->add_option("--colorconfig", colorconfig,
                       "OCIO config file (default: $OCIO, then bundled)");
     c.cli->add_option("--tam-cache", tam_cache, tam_cache_help);

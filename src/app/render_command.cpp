@@ -11,6 +11,7 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <type_traits>
 
 #include "app/commands.h"
 #include "core/diagnostics.h"
@@ -50,6 +51,9 @@ struct Options {
 };
 
 constexpr int kMaxSide = 16384;
+// Bounds of the numeric options: finite, and far past any scene's needs.
+constexpr double kMaxParameter = 1e30;
+constexpr double kMaxTurntableDegrees = 1e6;
 
 std::pair<int, int> parse_size(const std::string& text) {
   int w = 0, h = 0;
@@ -108,13 +112,28 @@ Overrides read_overrides(const std::string& path) {
 
 template <typename T>
 T json_get(const Overrides& o, const nlohmann::json& j, const char* key, const std::string& where) {
+  T value;
   try {
-    return j.at(key).get<T>();
+    value = j.at(key).get<T>();
   } catch (const nlohmann::json::exception& e) {
     throw Failure(
         {Severity::error, "overrides-type", where + "." + key + ": " + e.what(), {o.path}, {}},
         ExitCode::usage);
   }
+  // JSON numbers too large for a float (1e39) arrive as infinity: a typing error.
+  auto check = [&](float v) {
+    if (!(v >= 0 && v <= float(kMaxParameter)))
+      throw Failure({Severity::error,
+                     "overrides-range",
+                     where + "." + key + " must be a number from 0 to 1e30",
+                     {o.path},
+                     {}},
+                    ExitCode::usage);
+  };
+  if constexpr (std::is_same_v<T, float>) check(value);
+  if constexpr (std::is_same_v<T, std::vector<float>>)
+    for (float v : value) check(v);
+  return value;
 }
 
 void apply_lighting(const Overrides& o, render::LightingSettings& l) {
@@ -238,6 +257,12 @@ int run_render(const Options& o) {
   auto& L = settings.lighting;
   if (o.ambient.size() == 1) L.ambient = {o.ambient[0], o.ambient[0], o.ambient[0]};
   if (o.ambient.size() == 3) L.ambient = to_vec3(o.ambient);
+  if (o.ambient.size() != 0 && o.ambient.size() != 1 && o.ambient.size() != 3) {
+    fail_usage(
+        "ambient",
+        "--ambient takes one value or three (r,g,b), not " + std::to_string(o.ambient.size()),
+        "e.g. --ambient 0.1 or --ambient 0.1,0.1,0.12");
+  }
   if (o.shininess >= 0) L.shininess = o.shininess;
   if (o.diffuse >= 0) L.diffuse = o.diffuse;
   if (o.specular >= 0) L.specular = o.specular;
@@ -351,38 +376,42 @@ Subcommand add_render_command(CLI::App& root) {
                   "AOVs to write (default all but light_components): beauty, albedo, light, "
                   "light_components, depth, normal, position, uv, uvd, id, hull")
       ->delimiter(',');
+  const CLI::Validator coordinate =
+      number_in(-render::kMaxSceneCoordinate, render::kMaxSceneCoordinate, "COORDINATE");
+  const CLI::Validator non_negative = number_in(0, kMaxParameter, "NONNEGATIVE");
   cli->add_option("--camera-position", o->camera_position, "Camera position x,y,z")
       ->delimiter(',')
-      ->expected(3);
+      ->expected(3)
+      ->check(coordinate);
   cli->add_option("--camera-lookat", o->camera_lookat, "Point the camera looks at x,y,z")
       ->delimiter(',')
-      ->expected(3);
+      ->expected(3)
+      ->check(coordinate);
   cli->add_option("--camera-up", o->camera_up, "Camera up vector x,y,z (default 0,1,0)")
       ->delimiter(',')
-      ->expected(3);
+      ->expected(3)
+      ->check(coordinate);
   cli->add_option("--fov", o->fov, "Vertical field of view in degrees")
       ->check(CLI::Range(1.0f, 179.0f));
-  cli->add_option("--turntable", o->turntable,
-                  "Orbit the camera this many degrees over the frames");
+  cli->add_option("--turntable", o->turntable, "Orbit the camera this many degrees over the frames")
+      ->check(number_in(-kMaxTurntableDegrees, kMaxTurntableDegrees, "DEGREES"));
   cli->add_option("--ambient", o->ambient, "Ambient light Lamb: one value or r,g,b")
-      ->delimiter(',');
-  cli->add_option("--shininess", o->shininess, "Blinn-Phong exponent m")
-      ->check(CLI::NonNegativeNumber);
-  cli->add_option("--diffuse", o->diffuse, "Diffuse scale of every light")
-      ->check(CLI::NonNegativeNumber);
-  cli->add_option("--specular", o->specular, "Specular scale of every light")
-      ->check(CLI::NonNegativeNumber);
+      ->delimiter(',')
+      ->check(non_negative);
+  cli->add_option("--shininess", o->shininess, "Blinn-Phong exponent m")->check(non_negative);
+  cli->add_option("--diffuse", o->diffuse, "Diffuse scale of every light")->check(non_negative);
+  cli->add_option("--specular", o->specular, "Specular scale of every light")->check(non_negative);
   cli->add_option("--falloff-scale", o->falloff_scale,
                   "k of the fall-off min(k/r^2, 1) for all point/spot lights (default: each "
                   "light's intensity)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(non_negative);
   cli->add_flag("--no-shadows", o->no_shadows, "Do not trace shadow rays");
   cli->add_option("--hull-width", o->hull_width,
                   "Inverted-hull offset in scene units, for every object")
-      ->check(CLI::NonNegativeNumber);
+      ->check(non_negative);
   cli->add_option("--hull-width-px", o->hull_width_px,
                   "Inverted-hull offset in pixels at each object's distance (when no --hull-width)")
-      ->check(CLI::NonNegativeNumber)
+      ->check(non_negative)
       ->capture_default_str();
   cli->add_option("--no-hull", o->no_hull, "Objects left out of the inverted-hull outline")
       ->delimiter(',');
@@ -390,7 +419,9 @@ Subcommand add_render_command(CLI::App& root) {
                   "Scene-override JSON file (lighting, per-object hull)")
       ->check(CLI::ExistingFile);
   cli->add_option("--embree-isa", o->isa,
-                  "Fix Embree's ISA (e.g. sse4.2, for goldens); env INKPASS_EMBREE_ISA");
+                  "Fix Embree's ISA (for goldens): sse2, sse4.2, avx, avx2 or avx512; env "
+                  "INKPASS_EMBREE_ISA")
+      ->check(CLI::IsMember(render::kEmbreeIsas));
   cli->add_option("--compression", o->compression, "EXR compression: zip, zips, piz, none, rle")
       ->capture_default_str();
   cli->add_flag("--stats", o->stats, "Print time and rays per second for each frame");

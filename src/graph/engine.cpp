@@ -5,6 +5,7 @@
 #include <functional>
 
 #include "core/parallel.h"
+#include "io/atomic_file.h"
 
 namespace inkpass::graph {
 
@@ -41,16 +42,30 @@ bool compile(const Graph& graph, int frame, const CompileOptions& options, Plan&
   // Post-order from the sinks (in file order): every producer before its readers.
   std::vector<int> plan_index(graph.nodes.size(), -1);
   std::vector<int> order;
-  std::function<void(int)> visit = [&](int i) {
-    if (plan_index[size_t(i)] != -1) return;
-    plan_index[size_t(i)] = -2;  // in progress (load_graph has ruled out cycles)
-    for (const auto& link : graph.nodes[size_t(i)].inputs)
-      if (link) visit(graph.index_of(link->node));
-    plan_index[size_t(i)] = int(order.size());
-    order.push_back(i);
-  };
-  for (size_t i = 0; i < graph.nodes.size(); ++i)
-    if (graph.nodes[i].spec->kind == NodeKind::sink) visit(int(i));
+  // An explicit stack, not recursion: a chain of 100,000 nodes must not overflow the call
+  // stack. Each entry is a node and the next of its inputs to visit.
+  std::vector<std::pair<int, size_t>> stack;
+  for (size_t sink = 0; sink < graph.nodes.size(); ++sink) {
+    if (graph.nodes[sink].spec->kind != NodeKind::sink || plan_index[sink] != -1) continue;
+    plan_index[sink] = -2;  // in progress (load_graph has ruled out cycles)
+    stack.push_back({int(sink), 0});
+    while (!stack.empty()) {
+      auto& [i, next] = stack.back();
+      const auto& inputs = graph.nodes[size_t(i)].inputs;
+      if (next == inputs.size()) {
+        plan_index[size_t(i)] = int(order.size());
+        order.push_back(i);
+        stack.pop_back();
+        continue;
+      }
+      const auto& link = inputs[next++];
+      if (!link) continue;
+      const int j = graph.index_of(link->node);
+      if (plan_index[size_t(j)] != -1) continue;
+      plan_index[size_t(j)] = -2;
+      stack.push_back({j, 0});
+    }
+  }
   for (size_t i = 0; i < graph.nodes.size(); ++i)
     if (plan_index[i] < 0)
       report(Severity::warning, "node-unused",
@@ -218,8 +233,7 @@ bool compile(const Graph& graph, int frame, const CompileOptions& options, Plan&
     for (const auto& written : writer.node->files_written()) {
       for (const auto& reader : plan.nodes) {
         for (const auto& read : reader.node->files_read()) {
-          std::error_code ec;
-          if (read == written || std::filesystem::equivalent(read, written, ec))
+          if (io::same_file(read, written))
             report(Severity::error, "write-over-input",
                    node_name(*writer.source) + " would write " + quote(written) + ", which " +
                        node_name(*reader.source) + " reads",

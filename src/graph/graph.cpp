@@ -36,9 +36,19 @@ const GraphNode* Graph::find(std::string_view id) const {
 }
 
 int Graph::index_of(std::string_view id) const {
+  if (index_.size() == nodes.size()) {  // current unless nodes were added or renamed since
+    const auto it = index_.find(std::string(id));
+    if (it == index_.end()) return -1;
+    if (nodes[size_t(it->second)].id == id) return it->second;
+  }
   for (size_t i = 0; i < nodes.size(); ++i)
     if (nodes[i].id == id) return int(i);
   return -1;
+}
+
+void Graph::index_nodes() {
+  index_.clear();
+  for (size_t i = 0; i < nodes.size(); ++i) index_.emplace(nodes[i].id, int(i));
 }
 
 SourceLocation Graph::where_node(const GraphNode& node) const {
@@ -236,6 +246,7 @@ class Loader {
       return;
     }
     for (const auto& [id, body] : root["nodes"].items()) load_node(id, body);
+    graph_.index_nodes();
     apply_overrides(overrides);
     resolve_links();
     if (!errors_) check_cycles();
@@ -462,37 +473,50 @@ class Loader {
     }
   }
 
+  // Depth-first with an explicit stack: a chain of 100,000 nodes must not overflow the
+  // call stack (issue 18).
   void check_cycles() {
     enum class Mark { none, active, done };
     std::vector<Mark> marks(graph_.nodes.size(), Mark::none);
-    std::vector<int> path;
-    bool reported = false;
-    std::function<void(int)> visit = [&](int i) {
-      if (reported) return;
-      marks[size_t(i)] = Mark::active;
-      path.push_back(i);
-      for (const auto& link : graph_.nodes[size_t(i)].inputs) {
-        if (!link || reported) continue;
-        int j = graph_.index_of(link->node);
+    struct Frame {
+      int node;
+      size_t next_input;
+    };
+    std::vector<Frame> path;  // the active nodes, reader before producer
+    for (size_t root = 0; root < graph_.nodes.size(); ++root) {
+      if (marks[root] != Mark::none) continue;
+      marks[root] = Mark::active;
+      path.push_back({int(root), 0});
+      while (!path.empty()) {
+        Frame& top = path.back();
+        const auto& inputs = graph_.nodes[size_t(top.node)].inputs;
+        if (top.next_input == inputs.size()) {
+          marks[size_t(top.node)] = Mark::done;
+          path.pop_back();
+          continue;
+        }
+        const auto& link = inputs[top.next_input++];
+        if (!link) continue;
+        const int j = graph_.index_of(link->node);
         if (marks[size_t(j)] == Mark::active) {
           // The path runs reader -> producer; print it in data-flow order, from j.
-          auto start = std::find(path.begin(), path.end(), j);
+          auto start =
+              std::find_if(path.begin(), path.end(), [j](const Frame& f) { return f.node == j; });
           std::string text = graph_.nodes[size_t(j)].id;
-          for (auto k = path.end(); k != start + 1;) text += " -> " + graph_.nodes[size_t(*--k)].id;
+          for (auto k = path.end(); k != start + 1;)
+            text += " -> " + graph_.nodes[size_t((--k)->node)].id;
           text += " -> " + graph_.nodes[size_t(j)].id;
           error("cycle", "the graph has a cycle: " + text,
                 graph_.where_node(graph_.nodes[size_t(j)]),
                 "a node cannot depend on its own output");
-          reported = true;
           return;
         }
-        if (marks[size_t(j)] == Mark::none) visit(j);
+        if (marks[size_t(j)] == Mark::none) {
+          marks[size_t(j)] = Mark::active;
+          path.push_back({j, 0});
+        }
       }
-      path.pop_back();
-      marks[size_t(i)] = Mark::done;
-    };
-    for (size_t i = 0; i < graph_.nodes.size() && !reported; ++i)
-      if (marks[i] == Mark::none) visit(int(i));
+    }
   }
 
   void check_outputs() {

@@ -13,6 +13,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "graph/jsonc.h"
@@ -58,10 +59,16 @@ struct Graph {
   JsonDocument document;
 
   const GraphNode* find(std::string_view id) const;
-  int index_of(std::string_view id) const;  // -1 when absent
+  int index_of(std::string_view id) const;  // -1 when absent; O(1) after index_nodes()
+  // Builds the id -> index map that index_of uses (load_graph calls it once the nodes are
+  // read). Without a current map, index_of scans: a graph of 100,000 nodes must not.
+  void index_nodes();
   SourceLocation where_node(const GraphNode& node) const;
   SourceLocation where_param(const GraphNode& node, std::string_view param) const;
   SourceLocation where_input(const GraphNode& node, std::string_view input) const;
+
+ private:
+  std::unordered_map<std::string, int> index_;
 };
 
 // Reads and checks a graph file. Appends every problem found to `diagnostics` (errors and

@@ -3,6 +3,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdint>
+#include <unordered_set>
 
 namespace inkpass::graph {
 
@@ -145,6 +146,11 @@ class Parser {
 
   void parse_object(Json& out, const std::string& pointer, int depth) {
     out = Json::object();
+    // The ordered object finds keys by a linear scan; a graph of 100,000 nodes must not pay
+    // that per member (issue 18: 43.8 s at 50,000), so keys are checked in a hash set and
+    // members appended directly.
+    Json::object_t& members = out.get_ref<Json::object_t&>();
+    std::unordered_set<std::string> keys;
     advance();  // {
     skip_space();
     if (peek() == '}') {
@@ -166,7 +172,7 @@ class Parser {
       advance();
       skip_space();
       std::string child = pointer_child(pointer, key);
-      if (out.contains(key)) {
+      if (!keys.insert(key).second) {
         auto first = doc_.key_at.find(child);
         int first_line = first == doc_.key_at.end() ? 0 : first->second.line;
         diagnostics_.push_back(Diagnostic{
@@ -184,7 +190,7 @@ class Parser {
         if (recording_) doc_.key_at[child] = key_location;
         Json value;
         parse_value(value, child, depth + 1);
-        out[key] = std::move(value);
+        members.Container::emplace_back(std::move(key), std::move(value));
       }
       skip_space();
       if (peek() == ',') {

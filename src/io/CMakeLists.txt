@@ -1,5 +1,6 @@
 add_library(inkpass_io STATIC
   atomic_file.cpp
+  checked_file.cpp
   color.cpp
   exr_io.cpp
   frames.cpp

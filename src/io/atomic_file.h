@@ -4,15 +4,17 @@
 // file under the final name and, through the destructor and the interrupt cleanup, no
 // temporary litter, so `--skip-existing` can trust any file it finds.
 
+#include <chrono>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 namespace inkpass::io {
 
 class AtomicOutput {
  public:
   // Picks a hidden temporary name beside `final_path` that keeps its extension (writers
-  // choose the format by extension): "out/.shot.0001.exr.inkpass-123-7.tmp.exr".
+  // choose the format by extension): "out/.shot.0001.exr.inkpass-HOST-123-7.tmp.exr".
   // Throws Failure (frame_failed) when the folder does not exist.
   explicit AtomicOutput(std::filesystem::path final_path);
   ~AtomicOutput();  // removes the temporary file unless commit() succeeded
@@ -32,6 +34,20 @@ class AtomicOutput {
   bool committed_ = false;
   int slot_ = -1;  // index in the interrupt-cleanup table, -1 if untracked
 };
+
+// Temporaries that a killed run (kill -9, a node that lost power) left in `folder`: those of
+// this host whose process is gone, and any not modified for kStaleTemporaryAge (another
+// host's, or a reused process id). Removed once per folder per process: AtomicOutput does it
+// before its first write there, and `comp --skip-existing` for folders it only skips in.
+// An empty path is the working folder. Returns how many were removed.
+inline constexpr std::chrono::hours kStaleTemporaryAge{1};
+int remove_stale_temporaries(const std::filesystem::path& folder);
+
+// True when `a` and `b` name one file: the same path, or links (hard or symbolic) to it.
+bool same_file(const std::filesystem::path& a, const std::filesystem::path& b);
+// Throws Failure (usage, "write-over-input") when `output` is one of `inputs`: no command
+// replaces a file it reads (issue 18: `convert a.exr a.exr`, `diff A B -o A`).
+void refuse_writing_over_inputs(const std::string& output, const std::vector<std::string>& inputs);
 
 // Removes every temporary file of a live AtomicOutput. Async-signal-safe: the interrupt
 // handler calls it before the process exits.

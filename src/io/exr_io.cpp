@@ -7,6 +7,7 @@
 #include <OpenEXR/ImfFloatAttribute.h>
 #include <OpenEXR/ImfFrameBuffer.h>
 #include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfIO.h>
 #include <OpenEXR/ImfInputPart.h>
 #include <OpenEXR/ImfIntAttribute.h>
 #include <OpenEXR/ImfMatrixAttribute.h>
@@ -227,8 +228,8 @@ std::vector<PartInfo> plan_parts(const std::string& path, Imf::MultiPartInputFil
                "parts have different display windows (part " + std::to_string(p) + ")");
     }
     const Imath::Box2i dw = h.dataWindow();
-    if (dw.isEmpty() || dw.max.x - dw.min.x + 1 > limits.max_width ||
-        dw.max.y - dw.min.y + 1 > limits.max_height) {
+    if (dw.isEmpty() || int64_t(dw.max.x) - dw.min.x + 1 > limits.max_width ||
+        int64_t(dw.max.y) - dw.min.y + 1 > limits.max_height) {
       fail_exr(path, "image-too-large",
                "data window of part " + std::to_string(p) + " is empty or larger than " +
                    std::to_string(limits.max_width) + "x" + std::to_string(limits.max_height));
@@ -265,6 +266,71 @@ std::vector<PartInfo> plan_parts(const std::string& path, Imf::MultiPartInputFil
   return plan;
 }
 
+// Walks the attribute lists of every header (name\0 type\0 int32 size, value) and refuses
+// sizes no real file has before OpenEXR allocates them: OpenEXR 3.1 allocates what a header
+// declares, so a string attribute claiming 2^31-1 bytes cost 2 GiB and 104 s before it
+// failed (issue 18). An attribute can never be larger than the rest of the file.
+void check_exr_header_sizes(const std::string& path) {
+  constexpr int64_t kMaxAttributeBytes = int64_t(64) << 20;  // a preview image is ~8 MiB
+  constexpr int kMaxAttributes = 4096;                       // per header
+  constexpr int kMaxParts = 4096;
+  std::ifstream in(path, std::ios::binary);
+  in.seekg(0, std::ios::end);
+  const int64_t file_size = int64_t(in.tellg());
+  in.seekg(0);
+  unsigned char start[8] = {};
+  if (!in.read(reinterpret_cast<char*>(start), 8)) fail_exr(path, "exr-truncated", "no header");
+  const uint32_t flags = uint32_t(start[5]) << 8 | uint32_t(start[6]) << 16;
+  const bool multipart = flags & 0x1000;
+  const size_t max_name = (flags & 0x400) ? 255 : 31;
+  // A null-terminated name; false at the empty name that ends a header (or the part list).
+  auto read_name = [&](std::string& name, const char* what) {
+    name.clear();
+    for (char c; in.get(c);) {
+      if (c == 0) return !name.empty();
+      if (name.size() == max_name) {
+        fail_exr(path, "exr-malformed",
+                 std::string("an attribute ") + what + " is longer than " +
+                     std::to_string(max_name) + " characters");
+      }
+      name += c;
+    }
+    fail_exr(path, "exr-truncated", "the file ends inside its header");
+  };
+  std::string name, type;
+  for (int part = 0; part < kMaxParts; ++part) {
+    int attributes = 0;
+    while (read_name(name, "name")) {
+      if (!read_name(type, "type")) fail_exr(path, "exr-malformed", "an attribute has no type");
+      unsigned char size_bytes[4] = {};
+      if (!in.read(reinterpret_cast<char*>(size_bytes), 4))
+        fail_exr(path, "exr-truncated", "the file ends inside its header");
+      const int32_t size = int32_t(uint32_t(size_bytes[0]) | uint32_t(size_bytes[1]) << 8 |
+                                   uint32_t(size_bytes[2]) << 16 | uint32_t(size_bytes[3]) << 24);
+      const int64_t left = file_size - int64_t(in.tellg());
+      if (size < 0 || size > left || size > kMaxAttributeBytes) {
+        fail_exr(path, "exr-malformed",
+                 "attribute '" + name + "' (" + type + ") claims " + std::to_string(size) +
+                     " bytes; " +
+                     (size > left ? "the file has " + std::to_string(left) + " left"
+                                  : std::string("the limit is 64 MiB")));
+      }
+      in.seekg(size, std::ios::cur);
+      if (++attributes > kMaxAttributes) {
+        fail_exr(path, "exr-malformed",
+                 "a header has more than " + std::to_string(kMaxAttributes) + " attributes");
+      }
+    }
+    if (!multipart) return;
+    // In a multi-part file an empty header (a lone null byte) ends the list.
+    const int next = in.peek();
+    if (next == std::char_traits<char>::eof())
+      fail_exr(path, "exr-truncated", "the file ends inside its header");
+    if (next == 0) return;
+  }
+  fail_exr(path, "exr-malformed", "more than " + std::to_string(kMaxParts) + " parts");
+}
+
 std::unique_ptr<Imf::MultiPartInputFile> open_exr(const std::string& path,
                                                   const ReadLimits& limits) {
   bool tiled = false, deep = false, multipart = false;
@@ -277,6 +343,7 @@ std::unique_ptr<Imf::MultiPartInputFile> open_exr(const std::string& path,
     fail_exr(path, "exr-not-exr", "not an OpenEXR file (bad magic number)");
   }
   if (deep) fail_exr(path, "exr-deep", "deep EXR images are not supported");
+  check_exr_header_sizes(path);
   apply_limits(limits);
   try {
     return std::make_unique<Imf::MultiPartInputFile>(path.c_str(), Imf::globalThreadCount(), true);
@@ -331,7 +398,11 @@ Image read_exr(const std::string& path, const ReadOptions& options) {
                                      [&](const ChannelInfo& c) { return c.name == w; });
     if (!present) fail_channel_missing(path, w, header.channels.size());
   }
-  const size_t bytes = size_t(header.width) * size_t(header.height) * wanted.size() * sizeof(float);
+  // The image, plus the widest overscan row span a part decodes into scratch.
+  const size_t overscan_width =
+      size_t(std::max(0, header.data_window.width() - header.width)) * size_t(header.height);
+  const size_t bytes = (size_t(header.width) * size_t(header.height) + overscan_width) *
+                       wanted.size() * sizeof(float);
   if (bytes > options.limits.max_bytes) {
     fail_exr(path, "image-too-large",
              "decoding " + std::to_string(wanted.size()) + " channels at " +
@@ -352,9 +423,14 @@ Image read_exr(const std::string& path, const ReadOptions& options) {
     const Region inside = data.intersect(image.region());
     if (inside.empty()) continue;
     const bool contained = inside == data;
-    // Data outside the display window (overscan) is decoded into a scratch image and cropped.
+    // Data outside the display window (overscan) is decoded into a scratch image and cropped:
+    // only the rows inside the display window, so a huge data window around a small image
+    // costs no more than its width (a 32768x32768 one is not allocated whole).
     Image scratch;
-    if (!contained) scratch = Image(data.width(), data.height());
+    if (!contained) scratch = Image(data.width(), inside.height());
+    // The rows to decode, in file coordinates.
+    const int first_row = contained ? dw.min.y : inside.y0 + display.min.y;
+    const int last_row = contained ? dw.max.y : inside.y1 - 1 + display.min.y;
 
     Imf::FrameBuffer fb;
     int slices = 0;
@@ -364,7 +440,7 @@ Image read_exr(const std::string& path, const ReadOptions& options) {
       const std::ptrdiff_t xs = sizeof(float), ys = target.stride() * sizeof(float);
       // Slice base: the address of absolute pixel (0, 0) in file coordinates.
       const int ox = contained ? dw.min.x - data.x0 : dw.min.x;
-      const int oy = contained ? dw.min.y - data.y0 : dw.min.y;
+      const int oy = contained ? dw.min.y - data.y0 : first_row;
       char* base = reinterpret_cast<char*>(target.data()) - std::ptrdiff_t(ox) * xs -
                    std::ptrdiff_t(oy) * ys;
       fb.insert(file_name, Imf::Slice(Imf::FLOAT, base, xs, ys, 1, 1, 0.0));
@@ -376,15 +452,15 @@ Image read_exr(const std::string& path, const ReadOptions& options) {
       if (!part.isComplete()) {
         fail_exr(path, "exr-truncated", "the file is truncated (some pixel blocks are missing)");
       }
-      const int rows = dw.max.y - dw.min.y + 1;
+      const int rows = last_row - first_row + 1;
       if (part.header().hasTileDescription() || rows < 2 * kDecodeRowsPerTask ||
           thread_count() < 2) {
-        part.readPixels(dw.min.y, dw.max.y);
+        part.readPixels(first_row, last_row);
       } else {
         // OpenEXR's own pool gave no speed-up here (1080p, 13 channels, zip: the same time
         // with 1 or 2 threads), so strips of rows are decoded in parallel by TBB, each through
         // its own file handle (one InputFile serialises its reads).
-        parallel_rows(dw.min.y, dw.max.y + 1, kDecodeRowsPerTask, [&](int y0, int y1) {
+        parallel_rows(first_row, last_row + 1, kDecodeRowsPerTask, [&](int y0, int y1) {
           Imf::MultiPartInputFile strip_file(path.c_str(), 0, true);
           Imf::InputPart strip(strip_file, part_plan.index);
           strip.setFrameBuffer(fb);
@@ -403,7 +479,7 @@ Image read_exr(const std::string& path, const ReadOptions& options) {
         const Plane& src = scratch.plane(image_name);
         Plane& dst = image.plane(image_name);
         for (int y = inside.y0; y < inside.y1; ++y)
-          std::memcpy(dst.row(y) + inside.x0, src.row(y - data.y0) + (inside.x0 - data.x0),
+          std::memcpy(dst.row(y) + inside.x0, src.row(y - inside.y0) + (inside.x0 - data.x0),
                       size_t(inside.width()) * sizeof(float));
       }
     }
@@ -411,7 +487,27 @@ Image read_exr(const std::string& path, const ReadOptions& options) {
   return image;
 }
 
-void write_exr(const Image& image, const std::string& temp_path, const std::string& final_path,
+namespace {
+// OpenEXR's output stream over a CheckedFile. OutputFile writes its line-offset table from
+// its destructor and swallows any error there; the CheckedFile keeps it for finish().
+class CheckedExrStream final : public Imf::OStream {
+ public:
+  CheckedExrStream(CheckedFile& file, const std::string& name)
+      : Imf::OStream(name.c_str()), file_(file) {}
+  void write(const char c[], int n) override {
+    file_.write_at(c, size_t(n), position_);
+    position_ += uint64_t(n);
+  }
+  uint64_t tellp() override { return position_; }
+  void seekp(uint64_t position) override { position_ = position; }
+
+ private:
+  CheckedFile& file_;
+  uint64_t position_ = 0;
+};
+}  // namespace
+
+void write_exr(const Image& image, CheckedFile& file, const std::string& final_path,
                const WriteOptions& options) {
   if (image.width() <= 0 || image.height() <= 0 || image.channels().empty()) {
     throw Failure({Severity::error,
@@ -466,7 +562,8 @@ void write_exr(const Image& image, const std::string& temp_path, const std::stri
 
   bool in_callback = false;  // exceptions from on_progress pass through unchanged
   try {
-    Imf::OutputFile out(temp_path.c_str(), header, Imf::globalThreadCount());
+    CheckedExrStream stream(file, final_path);
+    Imf::OutputFile out(stream, header, Imf::globalThreadCount());
     for (int y0 = 0; y0 < image.height(); y0 += kWriteRowsPerBlock) {
       const int rows = std::min(kWriteRowsPerBlock, image.height() - y0);
       Imf::FrameBuffer fb;

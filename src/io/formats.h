@@ -3,6 +3,7 @@
 
 #include <string>
 
+#include "io/checked_file.h"
 #include "io/image_io.h"
 
 namespace inkpass::io::detail {
@@ -12,12 +13,13 @@ bool has_exr_extension(const std::string& path);
 
 ImageHeader read_exr_header(const std::string& path, const ReadLimits& limits);
 Image read_exr(const std::string& path, const ReadOptions& options);
-void write_exr(const Image& image, const std::string& temp_path, const std::string& final_path,
+// Writers encode into `file` (a new temporary under AtomicOutput); the caller finishes it.
+void write_exr(const Image& image, CheckedFile& file, const std::string& final_path,
                const WriteOptions& options);
 
 ImageHeader read_oiio_header(const std::string& path, const ReadLimits& limits);
 Image read_oiio(const std::string& path, const ReadOptions& options);
-void write_oiio(const Image& image, const std::string& temp_path, const std::string& final_path,
+void write_oiio(const Image& image, CheckedFile& file, const std::string& final_path,
                 const WriteOptions& options);
 
 // Checks sizes from a header against limits; throws Failure(malformed_input) naming the file.

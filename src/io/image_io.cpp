@@ -98,11 +98,13 @@ Image read_image(const std::string& path, const ReadOptions& options) {
 
 void write_image(const Image& image, const std::string& path, const WriteOptions& options) {
   AtomicOutput output(path);
+  CheckedFile file(output.temp_path(), path);
   if (detail::has_exr_extension(path)) {
-    detail::write_exr(image, output.temp_path().string(), path, options);
+    detail::write_exr(image, file, path, options);
   } else {
-    detail::write_oiio(image, output.temp_path().string(), path, options);
+    detail::write_oiio(image, file, path, options);
   }
+  file.finish();  // every byte on disk, or a Failure: only then the final name
   output.commit();
 }
 

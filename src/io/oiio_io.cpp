@@ -206,7 +206,40 @@ Image read_oiio(const std::string& path, const ReadOptions& options) {
   return decode_oiio(path, open_input(path, options.limits), options);
 }
 
-void write_oiio(const Image& image, const std::string& temp_path, const std::string& final_path,
+namespace {
+// OIIO's output proxy over a CheckedFile: every write "succeeds" towards the encoder (libjpeg
+// would exit(1) on a failed one), and the first error waits in the CheckedFile for finish().
+class CheckedFileProxy final : public OIIO::Filesystem::IOProxy {
+ public:
+  CheckedFileProxy(CheckedFile& file, const std::string& name)
+      : IOProxy(name, IOProxy::Write), file_(file) {}
+  const char* proxytype() const override { return "inkpass-checked-file"; }
+  size_t write(const void* buf, size_t size) override {
+    file_.write_at(buf, size, uint64_t(m_pos));
+    m_pos += int64_t(size);
+    return size;
+  }
+  size_t pwrite(const void* buf, size_t size, int64_t offset) override {
+    file_.write_at(buf, size, uint64_t(offset));
+    return size;
+  }
+  size_t read(void* buf, size_t size) override {
+    const size_t n = file_.read_at(buf, size, uint64_t(m_pos));
+    m_pos += int64_t(n);
+    return n;
+  }
+  size_t pread(void* buf, size_t size, int64_t offset) override {
+    return file_.read_at(buf, size, uint64_t(offset));
+  }
+  size_t size() const override { return size_t(file_.size()); }
+  void close() override { m_mode = IOProxy::Closed; }
+
+ private:
+  CheckedFile& file_;
+};
+}  // namespace
+
+void write_oiio(const Image& image, CheckedFile& file, const std::string& final_path,
                 const WriteOptions& options) {
   auto fail = [&](const std::string& code, const std::string& message, ExitCode exit) {
     throw Failure({Severity::error, code, message, {final_path}, {}}, exit);
@@ -258,6 +291,10 @@ void write_oiio(const Image& image, const std::string& temp_path, const std::str
   spec.attribute("oiio:UnassociatedAlpha", 1);
   if (is_jpeg) spec.attribute("CompressionQuality", options.jpeg_quality);
   if (is_png) spec.attribute("png:compressionLevel", options.png_compression);
+  // OIIO 2.4 writes the Exif directory of a TIFF through an output proxy with a broken
+  // directory chain (the file cannot be read back); the Exif tags it would write are
+  // ColorSpace and the date, which the 8/16-bit sRGB default already implies.
+  if (std::string(out->format_name()) == "tiff") spec.attribute("tiff:write_exif", 0);
   for (const auto& [name, value] : image.metadata())
     if (auto* s = std::get_if<std::string>(&value)) spec.attribute(name, *s);
   for (const auto& [name, value] : options.metadata)
@@ -269,7 +306,12 @@ void write_oiio(const Image& image, const std::string& temp_path, const std::str
   const bool colour_rgb = !options.data && names[0] == "R";
   const float max_code = bits == 16 ? 65535.0f : 255.0f;
 
-  if (!out->open(temp_path, spec))
+  CheckedFileProxy proxy(file, final_path);
+  if (!out->supports("ioproxy") || !out->set_ioproxy(&proxy))
+    fail("write-format", "this OIIO cannot write the format through a checked file",
+         ExitCode::usage);
+  // The name only tells the writer what it writes; the bytes go through the proxy.
+  if (!out->open(file.path().string(), spec))
     fail("write-failed", "cannot open for writing: " + out->geterror(), ExitCode::frame_failed);
   const int block = kWriteRowsPerBlock;
   std::vector<uint16_t> buf16;

@@ -147,6 +147,15 @@ RayScene::RayScene(const Scene& scene, const DeviceOptions& options)
   std::string isa = options.isa;
   if (isa.empty())
     if (const char* env = std::getenv("INKPASS_EMBREE_ISA")) isa = env;
+  if (!isa.empty() && std::find(kEmbreeIsas.begin(), kEmbreeIsas.end(), isa) == kEmbreeIsas.end()) {
+    // Embree ignores an ISA it does not know and picks its own: goldens would then differ.
+    throw Failure({Severity::error,
+                   "embree-isa",
+                   "unknown Embree ISA '" + isa + "' (from --embree-isa or INKPASS_EMBREE_ISA)",
+                   {},
+                   "valid ISAs: sse2, sse4.2, avx, avx2, avx512"},
+                  ExitCode::usage);
+  }
   const std::string config = isa.empty() ? std::string() : "isa=" + isa;
   impl_->device = rtcNewDevice(config.empty() ? nullptr : config.c_str());
   if (!impl_->device) {

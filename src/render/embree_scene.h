@@ -5,10 +5,14 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "render/scene.h"
 
 namespace inkpass::render {
+
+// The ISAs Embree 3 can be fixed to (its "isa=" device setting); anything else is refused.
+inline const std::vector<std::string> kEmbreeIsas = {"sse2", "sse4.2", "avx", "avx2", "avx512"};
 
 struct DeviceOptions {
   // Embree's ISA: empty for the best the CPU has; "sse4.2" makes goldens hold on any x86-64.

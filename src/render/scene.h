@@ -64,6 +64,11 @@ struct Light {
   float outer_cone = 0.7854f;
 };
 
+// World coordinates beyond this are refused when a scene is evaluated: single-precision ray
+// tracing cannot resolve a pixel there, and Embree aborts on rays it finds invalid (issue 18:
+// a camera or object moved or scaled by 1e20). 1e12 is 10^9 km in metres, 10^7 km in cm.
+inline constexpr float kMaxSceneCoordinate = 1e12f;
+
 struct Scene {
   std::vector<Mesh> meshes;
   std::vector<Material> materials;  // never empty: index 0 is the default grey

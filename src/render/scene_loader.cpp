@@ -75,6 +75,13 @@ bool is_finite(const Mat4& m) {
   return true;
 }
 
+bool within_scene_range(const Vec3& p) {
+  return std::fabs(p.x) <= kMaxSceneCoordinate && std::fabs(p.y) <= kMaxSceneCoordinate &&
+         std::fabs(p.z) <= kMaxSceneCoordinate;
+}
+constexpr const char* kOutOfRange =
+    "beyond the +-1e12 that the renderer resolves (check the file's units and transforms)";
+
 bool is_finite(const aiVector3D& v) {
   return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
 }
@@ -967,6 +974,12 @@ Scene SceneFile::evaluate(double seconds) const {
                                      " is not finite in world space " + describe(p) + " at " +
                                      std::to_string(seconds) + " s");
         }
+        if (!within_scene_range(p)) {
+          impl.fail("scene-range", "mesh " + in_quotes(mesh.name) + ": vertex " +
+                                       std::to_string(v) + " is at " + describe(p) +
+                                       " in world space at " + std::to_string(seconds) + " s, " +
+                                       kOutOfRange);
+        }
         mesh.positions[v] = p;
         const Vec3 n = to_vec3(am.mNormals[v]);
         const Vec3 world_n = normalize(normal_to_world.apply(n));
@@ -998,6 +1011,11 @@ Scene SceneFile::evaluate(double seconds) const {
     Camera camera = entry.camera;
     if (entry.node >= 0)
       camera.camera_to_world = rigid(world[size_t(entry.node)] * camera.camera_to_world);
+    const Vec3 position = camera.camera_to_world.transform_point({0, 0, 0});
+    if (!within_scene_range(position) || !is_finite(camera.camera_to_world)) {
+      impl.fail("scene-range", "camera " + in_quotes(camera.name) + " is at " + describe(position) +
+                                   " in world space, " + kOutOfRange);
+    }
     scene.cameras.push_back(std::move(camera));
   }
   for (const auto& entry : impl.lights) {
@@ -1006,6 +1024,10 @@ Scene SceneFile::evaluate(double seconds) const {
       const Mat4& to_world = world[size_t(entry.node)];
       light.position = to_world.transform_point(light.position);
       light.direction = to_world.transform_vector(light.direction);
+    }
+    if (!within_scene_range(light.position)) {
+      impl.fail("scene-range", "light " + in_quotes(light.name) + " is at " +
+                                   describe(light.position) + " in world space, " + kOutOfRange);
     }
     light.direction = normalize(light.direction);
     if (length(light.direction) == 0) light.direction = {0, 0, -1};

@@ -147,7 +147,12 @@ TEST_F(CompCli, SkipExistingAfterAnInterruptedRunGivesTheSameFiles) {
   for (int f = 1; f <= 4; ++f) EXPECT_EQ(test::read_bytes(out(f)), reference[size_t(f - 1)]) << f;
 }
 
-TEST_F(CompCli, CtrlCLeavesOnlyWholeFilesAndSkipExistingResumes) {
+// Ctrl-C (SIGINT, 130) and a scheduler's SIGTERM (143): only whole files, and a resumed run
+// gives the same bytes as an uninterrupted one.
+class CompInterrupt : public CompCli, public ::testing::WithParamInterface<std::pair<int, int>> {};
+
+TEST_P(CompInterrupt, LeavesOnlyWholeFilesAndSkipExistingResumes) {
+  const auto [signal_number, expected_exit] = GetParam();
   // Twelve frames: the interrupt, sent the moment frame 2 exists, lands mid-run.
   std::filesystem::create_directories(dir.path() / "big");
   for (int f = 1; f <= 12; ++f) {
@@ -161,8 +166,9 @@ TEST_F(CompCli, CtrlCLeavesOnlyWholeFilesAndSkipExistingResumes) {
     "b": {"type": "Blur", "inputs": {"image": "r"}, "params": {"sigma_px": 12}},
     "out": {"type": "Write", "inputs": {"image": "b"}, "params": {"path": "out/comp.####.exr"}}}})";
   auto interrupted = test::run_inkpass_until(
-      {"comp", dir.file("big.jsonc"), "--threads", "1"}, [&] { return exists(out(2)); }, SIGINT);
-  ASSERT_EQ(interrupted.exit_code, 130) << interrupted.err;
+      {"comp", dir.file("big.jsonc"), "--threads", "1"}, [&] { return exists(out(2)); },
+      signal_number);
+  ASSERT_EQ(interrupted.exit_code, expected_exit) << interrupted.err;
   EXPECT_NE(interrupted.err.find("inkpass: interrupted"), std::string::npos);
   // Only whole frames under their final names; no temporary left behind.
   std::vector<std::string> left;
@@ -180,6 +186,9 @@ TEST_F(CompCli, CtrlCLeavesOnlyWholeFilesAndSkipExistingResumes) {
   ASSERT_EQ(run_inkpass({"comp", dir.file("big.jsonc")}).exit_code, 0);
   for (int f = 1; f <= 12; ++f) EXPECT_EQ(test::read_bytes(out(f)), files[size_t(f - 1)]) << f;
 }
+
+INSTANTIATE_TEST_SUITE_P(Signals, CompInterrupt,
+                         ::testing::Values(std::pair(SIGINT, 130), std::pair(SIGTERM, 143)));
 
 TEST_F(CompCli, ReadsOtherRenderersThroughAChannelMap) {
   // Blender Cycles' multilayer names.

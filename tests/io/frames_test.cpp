@@ -147,7 +147,12 @@ TEST(FrameSpec, BadSpecsNameTheCharacter) {
     const std::string where =
         "bad frame spec '" + std::string(c.spec) + "' at character " + std::to_string(c.character);
     EXPECT_TRUE(contains(failure->diagnostic().message, where)) << failure->diagnostic().message;
-    EXPECT_TRUE(contains(failure->what(), "error[frame-spec]: " + where)) << failure->what();
+    // Printed, control characters are escapes (a tab in the spec shows as \u0009).
+    std::string printed = where;
+    for (const auto& [raw, escaped] : {std::pair("\t", "\\u0009"), std::pair("\n", "\\u000a")})
+      for (size_t at; (at = printed.find(raw)) != std::string::npos;)
+        printed.replace(at, 1, escaped);
+    EXPECT_TRUE(contains(failure->what(), "error[frame-spec]: " + printed)) << failure->what();
   }
 }
 

@@ -2,6 +2,7 @@
 
 #include <fcntl.h>
 #include <signal.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -43,12 +44,13 @@ std::string slurp(const fs::path& p) {
 }
 }  // namespace
 
-CliResult run_inkpass(const std::vector<std::string>& args) {
-  return run_inkpass_until(args, {}, 0);
+CliResult run_inkpass(const std::vector<std::string>& args, const ChildLimits& limits) {
+  return run_inkpass_until(args, {}, 0, limits);
 }
 
 CliResult run_inkpass_until(const std::vector<std::string>& args,
-                            const std::function<bool()>& condition, int signal_number) {
+                            const std::function<bool()>& condition, int signal_number,
+                            const ChildLimits& limits) {
   ScratchDir io;
   const std::string out_path = io.file("stdout"), err_path = io.file("stderr");
   const pid_t pid = ::fork();
@@ -60,6 +62,15 @@ CliResult run_inkpass_until(const std::vector<std::string>& args,
     ::dup2(out_fd, 1);
     ::dup2(err_fd, 2);
     ::dup2(null_fd, 0);
+    if (limits.file_size_bytes > 0) {
+      ::signal(SIGXFSZ, SIG_IGN);  // kept across exec: writes fail with EFBIG instead
+      const rlimit limit{rlim_t(limits.file_size_bytes), rlim_t(limits.file_size_bytes)};
+      ::setrlimit(RLIMIT_FSIZE, &limit);
+    }
+    if (limits.address_space_bytes > 0) {
+      const rlimit limit{rlim_t(limits.address_space_bytes), rlim_t(limits.address_space_bytes)};
+      ::setrlimit(RLIMIT_AS, &limit);
+    }
     std::vector<char*> argv;
     std::string binary = INKPASS_BINARY;
     argv.push_back(binary.data());

@@ -2,6 +2,7 @@
 // Shared test helpers: a scratch folder per test, running the inkpass binary, and
 // building small images.
 
+#include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <string>
@@ -33,12 +34,22 @@ struct CliResult {
   std::string err;  // stderr
 };
 
+// Resource limits of the child process (0: none): real kernel-level faults without hooks in
+// the code under test. A file-size limit makes every write past it fail with EFBIG (SIGXFSZ
+// is ignored, as a writer that checks its results must see the error), an address-space
+// limit makes large allocations fail.
+struct ChildLimits {
+  uint64_t file_size_bytes = 0;
+  uint64_t address_space_bytes = 0;
+};
+
 // Runs the inkpass binary with the given arguments (no shell quoting needed).
-CliResult run_inkpass(const std::vector<std::string>& args);
+CliResult run_inkpass(const std::vector<std::string>& args, const ChildLimits& limits = {});
 // The same, sending `signal_number` to the process as soon as `condition` holds (polled every
 // millisecond): how tests interrupt a run part-way, as Ctrl-C would.
 CliResult run_inkpass_until(const std::vector<std::string>& args,
-                            const std::function<bool()>& condition, int signal_number);
+                            const std::function<bool()>& condition, int signal_number,
+                            const ChildLimits& limits = {});
 
 // An image whose channels hold a deterministic, channel-specific gradient.
 Image make_gradient_image(int width, int height, const std::vector<std::string>& channels);

@@ -1,0 +1,215 @@
+// Bad input found by the hardening probe (issue 18), each with the exit code and message the
+// CLI contract promises: inputs never overwritten, non-finite and huge values refused before
+// any work, headers that claim absurd sizes refused before any allocation, graphs of 100,000
+// nodes, control characters shown as escapes.
+
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "core/diagnostics.h"
+#include "graph/engine.h"
+#include "graph/graph.h"
+#include "io/image_io.h"
+#include "nodes/all_nodes.h"
+#include "support/test_support.h"
+
+namespace inkpass {
+namespace {
+namespace fs = std::filesystem;
+using test::run_inkpass;
+
+class Hardening : public ::testing::Test {
+ protected:
+  test::ScratchDir dir;
+  std::string image = dir.file("a.exr");
+  void SetUp() override {
+    io::write_image(test::make_gradient_image(16, 8, {"R", "G", "B"}), image);
+  }
+};
+
+TEST_F(Hardening, ConvertNeverWritesOverItsInput) {
+  const std::string before = test::read_bytes(image);
+  fs::create_hard_link(image, dir.file("link.exr"));
+  for (const std::string& out : {image, dir.file("link.exr"), dir.file("./a.exr")}) {
+    auto r = run_inkpass({"convert", image, out, "--type", "half"});
+    EXPECT_EQ(r.exit_code, 2) << out << ": " << r.err;
+    EXPECT_NE(r.err.find("error[write-over-input]"), std::string::npos) << r.err;
+  }
+  EXPECT_EQ(test::read_bytes(image), before);
+}
+
+TEST_F(Hardening, DiffNeverWritesItsDifferenceOverAnInput) {
+  io::write_image(test::make_gradient_image(16, 8, {"R", "G", "B"}), dir.file("b.exr"));
+  const std::string before = test::read_bytes(image);
+  for (const std::string& out : {image, dir.file("b.exr")}) {
+    auto r = run_inkpass({"diff", image, dir.file("b.exr"), "-o", out});
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_NE(r.err.find("error[write-over-input]"), std::string::npos) << r.err;
+  }
+  EXPECT_EQ(test::read_bytes(image), before);
+}
+
+TEST_F(Hardening, ThreadCountsNoMachineHasAreUsageErrors) {
+  for (const std::vector<std::string>& args :
+       {std::vector<std::string>{"info", image, "--threads", "100000"},
+        std::vector<std::string>{"diff", image, image, "--threads", "100000"},
+        std::vector<std::string>{"--threads", "-1", "info", image}}) {
+    auto r = run_inkpass(args);
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_NE(r.err.find("--threads"), std::string::npos) << r.err;
+  }
+}
+
+class RenderOptions : public ::testing::TestWithParam<std::vector<std::string>> {};
+
+TEST_P(RenderOptions, NonFiniteHugeOrMalformedValuesAreRefusedBeforeRendering) {
+  test::ScratchDir dir;
+  std::vector<std::string> args = {
+      "render", std::string(INKPASS_SOURCE_DIR) + "/samples/scenes/still_life.gltf",
+      "-o",     dir.file("x.exr"),
+      "--size", "16x12"};
+  args.insert(args.end(), GetParam().begin(), GetParam().end());
+  auto r = run_inkpass(args);
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find(GetParam().front()), std::string::npos) << "names the option: " << r.err;
+  EXPECT_TRUE(dir.entries().empty());
+}
+
+INSTANTIATE_TEST_SUITE_P(Values, RenderOptions,
+                         ::testing::Values(std::vector<std::string>{"--turntable", "nan"},
+                                           std::vector<std::string>{"--turntable", "inf"},
+                                           std::vector<std::string>{"--turntable", "1e308"},
+                                           std::vector<std::string>{"--camera-position", "nan,0,0"},
+                                           std::vector<std::string>{"--camera-position",
+                                                                    "1e30,0,0"},
+                                           std::vector<std::string>{"--camera-lookat", "0,-inf,0"},
+                                           std::vector<std::string>{"--ambient", "nan"},
+                                           std::vector<std::string>{"--ambient", "inf"},
+                                           std::vector<std::string>{"--ambient", "0.1,0.2"},
+                                           std::vector<std::string>{"--ambient", "0.1,0.2,0.3,0.4"},
+                                           std::vector<std::string>{"--shininess", "nan"},
+                                           std::vector<std::string>{"--hull-width-px", "inf"},
+                                           std::vector<std::string>{"--embree-isa", "bogus"}));
+
+TEST(RenderScene, CoordinatesBeyondWhatFloatsResolveAreAMalformedScene) {
+  test::ScratchDir dir;
+  std::ofstream(dir.file("far.obj")) << "v 1e20 0 0\nv 1e20 1 0\nv 1e20 0 1\nvn 1 0 0\n"
+                                        "f 1//1 2//1 3//1\n";
+  auto r = run_inkpass({"render", dir.file("far.obj"), "-o", dir.file("x.exr"), "--size", "8x8"});
+  EXPECT_EQ(r.exit_code, 3) << r.err;
+  EXPECT_NE(r.err.find(dir.file("far.obj") + ": error[scene-range]"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir.file("x.exr")));
+  // The same triangle at 1e11 renders (no Embree abort on the way).
+  std::ofstream(dir.file("near.obj")) << "v 1e11 0 0\nv 1e11 1e10 0\nv 1e11 0 1e10\nvn 1 0 0\n"
+                                         "f 1//1 2//1 3//1\n";
+  auto ok = run_inkpass({"render", dir.file("near.obj"), "-o", dir.file("y.exr"), "--size", "8x8"});
+  EXPECT_EQ(ok.exit_code, 0) << ok.err;
+}
+
+TEST(RenderScene, UnknownEmbreeIsaFromTheEnvironmentIsRefused) {
+  test::ScratchDir dir;
+  ::setenv("INKPASS_EMBREE_ISA", "avx9000", 1);
+  auto r =
+      run_inkpass({"render", std::string(INKPASS_SOURCE_DIR) + "/samples/scenes/still_life.gltf",
+                   "-o", dir.file("x.exr"), "--size", "8x8"});
+  ::unsetenv("INKPASS_EMBREE_ISA");
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find("unknown Embree ISA 'avx9000'"), std::string::npos) << r.err;
+}
+
+// The 4-byte little-endian size field of the first attribute of type `type` in an EXR header.
+size_t attribute_size_offset(const std::string& bytes, const std::string& type) {
+  const size_t at = bytes.find(type + std::string(1, '\0'));
+  EXPECT_NE(at, std::string::npos);
+  return at + type.size() + 1;
+}
+
+TEST_F(Hardening, HeaderAttributeClaimingGigabytesIsRefusedBeforeAllocating) {
+  Image with_text = test::make_gradient_image(16, 8, {"R"});
+  with_text.metadata()["comment"] = std::string("a note");
+  io::write_image(with_text, dir.file("text.exr"));
+  std::string bytes = test::read_bytes(dir.file("text.exr"));
+  const size_t size_at = attribute_size_offset(bytes, "string");
+  const uint32_t huge = 0x7fffffff;
+  std::memcpy(&bytes[size_at], &huge, 4);
+  test::write_bytes(dir.file("huge.exr"), bytes);
+  for (const std::string command : {"info", "convert"}) {
+    std::vector<std::string> args = {command, dir.file("huge.exr")};
+    if (command == "convert") args.push_back(dir.file("out.png"));
+    auto r = run_inkpass(args);
+    EXPECT_EQ(r.exit_code, 3) << r.err;
+    EXPECT_NE(r.err.find("claims 2147483647 bytes"), std::string::npos) << r.err;
+  }
+  EXPECT_FALSE(fs::exists(dir.file("out.png")));
+}
+
+TEST_F(Hardening, HugeDataWindowAroundASmallImageIsMalformedNotOutOfMemory) {
+  std::string bytes = test::read_bytes(image);
+  // dataWindow (box2i: xmin, ymin, xmax, ymax) widened to 32768x32768 around the 16x8 image:
+  // the chunk table no longer matches, and no scratch of 32768^2 pixels may be allocated.
+  const size_t at = bytes.find(std::string("dataWindow\0box2i\0", 17));
+  ASSERT_NE(at, std::string::npos);
+  const int32_t window[4] = {-16376, -16380, 16391, 16387};
+  std::memcpy(&bytes[at + 17 + 4], window, sizeof window);
+  test::write_bytes(dir.file("wide.exr"), bytes);
+  try {
+    io::read_image(dir.file("wide.exr"));
+    FAIL() << "a damaged file decoded";
+  } catch (const Failure& f) {
+    EXPECT_EQ(f.exit_code(), ExitCode::malformed_input) << f.what();
+  }
+}
+
+TEST(HugeGraphs, AChainOf100000NodesCompilesWithoutOverflowingTheStack) {
+  const int n = 100000;
+  std::ostringstream text;
+  text << R"({"format": "inkpass-graph", "version": 1, "nodes": {
+    "c": {"type": "Constant", "params": {"size": [8, 8]}},)";
+  std::string previous = "c";
+  for (int i = 0; i < n; ++i) {
+    text << "\"g" << i << "\": {\"type\": \"Grade\", \"inputs\": {\"image\": \"" << previous
+         << "\"}},\n";
+    previous = "g" + std::to_string(i);
+  }
+  text << R"("out": {"type": "Write", "inputs": {"image": ")" << previous
+       << R"("}, "params": {"path": "never.exr"}}}})";
+  graph::Graph g;
+  std::vector<Diagnostic> diagnostics;
+  ASSERT_TRUE(
+      graph::load_graph_text(text.str(), "chain.jsonc", nodes::registry(), {}, g, diagnostics))
+      << (diagnostics.empty() ? "" : diagnostics.front().format());
+  graph::Plan plan;
+  ExitCode code = ExitCode::ok;
+  ASSERT_TRUE(graph::compile(g, 1, {}, plan, diagnostics, code))
+      << (diagnostics.empty() ? "" : diagnostics.front().format());
+  EXPECT_EQ(plan.nodes.size(), size_t(n) + 2);
+
+  // Closing the chain into a cycle is found by the same walk, without recursion.
+  std::string cyclic = text.str();
+  const std::string first_link = "\"g0\": {\"type\": \"Grade\", \"inputs\": {\"image\": \"c\"}}";
+  cyclic.replace(cyclic.find(first_link), first_link.size(),
+                 "\"g0\": {\"type\": \"Grade\", \"inputs\": {\"image\": \"" + previous + "\"}}");
+  diagnostics.clear();
+  EXPECT_FALSE(
+      graph::load_graph_text(cyclic, "cycle.jsonc", nodes::registry(), {}, g, diagnostics));
+  ASSERT_FALSE(diagnostics.empty());
+  EXPECT_EQ(diagnostics.back().code, "cycle") << diagnostics.back().format();
+}
+
+TEST(Diagnostics, ControlCharactersAreShownAsEscapes) {
+  const Diagnostic d{Severity::error,
+                     "link-bad",
+                     "no input 'b\x1f' (\x1b[31mred\x1b[0m)",
+                     {"g\x07.jsonc", 3, 4},
+                     "did you mean 'b'?\n"};
+  EXPECT_EQ(d.format(),
+            "g\\u0007.jsonc:3:4: error[link-bad]: no input 'b\\u001f' (\\u001b[31mred\\u001b[0m)\n"
+            "  hint: did you mean 'b'?\\u000a");
+}
+
+}  // namespace
+}  // namespace inkpass
