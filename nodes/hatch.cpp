@@ -104,6 +104,7 @@ HWY_AFTER_NAMESPACE();
 #include "nodes/cel_kernels.h"
 #include "nodes/hatch_kernels.h"
 #include "nodes/node_support.h"
+#include "tam/folder.h"
 
 namespace inkpass::nodes {
 
@@ -272,66 +273,15 @@ int64_t manifest_stamp(const std::string& dir) {
   return ec ? 0 : int64_t(time.time_since_epoch().count());
 }
 
-// A TAM from the files `inkpass tam` wrote: tam.json lists every (tone, level) image with its
-// measured tone, and the threshold maps. Loaded once per folder and manifest time.
+// A TAM from the files `inkpass tam` wrote (tam/folder.h), loaded once per folder and
+// manifest time.
 std::shared_ptr<const tam::Tam> load_tam_dir(const std::string& dir) {
   static std::mutex mutex;
   static std::map<std::pair<std::string, int64_t>, std::shared_ptr<const tam::Tam>> loaded;
   const auto key = std::pair{dir, manifest_stamp(dir)};
   std::lock_guard lock(mutex);
   if (auto it = loaded.find(key); it != loaded.end()) return it->second;
-  const std::string manifest_path = (std::filesystem::path(dir) / "tam.json").string();
-  std::ifstream in(manifest_path);
-  if (!in)
-    fail_usage("tam-dir", "cannot open " + manifest_path, "write one with inkpass tam -o " + dir);
-  nlohmann::json manifest = nlohmann::json::parse(in, nullptr, false);
-  if (manifest.is_discarded() || !manifest.contains("images") || !manifest["images"].is_array())
-    fail_malformed(manifest_path, "tam-manifest", "not a TAM manifest (tam.json with \"images\")");
-  auto tam = std::make_shared<tam::Tam>();
-  io::ReadOptions raw;
-  raw.input_colorspace = "Raw";  // TAM images are data: 1 = paper, 0 = ink
-  auto read_plane = [&](const nlohmann::json& entry, int size) {
-    const std::string file =
-        (std::filesystem::path(dir) / entry.at("file").get<std::string>()).string();
-    Image image = io::read_image(file, raw);
-    if (image.width() != size || image.height() != size || image.channels().empty())
-      fail_malformed(file, "tam-image",
-                     "expected a " + std::to_string(size) + "x" + std::to_string(size) + " image");
-    return std::move(image.channels().front().plane);
-  };
-  try {
-    int tones = 0;
-    std::map<int, int> sizes;  // level -> size
-    for (const auto& e : manifest["images"]) {
-      tones = std::max(tones, e.at("tone").get<int>() + 1);
-      sizes[e.at("level").get<int>()] = e.at("size").get<int>();
-    }
-    if (tones < 2 || sizes.empty() || sizes.begin()->first != 0 ||
-        int(sizes.size()) != sizes.rbegin()->first + 1)
-      fail_malformed(manifest_path, "tam-manifest",
-                     "tam.json must list levels 0..n-1 and at least 2 tones");
-    tam->params.tones = tones;
-    tam->params.sizes.clear();
-    for (const auto& entry : sizes) tam->params.sizes.push_back(entry.second);
-    tam->images.assign(size_t(tones), std::vector<Plane>(sizes.size()));
-    tam->measured_tone.assign(size_t(tones), std::vector<double>(sizes.size(), -1.0));
-    for (const auto& e : manifest["images"]) {
-      const int t = e.at("tone").get<int>(), l = e.at("level").get<int>();
-      if (t < 0 || l < 0) fail_malformed(manifest_path, "tam-manifest", "negative tone or level");
-      tam->images[size_t(t)][size_t(l)] = read_plane(e, sizes[l]);
-      tam->measured_tone[size_t(t)][size_t(l)] = e.at("measured_tone").get<double>();
-    }
-    for (const auto& tone : tam->measured_tone)
-      for (double m : tone)
-        if (m < 0)
-          fail_malformed(manifest_path, "tam-manifest",
-                         "tam.json misses the image of a tone and level");
-    if (manifest.contains("threshold_maps"))
-      for (const auto& e : manifest["threshold_maps"])
-        tam->threshold.push_back(read_plane(e, sizes[e.at("level").get<int>()]));
-  } catch (const nlohmann::json::exception& e) {
-    fail_malformed(manifest_path, "tam-manifest", std::string("bad entry: ") + e.what());
-  }
+  auto tam = std::make_shared<const tam::Tam>(tam::read_tam_folder(dir));
   loaded[key] = tam;
   return tam;
 }

@@ -41,6 +41,7 @@ add_executable(inkpass_tests
 # Tonal Art Maps (src/tam)
 target_sources(inkpass_tests PRIVATE
   tam/tam_cache_test.cpp
+  tam/tam_folder_test.cpp
   tam/tam_cli_test.cpp
   tam/tam_params_test.cpp
   tam/tam_raster_test.cpp

@@ -1,5 +1,6 @@
 add_library(inkpass_tam STATIC
   cache.cpp
+  folder.cpp
   generate.cpp
   metrics.cpp
   params.cpp
@@ -9,4 +10,4 @@ add_library(inkpass_tam STATIC
 target_include_directories(inkpass_tam PUBLIC ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(inkpass_tam
   PUBLIC inkpass_core nlohmann_json::nlohmann_json
-  PRIVATE inkpass_warnings)
+  PRIVATE inkpass_io inkpass_warnings)
