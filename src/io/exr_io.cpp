@@ -152,7 +152,9 @@ Metadata read_metadata(const Imf::Header& header) {
 }
 
 void write_metadata(Imf::Header& header, const Metadata& metadata, const std::string& path) {
-  for (const auto& [name, value] : metadata) {
+  for (const auto& entry : metadata) {
+    const std::string& name = entry.first;  // a plain reference: lambdas capture it (clang 14)
+    const auto& value = entry.second;
     if (kStructuralAttributes.count(name)) {
       throw Failure({Severity::error,
                      "metadata-reserved",
@@ -266,10 +268,51 @@ std::vector<PartInfo> plan_parts(const std::string& path, Imf::MultiPartInputFil
   return plan;
 }
 
+// The channel list as stored: (name\0, int32 type, uint8 linear, 3 reserved, int32 x and y
+// sampling) per channel, names in strictly increasing byte order (the format requires it:
+// the pixel data follows that order), then a null byte. OpenEXR 3.1 re-sorts the names
+// without checking, so one flipped letter gave every later channel another's data.
+void check_channel_list(const std::string& path, const std::string& list, size_t max_name) {
+  size_t at = 0;
+  std::string previous;
+  bool first = true;
+  for (;;) {
+    if (at >= list.size()) fail_exr(path, "exr-malformed", "the channel list is not terminated");
+    const size_t end = list.find('\0', at);
+    if (end == std::string::npos) fail_exr(path, "exr-malformed", "the channel list is cut short");
+    std::string name = list.substr(at, end - at);
+    at = end + 1;
+    if (name.empty()) break;
+    if (name.size() > max_name)
+      fail_exr(path, "exr-malformed", "channel name '" + name + "' is too long");
+    if (list.size() - at < 16) fail_exr(path, "exr-malformed", "the channel list is cut short");
+    int32_t type = 0, x_sampling = 0, y_sampling = 0;
+    std::memcpy(&type, list.data() + at, 4);
+    std::memcpy(&x_sampling, list.data() + at + 8, 4);
+    std::memcpy(&y_sampling, list.data() + at + 12, 4);
+    at += 16;
+    if (type < 0 || type > 2)
+      fail_exr(path, "exr-malformed",
+               "channel '" + name + "' has pixel type " + std::to_string(type) +
+                   " (0 uint, 1 half, 2 float)");
+    if (x_sampling < 1 || y_sampling < 1)
+      fail_exr(path, "exr-malformed", "channel '" + name + "' has a sampling below 1");
+    if (!first && !(previous < name)) {
+      fail_exr(path, "exr-malformed",
+               "the channel list is out of order ('" + previous + "' before '" + name +
+                   "'): the file is damaged, and its pixels would be read as other channels'");
+    }
+    previous = std::move(name);
+    first = false;
+  }
+  if (at != list.size()) fail_exr(path, "exr-malformed", "bytes after the end of the channel list");
+}
+
 // Walks the attribute lists of every header (name\0 type\0 int32 size, value) and refuses
 // sizes no real file has before OpenEXR allocates them: OpenEXR 3.1 allocates what a header
 // declares, so a string attribute claiming 2^31-1 bytes cost 2 GiB and 104 s before it
-// failed (issue 18). An attribute can never be larger than the rest of the file.
+// failed (issue 18). An attribute can never be larger than the rest of the file. Channel
+// lists are checked whole (check_channel_list).
 void check_exr_header_sizes(const std::string& path) {
   constexpr int64_t kMaxAttributeBytes = int64_t(64) << 20;  // a preview image is ~8 MiB
   constexpr int kMaxAttributes = 4096;                       // per header
@@ -315,7 +358,14 @@ void check_exr_header_sizes(const std::string& path) {
                      (size > left ? "the file has " + std::to_string(left) + " left"
                                   : std::string("the limit is 64 MiB")));
       }
-      in.seekg(size, std::ios::cur);
+      if (type == "chlist") {
+        std::string value(size_t(size), '\0');
+        if (!in.read(value.data(), size))
+          fail_exr(path, "exr-truncated", "the file ends inside its header");
+        check_channel_list(path, value, max_name);
+      } else {
+        in.seekg(size, std::ios::cur);
+      }
       if (++attributes > kMaxAttributes) {
         fail_exr(path, "exr-malformed",
                  "a header has more than " + std::to_string(kMaxAttributes) + " attributes");

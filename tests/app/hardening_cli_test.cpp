@@ -164,6 +164,27 @@ TEST_F(Hardening, HugeDataWindowAroundASmallImageIsMalformedNotOutOfMemory) {
   }
 }
 
+TEST_F(Hardening, ChannelListOutOfOrderIsRefusedNotReadAsOtherChannels) {
+  std::string bytes = test::read_bytes(image);
+  // The list is B, G, R; a flipped bit makes G an S, after R: OpenEXR 3.1 would re-sort the
+  // names and hand R's pixels to S and S's to R.
+  const size_t list = bytes.find(std::string("channels\0chlist\0", 16));
+  ASSERT_NE(list, std::string::npos);
+  const size_t g = bytes.find(std::string("G\0", 2), list + 16 + 4);
+  ASSERT_NE(g, std::string::npos);
+  bytes[g] = 'S';
+  test::write_bytes(dir.file("flipped.exr"), bytes);
+  try {
+    io::read_image(dir.file("flipped.exr"));
+    FAIL() << "a damaged channel list decoded";
+  } catch (const Failure& f) {
+    EXPECT_EQ(f.exit_code(), ExitCode::malformed_input);
+    EXPECT_NE(std::string(f.what()).find("the channel list is out of order ('S' before 'R')"),
+              std::string::npos)
+        << f.what();
+  }
+}
+
 TEST(HugeGraphs, AChainOf100000NodesCompilesWithoutOverflowingTheStack) {
   const int n = 100000;
   std::ostringstream text;
