@@ -13,6 +13,7 @@ option(INKPASS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSaniti
 option(INKPASS_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(INKPASS_WERROR "Treat warnings as errors" OFF)
 option(INKPASS_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+option(INKPASS_FUZZ "Build the libFuzzer targets (clang): every library with ASan, UBSan and coverage" OFF)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -27,6 +28,15 @@ target_compile_options(inkpass_warnings INTERFACE -Wall -Wextra -Wpedantic -Wsha
 
 if(INKPASS_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+if(INKPASS_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "INKPASS_FUZZ needs clang (cmake --preset fuzz uses clang++-14)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
@@ -58,4 +68,7 @@ if(INKPASS_BUILD_TESTS)
 endif()
 if(INKPASS_BUILD_BENCHMARKS)
   add_subdirectory(tests/bench)
+endif()
+if(INKPASS_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -77,9 +77,10 @@ class ReadNode : public Node {
       std::string port = key.substr(0, dot);
       auto it =
           std::find_if(ports.begin(), ports.end(), [&](const auto& p) { return p.port == port; });
+      const std::string channel = dot == std::string::npos ? std::string() : key.substr(dot + 1);
       bool known = it != ports.end() && dot != std::string::npos &&
                    std::any_of(it->channels.begin(), it->channels.end(),
-                               [&](const auto& c) { return c.first == key.substr(dot + 1); });
+                               [&](const auto& c) { return c.first == channel; });
       if (!known || !value.is_string()) {
         result.problems.push_back(
             NodeProblem{"param-range",

@@ -11,6 +11,7 @@ packages=(
   libassimp-dev assimp-testmodels
   nlohmann-json3-dev libcli11-dev libgtest-dev libgmock-dev libbenchmark-dev
   clang-format
+  clang-14 libclang-rt-14-dev
 )
 
 missing=()

@@ -1,0 +1,26 @@
+// The EXR read path through inkpass's caps: header (every part, attribute sizes, windows,
+// channels) and pixels (chunk table, decompression), with limits small enough that a
+// valid-looking header cannot make the fuzzer run out of memory.
+
+#include "core/diagnostics.h"
+#include "io/image_io.h"
+#include "tests/fuzz/fuzz_support.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  using namespace inkpass;
+  const std::string path = fuzz::input_file("input.exr", data, size);
+  io::ReadOptions options;
+  options.limits.max_width = options.limits.max_height = 2048;
+  options.limits.max_bytes = size_t(256) << 20;
+  try {
+    const io::ImageHeader header = io::read_header(path, options.limits);
+    const Image image = io::read_image(path, options);
+    // What the reader promises: the display window's size and the header's channels.
+    if (image.width() != header.width || image.height() != header.height ||
+        image.channels().size() != header.channels.size())
+      __builtin_trap();
+  } catch (const Failure& f) {
+    if (f.exit_code() != ExitCode::malformed_input) __builtin_trap();
+  }
+  return 0;
+}
