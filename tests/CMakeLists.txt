@@ -33,6 +33,7 @@ add_executable(inkpass_tests
   app/render_cli_test.cpp
   app/comp_cli_test.cpp
   app/hardening_cli_test.cpp
+  app/determinism_cli_test.cpp
   nodes/node_test_support.cpp
   nodes/kernel_simd_test.cpp
   nodes/stencil_test.cpp
