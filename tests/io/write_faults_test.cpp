@@ -64,6 +64,23 @@ std::string frame_file(const fs::path& folder, int frame) {
   return (folder / name).string();
 }
 
+// The batch run undisturbed into ref/: the bytes every faulted or killed run must end with.
+void write_reference(const test::ScratchDir& dir) {
+  ASSERT_EQ(
+      run_inkpass({"comp", dir.file("g.jsonc"), "--set", "out.path=ref/comp.####.png"}).exit_code,
+      0);
+}
+
+// Every frame of the batch in `folder` is the reference's, and no temporary is left there.
+void expect_whole_batch(const test::ScratchDir& dir, const std::string& folder) {
+  for (int f = 1; f <= 12; ++f)
+    EXPECT_EQ(test::read_bytes(frame_file(dir.path() / folder, f)),
+              test::read_bytes(frame_file(dir.path() / "ref", f)))
+        << f;
+  for (const auto& e : fs::directory_iterator(dir.path() / folder))
+    EXPECT_FALSE(is_temporary(e.path().filename().string())) << e.path();
+}
+
 class FileSizeLimit : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(FileSizeLimit, ConvertFailsNamingTheFileAndLeavesNothing) {
@@ -127,11 +144,8 @@ class SmallDisk {
 
 TEST(FullDisk, SavedFramesAreWholeAndSkipExistingCompletesTheBatch) {
   test::ScratchDir dir;
-  write_batch(dir, 160, "disk");
-  // The reference: the same batch on the ordinary disk. 160x160 RGBA, stored: ~100 KB a frame.
-  ASSERT_EQ(
-      run_inkpass({"comp", dir.file("g.jsonc"), "--set", "out.path=ref/comp.####.png"}).exit_code,
-      0);
+  write_batch(dir, 160, "disk");  // 160x160 RGBA, stored: ~100 KB a frame
+  write_reference(dir);
   SmallDisk disk(dir.path() / "disk", 512 << 10);
   if (!disk.mounted()) GTEST_SKIP() << "cannot mount a tmpfs here (needs root): " << disk.error();
 
@@ -156,10 +170,7 @@ TEST(FullDisk, SavedFramesAreWholeAndSkipExistingCompletesTheBatch) {
   ASSERT_TRUE(disk.grow(4 << 20));
   auto resumed = run_inkpass({"comp", dir.file("g.jsonc"), "--skip-existing"});
   ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
-  for (int f = 1; f <= 12; ++f)
-    EXPECT_EQ(test::read_bytes(frame_file(dir.path() / "disk", f)),
-              test::read_bytes(frame_file(dir.path() / "ref", f)))
-        << f;
+  expect_whole_batch(dir, "disk");
 }
 
 // A child process that starts an atomic write into `folder` and is killed with SIGKILL
@@ -204,9 +215,7 @@ TEST(StaleTemporaries, RemovesThoseOfDeadProcessesAndOldOnesOnly) {
 TEST(KilledBatch, ResumeGivesTheBytesOfAnUninterruptedRun) {
   test::ScratchDir dir;
   write_batch(dir, 512, "out");
-  ASSERT_EQ(
-      run_inkpass({"comp", dir.file("g.jsonc"), "--set", "out.path=ref/comp.####.png"}).exit_code,
-      0);
+  write_reference(dir);
   std::mt19937 random(18);
   for (int attempt = 0; attempt < 3; ++attempt) {
     const auto start = std::chrono::steady_clock::now();
@@ -227,12 +236,7 @@ TEST(KilledBatch, ResumeGivesTheBytesOfAnUninterruptedRun) {
   leave_killed_temporary(dir.path() / "out");
   auto resumed = run_inkpass({"comp", dir.file("g.jsonc"), "--skip-existing"});
   ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
-  for (int f = 1; f <= 12; ++f)
-    EXPECT_EQ(test::read_bytes(frame_file(dir.path() / "out", f)),
-              test::read_bytes(frame_file(dir.path() / "ref", f)))
-        << f;
-  for (const auto& e : fs::directory_iterator(dir.path() / "out"))
-    EXPECT_FALSE(is_temporary(e.path().filename().string())) << e.path();
+  expect_whole_batch(dir, "out");
 }
 
 }  // namespace
