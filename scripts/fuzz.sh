@@ -96,6 +96,8 @@ run_target() {
 make_corpus
 if [ "$which" = "--all" ]; then
   for t in "${targets[@]}"; do run_target "$t"; done
+  # set -e has stopped at the first failure; here every target ran clean.
+  echo "fuzz: ${#targets[@]} passed, 0 failed"
 else
   run_target "$which"
 fi
