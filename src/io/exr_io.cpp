@@ -24,6 +24,7 @@
 #include <cstdint>
 #include <cstring>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <set>
 
@@ -308,6 +309,31 @@ void check_channel_list(const std::string& path, const std::string& list, size_t
   if (at != list.size()) fail_exr(path, "exr-malformed", "bytes after the end of the channel list");
 }
 
+// A preview (uint32 width, height, then RGBA8 pixels) must hold exactly its pixels; a
+// string vector (int32 length, bytes, ...) must hold exactly its strings. OpenEXR allocates
+// what these say before it reads them.
+void check_sized_contents(const std::string& path, const std::string& name, const std::string& type,
+                          const std::string& value) {
+  auto u32 = [&](size_t at) {
+    uint32_t v = 0;
+    std::memcpy(&v, value.data() + at, 4);
+    return v;
+  };
+  if (type == "preview") {
+    if (value.size() < 8 || uint64_t(u32(0)) * uint64_t(u32(4)) * 4 + 8 != uint64_t(value.size()))
+      fail_exr(path, "exr-malformed",
+               "preview '" + name + "' does not hold the pixels its size names");
+    return;
+  }
+  size_t at = 0;
+  while (at < value.size()) {
+    if (value.size() - at < 4 || int32_t(u32(at)) < 0 || u32(at) > value.size() - at - 4)
+      fail_exr(path, "exr-malformed",
+               "string vector '" + name + "' has a string longer than the attribute");
+    at += 4 + u32(at);
+  }
+}
+
 // Walks the attribute lists of every header (name\0 type\0 int32 size, value) and refuses
 // sizes no real file has before OpenEXR allocates them: OpenEXR 3.1 allocates what a header
 // declares, so a string attribute claiming 2^31-1 bytes cost 2 GiB and 104 s before it
@@ -358,7 +384,31 @@ void check_exr_header_sizes(const std::string& path) {
                      (size > left ? "the file has " + std::to_string(left) + " left"
                                   : std::string("the limit is 64 MiB")));
       }
-      if (type == "chlist") {
+      // OpenEXR reads a value of a known fixed-size type by its type, not by the size the
+      // file declares: a size that disagrees puts every later attribute where OpenEXR does
+      // not look (a fuzzed file made it read a string claiming 864 MiB). Refuse those, and
+      // check the variable-size types whose contents say how much OpenEXR will allocate.
+      static const std::map<std::string, int32_t, std::less<>> kFixedSizes = {
+          {"box2i", 16},      {"box2f", 16},   {"chromaticities", 32},
+          {"compression", 1}, {"double", 8},   {"envmap", 1},
+          {"float", 4},       {"int", 4},      {"keycode", 28},
+          {"lineOrder", 1},   {"m33f", 36},    {"m33d", 72},
+          {"m44f", 64},       {"m44d", 128},   {"rational", 8},
+          {"tiledesc", 9},    {"timecode", 8}, {"v2i", 8},
+          {"v2f", 8},         {"v2d", 16},     {"v3i", 12},
+          {"v3f", 12},        {"v3d", 24},     {"deepImageState", 1}};
+      if (const auto fixed = kFixedSizes.find(type);
+          fixed != kFixedSizes.end() && fixed->second != size) {
+        fail_exr(path, "exr-malformed",
+                 "attribute '" + name + "' (" + type + ") declares " + std::to_string(size) +
+                     " bytes; the type has " + std::to_string(fixed->second));
+      }
+      if (type == "preview" || type == "stringvector") {
+        std::string value(size_t(size), '\0');
+        if (!in.read(value.data(), size))
+          fail_exr(path, "exr-truncated", "the file ends inside its header");
+        check_sized_contents(path, name, type, value);
+      } else if (type == "chlist") {
         std::string value(size_t(size), '\0');
         if (!in.read(value.data(), size))
           fail_exr(path, "exr-truncated", "the file ends inside its header");

@@ -147,6 +147,25 @@ TEST_F(Hardening, HeaderAttributeClaimingGigabytesIsRefusedBeforeAllocating) {
   EXPECT_FALSE(fs::exists(dir.file("out.png")));
 }
 
+TEST(FuzzRegressions, ExrAttributeWhoseSizeDisagreesWithItsTypeIsRefused) {
+  // Found by fuzz_exr: "chromaticaties" of type chromaticities declaring 116 bytes. OpenEXR
+  // reads the 32 the type has, takes the rest for the next attribute, and allocated 1.7 GB
+  // for a "string" it found there.
+  const std::string file = std::string(INKPASS_SOURCE_DIR) +
+                           "/tests/fuzz/regressions/exr/fixed-size-attribute-misdeclared";
+  try {
+    io::read_header(file);
+    FAIL() << "the damaged header was read";
+  } catch (const Failure& f) {
+    EXPECT_EQ(f.exit_code(), ExitCode::malformed_input);
+    EXPECT_NE(
+        std::string(f.what()).find(
+            "attribute 'chromaticaties' (chromaticities) declares 116 bytes; the type has 32"),
+        std::string::npos)
+        << f.what();
+  }
+}
+
 TEST_F(Hardening, HugeDataWindowAroundASmallImageIsMalformedNotOutOfMemory) {
   std::string bytes = test::read_bytes(image);
   // dataWindow (box2i: xmin, ymin, xmax, ymax) widened to 32768x32768 around the 16x8 image:
