@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "core/diagnostics.h"
+#include "io/checked_file.h"
 
 namespace inkpass::io {
 namespace fs = std::filesystem;
@@ -47,10 +48,6 @@ int register_pending(const std::string& path) {
 
 std::atomic<unsigned> g_counter{0};
 
-[[noreturn]] void fail_write(const fs::path& path, const std::string& message) {
-  throw Failure({Severity::error, "write-failed", message, {path.string()}, {}},
-                ExitCode::frame_failed);
-}
 }  // namespace
 
 void remove_pending_outputs_signal_safe() noexcept {

@@ -11,12 +11,10 @@
 
 namespace inkpass::io {
 
-namespace {
-[[noreturn]] void fail_write(const std::string& final_path, const std::string& message) {
+void fail_write(const std::string& final_path, const std::string& message) {
   throw Failure({Severity::error, "write-failed", message, {final_path}, {}},
                 ExitCode::frame_failed);
 }
-}  // namespace
 
 CheckedFile::CheckedFile(const std::filesystem::path& path, std::string final_path)
     : path_(path), final_path_(std::move(final_path)) {
@@ -82,11 +80,6 @@ size_t CheckedFile::read_at(void* data, size_t size, uint64_t offset) noexcept {
 uint64_t CheckedFile::size() const {
   std::lock_guard lock(mutex_);
   return end_;
-}
-
-bool CheckedFile::failed() const {
-  std::lock_guard lock(mutex_);
-  return !error_.empty();
 }
 
 void CheckedFile::finish() {

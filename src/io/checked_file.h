@@ -17,6 +17,9 @@
 
 namespace inkpass::io {
 
+// Throws Failure (write-failed, frame_failed) naming the file the user asked for.
+[[noreturn]] void fail_write(const std::string& final_path, const std::string& message);
+
 class CheckedFile {
  public:
   // Creates `path`, which must not exist (O_EXCL). Messages name `final_path`: the file the
@@ -34,7 +37,6 @@ class CheckedFile {
   size_t read_at(void* data, size_t size, uint64_t offset) noexcept;
   // One past the last byte written: the size the file must have.
   uint64_t size() const;
-  bool failed() const;
 
   // fsync, close and the size check; throws Failure (write-failed, frame_failed) with the
   // first error of any step. Call once, after the encoder has finished.

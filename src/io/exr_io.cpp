@@ -334,6 +334,10 @@ void check_sized_contents(const std::string& path, const std::string& name, cons
   }
 }
 
+[[noreturn]] void fail_truncated_header(const std::string& path) {
+  fail_exr(path, "exr-truncated", "the file ends inside its header");
+}
+
 // Walks the attribute lists of every header (name\0 type\0 int32 size, value) and refuses
 // sizes no real file has before OpenEXR allocates them: OpenEXR 3.1 allocates what a header
 // declares, so a string attribute claiming 2^31-1 bytes cost 2 GiB and 104 s before it
@@ -364,7 +368,12 @@ void check_exr_header_sizes(const std::string& path) {
       }
       name += c;
     }
-    fail_exr(path, "exr-truncated", "the file ends inside its header");
+    fail_truncated_header(path);
+  };
+  auto read_value = [&](int32_t size) {
+    std::string value(size_t(size), '\0');
+    if (!in.read(value.data(), size)) fail_truncated_header(path);
+    return value;
   };
   std::string name, type;
   for (int part = 0; part < kMaxParts; ++part) {
@@ -372,8 +381,7 @@ void check_exr_header_sizes(const std::string& path) {
     while (read_name(name, "name")) {
       if (!read_name(type, "type")) fail_exr(path, "exr-malformed", "an attribute has no type");
       unsigned char size_bytes[4] = {};
-      if (!in.read(reinterpret_cast<char*>(size_bytes), 4))
-        fail_exr(path, "exr-truncated", "the file ends inside its header");
+      if (!in.read(reinterpret_cast<char*>(size_bytes), 4)) fail_truncated_header(path);
       const int32_t size = int32_t(uint32_t(size_bytes[0]) | uint32_t(size_bytes[1]) << 8 |
                                    uint32_t(size_bytes[2]) << 16 | uint32_t(size_bytes[3]) << 24);
       const int64_t left = file_size - int64_t(in.tellg());
@@ -404,15 +412,9 @@ void check_exr_header_sizes(const std::string& path) {
                      " bytes; the type has " + std::to_string(fixed->second));
       }
       if (type == "preview" || type == "stringvector") {
-        std::string value(size_t(size), '\0');
-        if (!in.read(value.data(), size))
-          fail_exr(path, "exr-truncated", "the file ends inside its header");
-        check_sized_contents(path, name, type, value);
+        check_sized_contents(path, name, type, read_value(size));
       } else if (type == "chlist") {
-        std::string value(size_t(size), '\0');
-        if (!in.read(value.data(), size))
-          fail_exr(path, "exr-truncated", "the file ends inside its header");
-        check_channel_list(path, value, max_name);
+        check_channel_list(path, read_value(size), max_name);
       } else {
         in.seekg(size, std::ios::cur);
       }
@@ -424,8 +426,7 @@ void check_exr_header_sizes(const std::string& path) {
     if (!multipart) return;
     // In a multi-part file an empty header (a lone null byte) ends the list.
     const int next = in.peek();
-    if (next == std::char_traits<char>::eof())
-      fail_exr(path, "exr-truncated", "the file ends inside its header");
+    if (next == std::char_traits<char>::eof()) fail_truncated_header(path);
     if (next == 0) return;
   }
   fail_exr(path, "exr-malformed", "more than " + std::to_string(kMaxParts) + " parts");

@@ -268,13 +268,14 @@ void write_oiio(const Image& image, CheckedFile& file, const std::string& final_
   std::unique_ptr<OIIO::ImageOutput> out = OIIO::ImageOutput::create(final_path);
   if (!out)
     fail("write-format", "no writer for this file type: " + OIIO::geterror(), ExitCode::usage);
-  const bool is_jpeg = std::string(out->format_name()) == "jpeg";
+  const std::string format = out->format_name();
+  const bool is_jpeg = format == "jpeg";
   const bool keep_alpha = alpha && !is_jpeg && out->supports("alpha");
   if (keep_alpha) {
     planes.push_back(alpha);
     names.emplace_back("A");
   }
-  const bool is_png = std::string(out->format_name()) == "png";
+  const bool is_png = format == "png";
   const int bits = is_jpeg ? 8 : options.bits;
   if (bits != 8 && bits != 16) fail("write-bits", "bits must be 8 or 16", ExitCode::usage);
   if (options.png_compression < 0 || options.png_compression > 9)
@@ -294,7 +295,7 @@ void write_oiio(const Image& image, CheckedFile& file, const std::string& final_
   // OIIO 2.4 writes the Exif directory of a TIFF through an output proxy with a broken
   // directory chain (the file cannot be read back); the Exif tags it would write are
   // ColorSpace and the date, which the 8/16-bit sRGB default already implies.
-  if (std::string(out->format_name()) == "tiff") spec.attribute("tiff:write_exif", 0);
+  if (format == "tiff") spec.attribute("tiff:write_exif", 0);
   for (const auto& [name, value] : image.metadata())
     if (auto* s = std::get_if<std::string>(&value)) spec.attribute(name, *s);
   for (const auto& [name, value] : options.metadata)

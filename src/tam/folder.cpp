@@ -54,14 +54,13 @@ Tam read_tam_folder(const fs::path& dir) {
     fail_malformed(manifest_path, "tam-manifest", "not a TAM manifest (tam.json with \"images\")");
 
   Tam tam;
-  io::ReadOptions raw;
-  raw.input_colorspace = "Raw";  // TAM images are data: 1 = paper, 0 = ink
   auto read_plane = [&](const nlohmann::json& entry, int size) {
     if (!entry.contains("file") || !entry["file"].is_string())
       fail_malformed(manifest_path, "tam-manifest", "an image entry has no \"file\"");
     const std::string file =
         image_path(dir, manifest_path, entry["file"].get<std::string>()).string();
-    io::ReadOptions options = raw;
+    io::ReadOptions options;
+    options.input_colorspace = "Raw";  // TAM images are data: 1 = paper, 0 = ink
     options.limits.max_width = options.limits.max_height = size;
     Image image = io::read_image(file, options);
     if (image.width() != size || image.height() != size || image.channels().empty())

@@ -67,10 +67,6 @@ CliResult run_inkpass_until(const std::vector<std::string>& args,
       const rlimit limit{rlim_t(limits.file_size_bytes), rlim_t(limits.file_size_bytes)};
       ::setrlimit(RLIMIT_FSIZE, &limit);
     }
-    if (limits.address_space_bytes > 0) {
-      const rlimit limit{rlim_t(limits.address_space_bytes), rlim_t(limits.address_space_bytes)};
-      ::setrlimit(RLIMIT_AS, &limit);
-    }
     std::vector<char*> argv;
     std::string binary = INKPASS_BINARY;
     argv.push_back(binary.data());

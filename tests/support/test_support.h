@@ -36,11 +36,9 @@ struct CliResult {
 
 // Resource limits of the child process (0: none): real kernel-level faults without hooks in
 // the code under test. A file-size limit makes every write past it fail with EFBIG (SIGXFSZ
-// is ignored, as a writer that checks its results must see the error), an address-space
-// limit makes large allocations fail.
+// is ignored, as a writer that checks its results must see the error).
 struct ChildLimits {
   uint64_t file_size_bytes = 0;
-  uint64_t address_space_bytes = 0;
 };
 
 // Runs the inkpass binary with the given arguments (no shell quoting needed).
