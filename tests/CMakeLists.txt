@@ -25,6 +25,7 @@ add_executable(inkpass_tests
   io/exr_roundtrip_test.cpp
   io/frames_test.cpp
   render/cryptomatte_test.cpp
+  render/isolated_import_test.cpp
   render/renderer_test.cpp
   render/testmodels_render_test.cpp
   render/scene_loader_test.cpp

@@ -3,6 +3,7 @@ add_library(inkpass_render STATIC
   cryptomatte.cpp
   embree_scene.cpp
   renderer.cpp
+  isolated_import.cpp
   scene_loader.cpp
   texture.cpp
 )

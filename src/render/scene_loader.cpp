@@ -20,6 +20,8 @@
 //    silently): they are checked here and rejected.
 //  - Some readers trust the counts in a file's header (OFF, PLY): only glTF, OBJ, PLY and FBX
 //    are enabled, and a PLY header is checked against the file size first.
+//  - Some mutated PLY and OBJ files make it free a pointer it never allocated: it runs in a
+//    separate process (isolated_import.h), which sends the scene back as assbin.
 
 #include "render/scene_loader.h"
 
@@ -30,6 +32,7 @@
 #include <assimp/scene.h>
 
 #include <algorithm>
+#include <assimp/Exporter.hpp>
 #include <assimp/Importer.hpp>
 #include <cctype>
 #include <cmath>
@@ -47,6 +50,7 @@
 #include <unordered_map>
 
 #include "io/image_io.h"
+#include "render/isolated_import.h"
 
 namespace inkpass::render {
 namespace {
@@ -515,6 +519,121 @@ bool has_surfaces(const aiScene& scene) {
   return false;
 }
 
+// What Assimp made of the file: imported, checked and post-processed.
+struct Imported {
+  std::unique_ptr<aiScene> scene;
+  bool gltf2 = false;  // read by the glTF 2.0 importer (its quirks apply)
+  std::vector<Diagnostic> warnings;
+};
+
+// Assimp on the untrusted file. Runs in the import process (run_isolated).
+Imported import_with_assimp(const std::string& path, const LoadOptions& options) {
+  Assimp::Importer importer;
+  if (!options.all_formats) keep_supported_importers(importer);
+  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE,
+                              aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+  auto fail_import = [&] {
+    const std::string error = importer.GetErrorString();
+    fail_malformed(
+        path,
+        // aiProcess_ValidateDataStructure's words for a face corner past the vertices.
+        error.find("::mIndices[") != std::string::npos &&
+                error.find("out of range") != std::string::npos
+            ? "scene-index"
+            : "scene-unreadable",
+        "Assimp cannot import it: " + (error.empty() ? std::string("unknown error") : error));
+  };
+  // Imported raw first: a file of points or lines is "empty" to inkpass, which the
+  // post-processing (removing them, then finding nothing left) would report as an error.
+  const aiScene* raw = importer.ReadFile(path, 0);
+  if (!raw) fail_import();
+  if (!has_surfaces(*raw)) {
+    fail_malformed(path, "scene-empty",
+                   "the file has no triangles (points and lines are not rendered)");
+  }
+  Imported imported;
+  imported.gltf2 = imported_as_gltf2(*raw);
+  // Assimp's glTF importer silently drops triangles whose indices point past the vertex
+  // arrays (IndexOutOfRange.gltf): compare with what the file declares and say so.
+  if (raw->mNumMeshes > 0 && imported.gltf2) {
+    if (const auto doc = read_gltf_json(path)) {
+      const std::vector<size_t> declared = gltf_declared_triangles(*doc);
+      if (declared.size() == raw->mNumMeshes) {
+        for (unsigned i = 0; i < raw->mNumMeshes; ++i) {
+          const aiMesh& m = *raw->mMeshes[i];
+          if (!(m.mPrimitiveTypes & aiPrimitiveType_TRIANGLE) || m.mNumFaces >= declared[i])
+            continue;
+          imported.warnings.push_back(
+              {Severity::warning,
+               "scene-index",
+               "mesh " + in_quotes(m.mName.C_Str()) + ": " +
+                   std::to_string(declared[i] - m.mNumFaces) + " of " +
+                   std::to_string(declared[i]) +
+                   " triangles use vertex indices out of range and are left out",
+               {path},
+               {}});
+        }
+      }
+    }
+  }
+  if (!importer.ApplyPostProcessing(kPostProcess)) fail_import();
+  imported.scene.reset(importer.GetOrphanedScene());
+  return imported;
+}
+
+// Metadata is not needed past the import (gltf2 says what it told), and Assimp 5.2 cannot
+// copy every kind of it: its exporter's scene copy asserts on the glTF importer's nested
+// "extras" (SceneCombiner.cpp:1353).
+void drop_metadata(aiScene& scene) {
+  delete scene.mMetaData;
+  scene.mMetaData = nullptr;
+  std::vector<aiNode*> stack{scene.mRootNode};
+  while (!stack.empty()) {
+    aiNode* node = stack.back();
+    stack.pop_back();
+    if (!node) continue;
+    delete node->mMetaData;
+    node->mMetaData = nullptr;
+    stack.insert(stack.end(), node->mChildren, node->mChildren + node->mNumChildren);
+  }
+}
+
+// import_with_assimp in a separate process (a crash in Assimp's parsers is an error, not the
+// end of inkpass), its scene sent back in Assimp's own binary dump format (assbin).
+Imported import_isolated(const std::string& path, const LoadOptions& options) {
+  IsolatedOutput output = run_isolated(path, "Assimp", [&] {
+    Imported imported = import_with_assimp(path, options);
+    drop_metadata(*imported.scene);
+    Assimp::Exporter exporter;
+    const aiExportDataBlob* blob = exporter.ExportToBlob(imported.scene.get(), "assbin");
+    if (!blob) {
+      fail_malformed(path, "scene-unreadable",
+                     std::string("Assimp cannot pass the imported scene on: ") +
+                         exporter.GetErrorString());
+    }
+    IsolatedOutput out{std::string(1, imported.gltf2 ? 'g' : '-'), std::move(imported.warnings)};
+    out.bytes.append(static_cast<const char*>(blob->data), blob->size);
+    return out;
+  });
+  // Only the assbin reader, on what our own import process wrote.
+  Assimp::Importer importer;
+  const aiScene* scene =
+      output.bytes.size() > 1
+          ? importer.ReadFileFromMemory(output.bytes.data() + 1, output.bytes.size() - 1, 0,
+                                        "assbin")
+          : nullptr;
+  if (!scene) {
+    fail_malformed(path, "scene-unreadable",
+                   std::string("cannot read back the scene the import process sent: ") +
+                       importer.GetErrorString());
+  }
+  Imported imported;
+  imported.scene.reset(importer.GetOrphanedScene());
+  imported.gltf2 = output.bytes[0] == 'g';
+  imported.warnings = std::move(output.warnings);
+  return imported;
+}
+
 }  // namespace
 
 struct SceneFile::Impl {
@@ -543,6 +662,7 @@ struct SceneFile::Impl {
   std::shared_ptr<std::vector<Texture>> textures = std::make_shared<std::vector<Texture>>();
   std::vector<CameraSource> cameras;
   std::vector<LightSource> lights;
+  bool gltf2 = false;  // read by the glTF 2.0 importer (its quirks apply)
   std::vector<Diagnostic> warnings;
   double duration_seconds = 0;
   double ticks_per_second = 25;  // of the first animation
@@ -703,7 +823,7 @@ void SceneFile::Impl::load_materials(const LoadOptions& options) {
 }
 
 void SceneFile::Impl::load_cameras() {
-  const bool gltf = imported_as_gltf2(*scene);
+  const bool gltf = gltf2;
   std::optional<std::unordered_map<std::string, bool>> zfar_stated;
   if (gltf) {
     for (unsigned i = 0; i < scene->mNumCameras; ++i)
@@ -777,7 +897,7 @@ void SceneFile::Impl::load_cameras() {
 }
 
 void SceneFile::Impl::load_lights() {
-  const bool gltf = imported_as_gltf2(*scene);
+  const bool gltf = gltf2;
   for (unsigned i = 0; i < scene->mNumLights; ++i) {
     const aiLight& source = *scene->mLights[i];
     LightSource entry;
@@ -834,57 +954,12 @@ SceneFile SceneFile::load(const std::string& path, const LoadOptions& options) {
   }
   check_ply_header(path);
 
-  Assimp::Importer importer;
-  if (!options.all_formats) keep_supported_importers(importer);
-  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE,
-                              aiPrimitiveType_POINT | aiPrimitiveType_LINE);
-  auto fail_import = [&] {
-    const std::string error = importer.GetErrorString();
-    fail_malformed(
-        path,
-        // aiProcess_ValidateDataStructure's words for a face corner past the vertices.
-        error.find("::mIndices[") != std::string::npos &&
-                error.find("out of range") != std::string::npos
-            ? "scene-index"
-            : "scene-unreadable",
-        "Assimp cannot import it: " + (error.empty() ? std::string("unknown error") : error));
-  };
-  // Imported raw first: a file of points or lines is "empty" to inkpass, which the
-  // post-processing (removing them, then finding nothing left) would report as an error.
-  const aiScene* raw = importer.ReadFile(path, 0);
-  if (!raw) fail_import();
-  if (!has_surfaces(*raw)) {
-    fail_malformed(path, "scene-empty",
-                   "the file has no triangles (points and lines are not rendered)");
-  }
-  // Assimp's glTF importer silently drops triangles whose indices point past the vertex
-  // arrays (IndexOutOfRange.gltf): compare with what the file declares and say so.
-  std::vector<Diagnostic> dropped;
-  if (raw->mNumMeshes > 0 && imported_as_gltf2(*raw)) {
-    if (const auto doc = read_gltf_json(path)) {
-      const std::vector<size_t> declared = gltf_declared_triangles(*doc);
-      if (declared.size() == raw->mNumMeshes) {
-        for (unsigned i = 0; i < raw->mNumMeshes; ++i) {
-          const aiMesh& m = *raw->mMeshes[i];
-          if (!(m.mPrimitiveTypes & aiPrimitiveType_TRIANGLE) || m.mNumFaces >= declared[i])
-            continue;
-          dropped.push_back({Severity::warning,
-                             "scene-index",
-                             "mesh " + in_quotes(m.mName.C_Str()) + ": " +
-                                 std::to_string(declared[i] - m.mNumFaces) + " of " +
-                                 std::to_string(declared[i]) +
-                                 " triangles use vertex indices out of range and are left out",
-                             {path},
-                             {}});
-        }
-      }
-    }
-  }
-  if (!importer.ApplyPostProcessing(kPostProcess)) fail_import();
+  Imported imported = import_isolated(path, options);
   auto impl = std::make_shared<Impl>();
   impl->path = path;
-  impl->warnings = std::move(dropped);
-  impl->scene.reset(importer.GetOrphanedScene());
+  impl->gltf2 = imported.gltf2;
+  impl->warnings = std::move(imported.warnings);
+  impl->scene = std::move(imported.scene);
   const aiScene& scene = *impl->scene;
   if (!scene.mRootNode) impl->fail("scene-empty", "the file has no scene nodes");
 

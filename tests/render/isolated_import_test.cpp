@@ -1,0 +1,102 @@
+// The import process (issue 18): what the work makes reaches the parent whole, its Failure
+// comes back as it was thrown, and its death is an error naming the file and the parser,
+// never the death of the test process. Then the case that needed it: a PLY that makes
+// Assimp 5.2 free a pointer it never allocated.
+
+#include "render/isolated_import.h"
+
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <new>
+#include <string>
+
+#include "render/scene_loader.h"
+#include "support/test_support.h"
+
+namespace inkpass::render {
+namespace {
+
+const std::string kCrashingPly = std::string(INKPASS_SOURCE_DIR) + "/tests/data/scenes/assimp_bad_free.ply";
+
+Failure failure_of(const std::function<IsolatedOutput()>& work) {
+  try {
+    run_isolated("scene.ply", "TheParser", work);
+  } catch (const Failure& failure) {
+    return failure;
+  }
+  ADD_FAILURE() << "the work did not fail";
+  return Failure({}, ExitCode::ok);
+}
+
+TEST(IsolatedImport, BytesAndWarningsArriveWhole) {
+  // Larger than a pipe's buffer, with bytes a text protocol would lose.
+  std::string bytes(8 << 20, '\0');
+  for (size_t i = 0; i < bytes.size(); ++i) bytes[i] = char(i * 2654435761u >> 13);
+  const Diagnostic warning{Severity::warning, "scene-index", "mesh '\xff\x01' drops 3", {"a.glb", 4, 2},
+                           "a hint"};
+  const IsolatedOutput output =
+      run_isolated("a.glb", "TheParser", [&] { return IsolatedOutput{bytes, {warning, warning}}; });
+  EXPECT_EQ(output.bytes, bytes);
+  ASSERT_EQ(output.warnings.size(), 2u);
+  EXPECT_EQ(output.warnings[1].format(), warning.format());
+  EXPECT_EQ(output.warnings[1].severity, Severity::warning);
+}
+
+TEST(IsolatedImport, TheWorksFailureIsThrownAsItWas) {
+  const Failure failure = failure_of([]() -> IsolatedOutput {
+    throw Failure({Severity::error, "graph-cycle", "a loop", {"x.jsonc", 7, 3}, "cut it"},
+                  ExitCode::usage);
+  });
+  EXPECT_EQ(failure.exit_code(), ExitCode::usage);
+  EXPECT_EQ(failure.diagnostic().code, "graph-cycle");
+  EXPECT_EQ(failure.diagnostic().message, "a loop");
+  EXPECT_EQ(failure.diagnostic().where.file, "x.jsonc");
+  EXPECT_EQ(failure.diagnostic().where.line, 7);
+  EXPECT_EQ(failure.diagnostic().where.column, 3);
+  EXPECT_EQ(failure.diagnostic().hint, "cut it");
+}
+
+TEST(IsolatedImport, ACrashIsAnErrorNamingTheFileAndTheParser) {
+  const Failure failure = failure_of([]() -> IsolatedOutput { std::abort(); });
+  EXPECT_EQ(failure.exit_code(), ExitCode::malformed_input);
+  EXPECT_EQ(failure.diagnostic().code, "scene-import-crashed");
+  EXPECT_EQ(failure.diagnostic().where.file, "scene.ply");
+  EXPECT_NE(failure.diagnostic().message.find("TheParser was killed by signal 6 (SIGABRT"),
+            std::string::npos)
+      << failure.what();
+  // This process is still here, and can run the next import.
+  EXPECT_EQ(run_isolated("b", "TheParser", [] { return IsolatedOutput{"ok", {}}; }).bytes, "ok");
+}
+
+TEST(IsolatedImport, RunningOutOfMemoryIsSaid) {
+  const Failure failure = failure_of([]() -> IsolatedOutput { throw std::bad_alloc(); });
+  EXPECT_EQ(failure.diagnostic().code, "scene-import-crashed");
+  EXPECT_NE(failure.diagnostic().message.find("TheParser ran out of memory"), std::string::npos)
+      << failure.what();
+}
+
+TEST(IsolatedImport, AssimpCrashingOnAPlyIsAMalformedScene) {
+  try {
+    SceneFile::load(kCrashingPly);
+    FAIL() << "loaded";
+  } catch (const Failure& failure) {
+    EXPECT_EQ(failure.exit_code(), ExitCode::malformed_input);
+    EXPECT_EQ(failure.diagnostic().code, "scene-import-crashed") << failure.what();
+    EXPECT_EQ(failure.diagnostic().where.file, kCrashingPly);
+  }
+}
+
+TEST(IsolatedImport, RenderOfACrashingSceneExitsThreeWithoutOutput) {
+  test::ScratchDir dir;
+  const test::CliResult result =
+      test::run_inkpass({"render", kCrashingPly, "-o", dir.file("out.exr"), "--size", "16x16"});
+  EXPECT_EQ(result.exit_code, 3) << result.err;
+  EXPECT_NE(result.err.find("error[scene-import-crashed]: Assimp "), std::string::npos)
+      << result.err;
+  EXPECT_TRUE(dir.entries().empty());
+}
+
+}  // namespace
+}  // namespace inkpass::render
