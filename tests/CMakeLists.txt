@@ -8,6 +8,7 @@ add_executable(inkpass_tests
   golden/comp_golden_test.cpp
   golden/sample_graphs_golden_test.cpp
 
+  core/aov_test.cpp
   core/compare_test.cpp
   core/image_test.cpp
   core/parallel_test.cpp
@@ -61,6 +62,14 @@ target_compile_definitions(inkpass_tests PRIVATE
   INKPASS_BINARY="$<TARGET_FILE:inkpass>"
   INKPASS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(inkpass_tests inkpass)
+# A stand-in for inkpass-import-scene that fails in each way a helper can
+# (render/isolated_import_test.cpp).
+add_executable(isolated_import_fixture render/isolated_import_fixture.cpp)
+target_link_libraries(isolated_import_fixture PRIVATE inkpass_assimp_import inkpass_warnings)
+add_dependencies(inkpass_tests isolated_import_fixture)
+target_compile_definitions(inkpass_tests PRIVATE
+  INKPASS_ISOLATED_FIXTURE="$<TARGET_FILE:isolated_import_fixture>")
+target_link_libraries(inkpass_tests PRIVATE inkpass_assimp_import)
 # Tests never share generated TAMs through a user cache folder (main.cpp, --tam-cache).
 gtest_discover_tests(inkpass_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300
                      ENVIRONMENT "INKPASS_TAM_CACHE=off")

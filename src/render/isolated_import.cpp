@@ -1,6 +1,7 @@
 #include "render/isolated_import.h"
 
 #include <fcntl.h>
+#include <spawn.h>
 #include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -8,9 +9,13 @@
 #include <cerrno>
 #include <csignal>
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <new>
 #include <stdexcept>
+
+extern char** environ;
 
 namespace inkpass::render {
 namespace {
@@ -102,34 +107,6 @@ bool write_all(int fd, const std::string& bytes) {
   return true;
 }
 
-[[noreturn]] void run_child(int fd, pid_t parent, const std::function<IsolatedOutput()>& work) {
-  // Dies with the parent (a SIGKILLed render leaves no import running), and takes the default
-  // action on the signals the parent handles: its handler removes the parent's pending
-  // outputs, which is the parent's own business.
-  ::prctl(PR_SET_PDEATHSIG, SIGKILL);
-  if (::getppid() != parent) ::_exit(1);
-  for (const int s : {SIGINT, SIGTERM, SIGHUP, SIGPIPE}) std::signal(s, SIG_DFL);
-  MessageWriter message;
-  try {
-    IsolatedOutput output = work();
-    message.byte('O');
-    message.number(output.warnings.size());
-    for (const Diagnostic& d : output.warnings) message.diagnostic(d);
-    message.str() += output.bytes;
-  } catch (const Failure& failure) {
-    message.str().clear();
-    message.byte('F');
-    message.number(uint64_t(failure.exit_code()));
-    message.diagnostic(failure.diagnostic());
-  } catch (const std::bad_alloc&) {
-    ::_exit(3);  // the parent reports it as running out of memory
-  } catch (...) {
-    ::_exit(4);
-  }
-  // _exit: none of the parent's atexit handlers or static destructors run twice.
-  ::_exit(write_all(fd, message.str()) ? 0 : 5);
-}
-
 std::string how_it_died(int status) {
   if (WIFSIGNALED(status)) {
     const int s = WTERMSIG(status);
@@ -145,24 +122,76 @@ std::string how_it_died(int status) {
 
 }  // namespace
 
+int serve_isolated(const std::function<IsolatedOutput()>& work) {
+  // Dies with the parent: a SIGKILLed render leaves no import running.
+  ::prctl(PR_SET_PDEATHSIG, SIGKILL);
+  if (::getppid() == 1) return 1;
+  MessageWriter message;
+  try {
+    IsolatedOutput output = work();
+    message.byte('O');
+    message.number(output.warnings.size());
+    for (const Diagnostic& d : output.warnings) message.diagnostic(d);
+    message.str() += output.bytes;
+  } catch (const Failure& failure) {
+    message.str().clear();
+    message.byte('F');
+    message.number(uint64_t(failure.exit_code()));
+    message.diagnostic(failure.diagnostic());
+  } catch (const std::bad_alloc&) {
+    return 3;  // the parent reports it as running out of memory
+  } catch (...) {
+    return 4;
+  }
+  return write_all(STDOUT_FILENO, message.str()) ? 0 : 5;
+}
+
+std::string helper_executable(const std::string& name) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (const char* dir = std::getenv("INKPASS_HELPER_DIR"); dir && *dir)
+    return (fs::path(dir) / name).string();
+  const fs::path self = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec && fs::exists(self.parent_path() / name, ec)) return (self.parent_path() / name).string();
+  return (fs::path(INKPASS_BUILD_HELPER_DIR) / name).string();
+}
+
 IsolatedOutput run_isolated(const std::string& file, const std::string& parser,
-                            const std::function<IsolatedOutput()>& work) {
+                            const std::vector<std::string>& command) {
   int fds[2];
   if (::pipe2(fds, O_CLOEXEC) != 0) {
     throw std::runtime_error(std::string("cannot make a pipe: ") + std::strerror(errno));
   }
-  const pid_t parent = ::getpid();
-  const pid_t child = ::fork();
-  if (child < 0) {
-    const int error = errno;
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_adddup2(&actions, fds[1], STDOUT_FILENO);
+  // A fresh program with default signal actions and nothing blocked, whatever this process
+  // ignores or blocks (an interrupted import must stop too).
+  posix_spawnattr_t attributes;
+  posix_spawnattr_init(&attributes);
+  sigset_t all, none;
+  sigfillset(&all);
+  sigemptyset(&none);
+  posix_spawnattr_setsigdefault(&attributes, &all);
+  posix_spawnattr_setsigmask(&attributes, &none);
+  posix_spawnattr_setflags(&attributes, POSIX_SPAWN_SETSIGDEF | POSIX_SPAWN_SETSIGMASK);
+  std::vector<char*> argv;
+  for (const std::string& a : command) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  pid_t child = 0;
+  const int spawned = ::posix_spawn(&child, argv[0], &actions, &attributes, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  posix_spawnattr_destroy(&attributes);
+  if (spawned != 0) {
     ::close(fds[0]);
     ::close(fds[1]);
-    throw std::runtime_error(std::string("cannot start the import process: ") +
-                             std::strerror(error));
-  }
-  if (child == 0) {
-    ::close(fds[0]);
-    run_child(fds[1], parent, work);
+    throw Failure({Severity::error,
+                   "import-helper-missing",
+                   "cannot start " + command[0] + ": " + std::strerror(spawned),
+                   {file},
+                   "inkpass-import-scene belongs beside the inkpass program; set "
+                   "INKPASS_HELPER_DIR to the folder that holds it"},
+                  ExitCode::frame_failed);
   }
   ::close(fds[1]);
   std::string received;

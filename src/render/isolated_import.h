@@ -1,10 +1,10 @@
 #pragma once
-// A third-party parser run on an untrusted file in a child process (fork), so that a crash or
+// A third-party parser run on an untrusted file in a separate process, so that a crash or
 // heap corruption inside it becomes an error naming the file instead of the end of inkpass
 // (issue 18: a malformed PLY made Assimp 5.2 free a pointer it never allocated, and
-// `inkpass render` died of SIGSEGV). The child runs the work and sends its bytes back through
-// a pipe; the parent never executes the parser on the file's bytes. Browsers isolate their
-// image and font decoders the same way.
+// `inkpass render` died of SIGSEGV). The helper program runs the work and sends its bytes
+// back through a pipe; the parent never executes the parser on the file's bytes. Browsers
+// isolate their image and font decoders the same way.
 
 #include <functional>
 #include <string>
@@ -19,13 +19,22 @@ struct IsolatedOutput {
   std::vector<Diagnostic> warnings;  // its recoverable problems, passed on as they are
 };
 
-// Runs `work` in a forked child and returns what it produced. A Failure the work throws is
-// thrown again here, with the same diagnostic and exit code. When the child dies instead (a
-// signal, an abort, std::bad_alloc, any other exception) this throws
-// Failure(malformed_input) for `file` with code "scene-import-crashed", naming `parser` and
-// how it died. The work must not use threads the parent started (TBB workers do not survive
-// fork); it runs single-threaded in the child.
+// Parent side. Starts `command` (a program path, then its arguments) with its stdout on a
+// pipe, reads what it writes, and waits for it. A Failure it reports is thrown again here,
+// with the same diagnostic and exit code. When it dies instead (a signal, an abort,
+// std::bad_alloc, an incomplete result) this throws Failure(malformed_input) for `file` with
+// code "scene-import-crashed", naming `parser` and how it died. A fresh program, not a
+// fork: a forked child of a threaded process can deadlock on a lock another thread held (as
+// ASan's allocator did, issue 18).
 IsolatedOutput run_isolated(const std::string& file, const std::string& parser,
-                            const std::function<IsolatedOutput()>& work);
+                            const std::vector<std::string>& command);
+
+// Child side: the whole of such a program's main. Runs `work` and writes its result (or the
+// Failure it throws) to stdout; returns the exit status for main to return.
+int serve_isolated(const std::function<IsolatedOutput()>& work);
+
+// Where a helper program of inkpass is: $INKPASS_HELPER_DIR, else the folder of the running
+// program (an installed inkpass), else the build tree's src/app (tests, fuzz targets).
+std::string helper_executable(const std::string& name);
 
 }  // namespace inkpass::render

@@ -7,9 +7,7 @@
 
 #include <gtest/gtest.h>
 
-#include <cstdlib>
 #include <filesystem>
-#include <new>
 #include <string>
 
 #include "render/scene_loader.h"
@@ -18,37 +16,36 @@
 namespace inkpass::render {
 namespace {
 
-const std::string kCrashingPly = std::string(INKPASS_SOURCE_DIR) + "/tests/data/scenes/assimp_bad_free.ply";
+const std::string kCrashingPly =
+    std::string(INKPASS_SOURCE_DIR) + "/tests/data/scenes/assimp_bad_free.ply";
 
-Failure failure_of(const std::function<IsolatedOutput()>& work) {
+IsolatedOutput run_fixture(const std::string& mode) {
+  return run_isolated("scene.ply", "TheParser", {INKPASS_ISOLATED_FIXTURE, mode});
+}
+
+Failure failure_of(const std::string& mode) {
   try {
-    run_isolated("scene.ply", "TheParser", work);
+    run_fixture(mode);
   } catch (const Failure& failure) {
     return failure;
   }
-  ADD_FAILURE() << "the work did not fail";
+  ADD_FAILURE() << mode << " did not fail";
   return Failure({}, ExitCode::ok);
 }
 
 TEST(IsolatedImport, BytesAndWarningsArriveWhole) {
-  // Larger than a pipe's buffer, with bytes a text protocol would lose.
   std::string bytes(8 << 20, '\0');
   for (size_t i = 0; i < bytes.size(); ++i) bytes[i] = char(i * 2654435761u >> 13);
-  const Diagnostic warning{Severity::warning, "scene-index", "mesh '\xff\x01' drops 3", {"a.glb", 4, 2},
-                           "a hint"};
-  const IsolatedOutput output =
-      run_isolated("a.glb", "TheParser", [&] { return IsolatedOutput{bytes, {warning, warning}}; });
-  EXPECT_EQ(output.bytes, bytes);
+  const IsolatedOutput output = run_fixture("bytes");
+  EXPECT_TRUE(output.bytes == bytes) << output.bytes.size() << " bytes";
   ASSERT_EQ(output.warnings.size(), 2u);
-  EXPECT_EQ(output.warnings[1].format(), warning.format());
+  EXPECT_EQ(output.warnings[1].format(),
+            "a.glb:4:2: warning[scene-index]: mesh '\xff\\u0001' drops 3\n  hint: a hint");
   EXPECT_EQ(output.warnings[1].severity, Severity::warning);
 }
 
-TEST(IsolatedImport, TheWorksFailureIsThrownAsItWas) {
-  const Failure failure = failure_of([]() -> IsolatedOutput {
-    throw Failure({Severity::error, "graph-cycle", "a loop", {"x.jsonc", 7, 3}, "cut it"},
-                  ExitCode::usage);
-  });
+TEST(IsolatedImport, TheHelpersFailureIsThrownAsItWas) {
+  const Failure failure = failure_of("failure");
   EXPECT_EQ(failure.exit_code(), ExitCode::usage);
   EXPECT_EQ(failure.diagnostic().code, "graph-cycle");
   EXPECT_EQ(failure.diagnostic().message, "a loop");
@@ -59,22 +56,36 @@ TEST(IsolatedImport, TheWorksFailureIsThrownAsItWas) {
 }
 
 TEST(IsolatedImport, ACrashIsAnErrorNamingTheFileAndTheParser) {
-  const Failure failure = failure_of([]() -> IsolatedOutput { std::abort(); });
+  const Failure failure = failure_of("abort");
   EXPECT_EQ(failure.exit_code(), ExitCode::malformed_input);
   EXPECT_EQ(failure.diagnostic().code, "scene-import-crashed");
   EXPECT_EQ(failure.diagnostic().where.file, "scene.ply");
   EXPECT_NE(failure.diagnostic().message.find("TheParser was killed by signal 6 (SIGABRT"),
             std::string::npos)
       << failure.what();
-  // This process is still here, and can run the next import.
-  EXPECT_EQ(run_isolated("b", "TheParser", [] { return IsolatedOutput{"ok", {}}; }).bytes, "ok");
+  EXPECT_EQ(run_fixture("ok").bytes, "ok");
 }
 
-TEST(IsolatedImport, RunningOutOfMemoryIsSaid) {
-  const Failure failure = failure_of([]() -> IsolatedOutput { throw std::bad_alloc(); });
+TEST(IsolatedImport, RunningOutOfMemoryAndCutMessagesAreSaid) {
+  Failure failure = failure_of("bad_alloc");
   EXPECT_EQ(failure.diagnostic().code, "scene-import-crashed");
   EXPECT_NE(failure.diagnostic().message.find("TheParser ran out of memory"), std::string::npos)
       << failure.what();
+  failure = failure_of("incomplete");
+  EXPECT_NE(failure.diagnostic().message.find("TheParser sent an incomplete result"),
+            std::string::npos)
+      << failure.what();
+}
+
+TEST(IsolatedImport, AMissingHelperIsSaid) {
+  try {
+    run_isolated("scene.ply", "TheParser", {"/nonexistent/inkpass-import-scene"});
+    FAIL() << "started";
+  } catch (const Failure& failure) {
+    EXPECT_EQ(failure.diagnostic().code, "import-helper-missing");
+    EXPECT_NE(failure.diagnostic().message.find("/nonexistent/inkpass-import-scene"),
+              std::string::npos);
+  }
 }
 
 TEST(IsolatedImport, AssimpCrashingOnAPlyIsAMalformedScene) {
