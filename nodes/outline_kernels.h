@@ -4,12 +4,13 @@
 
 #include <vector>
 
+#include "core/aov.h"
 #include "core/image.h"
 
 namespace inkpass::nodes::kernels {
 
-// Depths at or beyond this are the background (the renderer writes 1e10 where nothing is hit).
-inline constexpr float kBackgroundDepth = 1e9f;
+// Depths at or beyond this are the background: the AOV table's (core/aov.h).
+using inkpass::kBackgroundDepth;
 
 // 3x3 Sobel gradient magnitude sqrt(gx^2 + gy^2) at (x, y), neighbours clamped to the edge.
 float sobel_magnitude(const Plane& p, int x, int y);

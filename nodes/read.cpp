@@ -1,5 +1,5 @@
 // Read: one EXR (or PNG/TIFF) per frame into the graph, split into AOV ports by the
-// channel table of design.md (R,G,B,A; albedo.*; light.*; Z; N.*; P.*; UV.*; UVd.*;
+// AOV table (core/aov.h: R,G,B,A; albedo.*; light.*; Z; N.*; P.*; UV.*; UVd.*;
 // CryptoObject00.R; hull.A). `channel_map` feeds the same ports from other renderers'
 // names, e.g. Blender's "ViewLayer.Depth.Z". Only the channels of linked ports are decoded.
 
@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <map>
 
+#include "core/aov.h"
 #include "io/frames.h"
 #include "io/image_io.h"
 #include "nodes/all_nodes.h"
@@ -23,37 +24,20 @@ struct PortChannels {
   const char* doc;
 };
 
+// One output port per AOV of the table (core/aov.h) that has one, in its order.
 const std::vector<PortChannels>& aov_ports() {
-  static const std::vector<PortChannels> ports = {
-      {"beauty",
-       {{"R", "R"}, {"G", "G"}, {"B", "B"}, {"A", "A"}},
-       {"A"},
-       "Beauty R,G,B(,A): premultiplied scene-linear colour."},
-      {"albedo",
-       {{"R", "albedo.R"}, {"G", "albedo.G"}, {"B", "albedo.B"}},
-       {},
-       "Surface colour R,G,B (albedo.*)."},
-      {"light",
-       {{"R", "light.R"}, {"G", "light.G"}, {"B", "light.B"}},
-       {},
-       "Cbright R,G,B (light.*), the lighting before surface colour (method.md 1)."},
-      {"depth", {{"Z", "Z"}}, {}, "Camera-space depth Z; 1e10 where nothing was hit."},
-      {"normal", {{"X", "N.X"}, {"Y", "N.Y"}, {"Z", "N.Z"}}, {}, "World-space normal X,Y,Z (N.*)."},
-      {"position",
-       {{"X", "P.X"}, {"Y", "P.Y"}, {"Z", "P.Z"}},
-       {},
-       "World-space position X,Y,Z (P.*)."},
-      {"uv", {{"U", "UV.U"}, {"V", "UV.V"}}, {}, "Texture coordinates U,V (UV.*)."},
-      {"uvd",
-       {{"dUdx", "UVd.dUdx"}, {"dUdy", "UVd.dUdy"}, {"dVdx", "UVd.dVdx"}, {"dVdy", "UVd.dVdy"}},
-       {},
-       "UV derivatives per pixel dUdx,dUdy,dVdx,dVdy (UVd.*)."},
-      {"id",
-       {{"id", "CryptoObject00.R"}},
-       {},
-       "The top-ranked Cryptomatte object ID (as a float)."},
-      {"hull", {{"A", "hull.A"}}, {}, "Inverted-hull outline mask A (hull.A)."},
-  };
+  static const std::vector<PortChannels> ports = [] {
+    std::vector<PortChannels> out;
+    for (const AovSpec& spec : kAovTable) {
+      if (!spec.port) continue;
+      PortChannels port{spec.port, {}, {}, spec.port_doc};
+      for (int c = 0; c < spec.channel_count; ++c)
+        port.channels.emplace_back(spec.channels[size_t(c)].port, spec.channels[size_t(c)].file);
+      if (spec.optional_channel) port.optional.push_back(spec.optional_channel);
+      out.push_back(std::move(port));
+    }
+    return out;
+  }();
   return ports;
 }
 

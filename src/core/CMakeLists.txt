@@ -1,4 +1,5 @@
 add_library(inkpass_core STATIC
+  aov.cpp
   compare.cpp
   diagnostics.cpp
   image.cpp

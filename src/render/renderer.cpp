@@ -27,8 +27,7 @@
 namespace inkpass::render {
 
 namespace {
-constexpr float kNoHitDepth = 1e10f;  // design.md: Z where nothing is hit
-constexpr int kBlock = 4;             // 4x4 pixels: one 16-ray packet per sample index
+constexpr int kBlock = 4;  // 4x4 pixels: one 16-ray packet per sample index
 // A tile is four blocks side by side, 16x4 pixels: each of its rows is one 64-byte line of a
 // plane (rows are 64-byte aligned), written whole from a tile buffer. Writing each block's
 // pixels straight into the 36 planes cost 16-byte pieces of 144 lines per block, each line
@@ -36,34 +35,42 @@ constexpr int kBlock = 4;             // 4x4 pixels: one 16-ray packet per sampl
 constexpr int kTileWidth = 4 * kBlock;
 constexpr int kTileArea = kTileWidth * kBlock;
 
-// The tile buffer's slots, one per output channel, then the Cryptomatte channels.
+// The tile buffer's slots, one per output channel in the AOV table's order (core/aov.h),
+// then the Cryptomatte channels.
+constexpr int first_slot(Aov aov) {
+  int slot = 0;
+  for (const AovSpec& spec : kAovTable) {
+    if (spec.aov == aov) return slot;
+    if (spec.aov != Aov::id) slot += spec.channel_count;
+  }
+  return slot;
+}
 enum Slot : int {
-  kBeauty = 0,  // R, G, B, A
-  kAlbedo = 4,
-  kLight = 7,
-  kDiffuse = 10,
-  kSpecular = 13,
-  kAmbient = 16,
-  kDepth = 19,
-  kNormal = 20,
-  kPosition = 23,
-  kUv = 26,
-  kUvd = 28,
-  kHull = 32,
-  kCrypto = 33
+  kBeauty = first_slot(Aov::beauty),  // R, G, B, A
+  kAlbedo = first_slot(Aov::albedo),
+  kLight = first_slot(Aov::light),
+  kDiffuse = first_slot(Aov::light_components),
+  kSpecular = kDiffuse + 3,
+  kAmbient = kDiffuse + 6,
+  kDepth = first_slot(Aov::depth),
+  kNormal = first_slot(Aov::normal),
+  kPosition = first_slot(Aov::position),
+  kUv = first_slot(Aov::uv),
+  kUvd = first_slot(Aov::uvd),
+  kHull = first_slot(Aov::hull),
+  kCrypto = first_slot(Aov::hull) + 1
 };
-// The channel of each slot below kCrypto, named as aov_channels() names them.
-// clang-format off
-constexpr const char* kSlotChannels[kCrypto] = {
-    "R", "G", "B", "A",
-    "albedo.R", "albedo.G", "albedo.B",
-    "light.R", "light.G", "light.B",
-    "light_diffuse.R", "light_diffuse.G", "light_diffuse.B",
-    "light_specular.R", "light_specular.G", "light_specular.B",
-    "light_ambient.R", "light_ambient.G", "light_ambient.B",
-    "Z", "N.X", "N.Y", "N.Z", "P.X", "P.Y", "P.Z", "UV.U", "UV.V",
-    "UVd.dUdx", "UVd.dUdy", "UVd.dVdx", "UVd.dVdy", "hull.A"};
-// clang-format on
+static_assert(kHull == kCrypto - 1 && aov_spec(Aov::hull).aov == kAovTable.back().aov,
+              "hull is the table's last AOV: the Cryptomatte slots follow it");
+// The channel of each slot below kCrypto.
+constexpr std::array<const char*, kCrypto> kSlotChannels = [] {
+  std::array<const char*, kCrypto> names{};
+  for (const AovSpec& spec : kAovTable)
+    if (spec.aov != Aov::id)
+      for (int c = 0; c < spec.channel_count; ++c)
+        names[size_t(first_slot(spec.aov) + c)] = spec.channels[size_t(c)].file;
+  return names;
+}();
 
 // Copies a tile to the planes that exist. A whole aligned row is one cache line and goes as
 // non-temporal stores: the renderer never reads the planes back, and an ordinary store would
@@ -94,31 +101,6 @@ void finish_streaming_stores() {
   _mm_sfence();
 #endif
 }
-
-struct AovInfo {
-  Aov aov;
-  const char* name;     // as --aovs takes it
-  const char* layer;    // the key of its "inkpass/aov/..." header attribute
-  const char* meaning;  // that attribute: space and no-hit value
-};
-const AovInfo kAovs[] = {
-    {Aov::beauty, "beauty", "RGBA",
-     "beauty = albedo * light, premultiplied, scene-linear Rec.709; no hit: 0"},
-    {Aov::albedo, "albedo", "albedo",
-     "surface colour (material x texture), scene-linear; no hit: 0"},
-    {Aov::light, "light", "light",
-     "Cbright of method.md 1 (Blinn-Phong, DFO, shadows, ambient); no hit: 0"},
-    {Aov::light_components, "light_components", "light_components",
-     "light_diffuse + light_specular + light_ambient = light; no hit: 0"},
-    {Aov::depth, "depth", "Z",
-     "camera-space planar depth along the view axis, closest sample; no hit: 1e10"},
-    {Aov::normal, "normal", "N",
-     "world-space unit shading normal facing the camera, closest sample; no hit: 0"},
-    {Aov::position, "position", "P", "world-space position, closest sample; no hit: 0"},
-    {Aov::uv, "uv", "UV", "first texture coordinates, closest sample; no hit: 0"},
-    {Aov::uvd, "uvd", "UVd", "UV change per pixel step in x and y (ray differentials); no hit: 0"},
-    {Aov::id, "id", "CryptoObject", "Cryptomatte 1.2 object IDs (node names), 6 ranks; no hit: 0"},
-    {Aov::hull, "hull", "hull", "inverted-hull outline coverage (method.md 4); no hit: 0"}};
 
 // PCG32 (O'Neill): small, fast, and the same stream on every platform.
 struct Pcg32 {
@@ -180,54 +162,38 @@ std::array<float, 3> barycentrics(Vec3 p, Vec3 a, Vec3 b, Vec3 c) {
 }  // namespace
 
 Aov parse_aov(const std::string& name) {
-  for (const auto& info : kAovs)
-    if (name == info.name) return info.aov;
+  if (const AovSpec* spec = find_aov(name)) return spec->aov;
   std::string all;
-  for (const auto& info : kAovs) all += std::string(all.empty() ? "" : ", ") + info.name;
+  for (const auto& spec : kAovTable) all += std::string(all.empty() ? "" : ", ") + spec.name;
   fail_usage("aov-unknown", "unknown AOV '" + name + "'", "choose from " + all);
 }
 
 const char* to_string(Aov aov) {
-  for (const auto& info : kAovs)
-    if (info.aov == aov) return info.name;
-  return "?";
+  return aov_spec(aov).name;
 }
 
 std::set<Aov> default_aovs() {
   std::set<Aov> all;
-  for (const auto& info : kAovs)
-    if (info.aov != Aov::light_components) all.insert(info.aov);
+  for (const auto& spec : kAovTable)
+    if (spec.in_default_set) all.insert(spec.aov);
   return all;
 }
 
 Metadata aov_descriptions(const std::set<Aov>& aovs) {
   Metadata md;
-  for (const auto& info : kAovs)
-    if (aovs.count(info.aov))
-      md[std::string("inkpass/aov/") + info.layer] = std::string(info.meaning);
+  for (const Aov aov : aovs)
+    md[std::string("inkpass/aov/") + aov_spec(aov).layer] = aov_description(aov_spec(aov));
   return md;
 }
 
 std::vector<AovChannelInfo> aov_channels(const std::set<Aov>& aovs) {
   std::vector<AovChannelInfo> out;
-  auto add = [&](std::initializer_list<const char*> names, bool is_float, bool is_data) {
-    for (const char* n : names) out.push_back({n, is_float, is_data});
-  };
-  if (aovs.count(Aov::beauty)) add({"R", "G", "B", "A"}, false, false);
-  if (aovs.count(Aov::albedo)) add({"albedo.R", "albedo.G", "albedo.B"}, false, false);
-  if (aovs.count(Aov::light)) add({"light.R", "light.G", "light.B"}, false, false);
-  if (aovs.count(Aov::light_components)) {
-    add({"light_diffuse.R", "light_diffuse.G", "light_diffuse.B"}, false, false);
-    add({"light_specular.R", "light_specular.G", "light_specular.B"}, false, false);
-    add({"light_ambient.R", "light_ambient.G", "light_ambient.B"}, false, false);
+  for (const AovSpec& spec : kAovTable) {
+    if (spec.aov == Aov::id || !aovs.count(spec.aov)) continue;
+    for (int c = 0; c < spec.channel_count; ++c)
+      out.push_back({spec.channels[size_t(c)].file, spec.float_storage, spec.data});
   }
-  if (aovs.count(Aov::depth)) add({"Z"}, true, true);
-  if (aovs.count(Aov::normal)) add({"N.X", "N.Y", "N.Z"}, false, true);
-  if (aovs.count(Aov::position)) add({"P.X", "P.Y", "P.Z"}, true, true);
-  if (aovs.count(Aov::uv)) add({"UV.U", "UV.V"}, true, true);
-  if (aovs.count(Aov::uvd)) add({"UVd.dUdx", "UVd.dUdy", "UVd.dVdx", "UVd.dVdy"}, true, true);
-  if (aovs.count(Aov::hull)) add({"hull.A"}, false, true);
-  // Cryptomatte IDs are bit patterns: float, and never lossy.
+  // Cryptomatte's IDs last: bit patterns, so float, and never lossy.
   if (aovs.count(Aov::id))
     for (const auto& name : cryptomatte_channel_names(CryptomatteLayers{}))
       out.push_back({name, true, true});

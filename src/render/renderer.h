@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "core/aov.h"
 #include "core/image.h"
 #include "render/embree_scene.h"
 #include "render/scene.h"
@@ -25,19 +26,6 @@ struct LightingSettings {
   bool shadows = true;
 };
 
-enum class Aov {
-  beauty,
-  albedo,
-  light,
-  light_components,
-  depth,
-  normal,
-  position,
-  uv,
-  uvd,
-  id,
-  hull
-};
 // "beauty", "albedo", ..., as --aovs takes them; Failure(usage) naming the choices otherwise.
 Aov parse_aov(const std::string& name);
 const char* to_string(Aov aov);

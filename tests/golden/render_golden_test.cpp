@@ -3,7 +3,12 @@
 
 #include <gtest/gtest.h>
 
+#include <map>
+#include <set>
+
+#include "core/aov.h"
 #include "golden/golden.h"
+#include "render/renderer.h"
 #include "support/test_support.h"
 
 namespace inkpass {
@@ -11,26 +16,50 @@ namespace {
 
 const std::string kSample = std::string(INKPASS_SOURCE_DIR) + "/samples/scenes/still_life.gltf";
 
-// design.md: idiff-style thresholds for colour, absolute scene units for data, exact IDs.
-const std::vector<test::ChannelGroup> kAovGroups = {
-    {{"R", "G", "B", "A", "albedo.R", "albedo.G", "albedo.B", "light.R", "light.G", "light.B",
-      "hull.A"},
-     {"--fail", "0.004", "--failpercent", "0.02", "--hardfail", "0.012", "--warn", "0.002"},
-     "colour: design.md's fail/failpercent/hardfail"},
-    {{"Z", "P.X", "P.Y", "P.Z", "UV.U", "UV.V"},
-     {"--fail", "1e-4", "--hardfail", "1e-3", "--warn", "1e-5"},
-     "data in scene units: float channels, only rounding may differ"},
-    {{"N.X", "N.Y", "N.Z"},
-     {"--fail", "0.002", "--warn", "0.001"},
-     "normals: half channels (one ulp ~ 0.001)"},
-    {{"UVd.dUdx", "UVd.dUdy", "UVd.dVdx", "UVd.dVdy"},
-     {"--fail", "1e-5", "--failpercent", "0.1", "--hardfail", "1e-3", "--warn", "1e-6"},
-     "UV derivatives are small numbers, and glibc's libm takes its FMA paths on CPUs that have "
-     "FMA: on an AVX-512 Xeon 5 pixels (0.026%) differed by up to 2.2e-5 from the reference"},
-    {{"CryptoObject00.R", "CryptoObject00.G", "CryptoObject00.B", "CryptoObject00.A"},
-     {"--fail", "0", "--warn", "0"},
-     "IDs exact"},
-};
+// The thresholds of each way of comparing an AOV (core/aov.h's AovComparison; design.md:
+// idiff-style thresholds for colour, absolute scene units for data, exact IDs).
+test::ChannelGroup comparison_group(AovComparison comparison) {
+  switch (comparison) {
+    case AovComparison::colour:
+      return {
+          {},
+          {"--fail", "0.004", "--failpercent", "0.02", "--hardfail", "0.012", "--warn", "0.002"},
+          "colour: design.md's fail/failpercent/hardfail"};
+    case AovComparison::scene_units:
+      return {{},
+              {"--fail", "1e-4", "--hardfail", "1e-3", "--warn", "1e-5"},
+              "data in scene units: float channels, only rounding may differ"};
+    case AovComparison::half_vector:
+      return {
+          {}, {"--fail", "0.002", "--warn", "0.001"}, "normals: half channels (one ulp ~ 0.001)"};
+    case AovComparison::derivative:
+      return {{},
+              {"--fail", "1e-5", "--failpercent", "0.1", "--hardfail", "1e-3", "--warn", "1e-6"},
+              "UV derivatives are small numbers, and glibc's libm takes its FMA paths on CPUs "
+              "that have FMA: on an AVX-512 Xeon 5 pixels (0.026%) differed by up to 2.2e-5 from "
+              "the reference"};
+    case AovComparison::exact:
+      return {{}, {"--fail", "0", "--warn", "0"}, "IDs exact"};
+  }
+  return {};
+}
+
+// One group per comparison, holding the channels of `aovs` that compare that way.
+std::vector<test::ChannelGroup> aov_groups(const std::set<Aov>& aovs) {
+  std::map<AovComparison, test::ChannelGroup> groups;
+  for (const auto& c : render::aov_channels(aovs)) {
+    const AovSpec* owner = nullptr;
+    for (const AovSpec& spec : kAovTable)
+      for (int k = 0; k < spec.channel_count; ++k)
+        if (c.name == spec.channels[size_t(k)].file) owner = &spec;
+    const AovComparison comparison = owner ? owner->comparison : aov_spec(Aov::id).comparison;
+    if (!groups.count(comparison)) groups[comparison] = comparison_group(comparison);
+    groups[comparison].channels.push_back(c.name);
+  }
+  std::vector<test::ChannelGroup> out;
+  for (auto& [comparison, group] : groups) out.push_back(std::move(group));
+  return out;
+}
 
 TEST(RenderGolden, StillLife) {
   test::ScratchDir dir;
@@ -38,7 +67,7 @@ TEST(RenderGolden, StillLife) {
   const auto r = test::run_inkpass({"render", kSample, "-o", out, "--size", "160x120", "--spp", "2",
                                     "--seed", "7", "--embree-isa", "sse4.2", "--threads", "2"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  test::check_golden(out, "render/still_life.exr", kAovGroups);
+  test::check_golden(out, "render/still_life.exr", aov_groups(render::default_aovs()));
 }
 
 TEST(RenderGolden, StillLifeTurntableFrame) {
@@ -48,10 +77,7 @@ TEST(RenderGolden, StillLifeTurntableFrame) {
                                     "sse4.2", "--aovs", "beauty,depth,normal,id"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   test::check_golden(dir.file("t.0004.exr"), "render/still_life_turntable_0004.exr",
-                     {{{"R", "G", "B", "A"}, kAovGroups[0].thresholds, kAovGroups[0].why},
-                      {{"Z"}, kAovGroups[1].thresholds, kAovGroups[1].why},
-                      kAovGroups[2],
-                      kAovGroups[4]});
+                     aov_groups({Aov::beauty, Aov::depth, Aov::normal, Aov::id}));
 }
 
 }  // namespace
