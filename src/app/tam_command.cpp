@@ -17,11 +17,8 @@
 
 #include "app/commands.h"
 #include "core/diagnostics.h"
-#include "io/atomic_file.h"
-#include "io/image_io.h"
-#include "tam/metrics.h"
+#include "tam/folder.h"
 #include "tam/tam.h"
-#include "tam/version.h"
 
 namespace inkpass::app {
 namespace {
@@ -77,87 +74,16 @@ int run_tam(const Options& o) {
 
   const fs::path dir = o.output;
   const bool created = prepare_output_dir(dir);
-  std::vector<fs::path> written;
   try {
     const auto start = std::chrono::steady_clock::now();
     const tam::Tam t = tam::generate_tam(params);
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
-    io::WriteOptions image_options, threshold_options;
-    image_options.data = threshold_options.data = true;
-    image_options.default_type = threshold_options.default_type = io::PixelType::float32;
-    threshold_options.bits = 16;  // thresholds are tones: 8 bits would merge neighbouring strokes
-    auto write = [&](const Plane& plane, const std::string& name, const io::WriteOptions& opts) {
-      Image image(plane.width(), plane.height());
-      image.add_channel("Y") = plane;
-      image.metadata()["inkpass/tam"] = std::string(tam::kGeneratorVersion);
-      const fs::path path = dir / name;
-      io::write_image(image, path.string(), opts);
-      written.push_back(path);
-      std::cout << "Saved: '" << path.string() << "'\n";
-    };
-
-    json images = json::array(), thresholds = json::array();
-    double max_error = 0, uniformity_sum = 0;
-    for (int tone = 0; tone < t.tones(); ++tone) {
-      for (int level = 0; level < t.levels(); ++level) {
-        const int size = t.size(level);
-        const std::string name =
-            "tone" + std::to_string(tone) + "_" + std::to_string(size) + "." + o.format;
-        write(t.images[size_t(tone)][size_t(level)], name, image_options);
-        const double measured = t.measured_tone[size_t(tone)][size_t(level)];
-        const double error = measured - t.targets[size_t(tone)];
-        const double u = tam::uniformity(t, tone, level);
-        int strokes = 0;
-        for (const auto& s : t.strokes) strokes += s.in_image(tone, level) ? 1 : 0;
-        max_error = std::max(max_error, std::abs(error));
-        uniformity_sum += u;
-        images.push_back({{"tone", tone},
-                          {"level", level},
-                          {"size", size},
-                          {"file", name},
-                          {"target", t.targets[size_t(tone)]},
-                          {"measured_tone", measured},
-                          {"tone_error", error},
-                          {"uniformity", u},
-                          {"uniformity_box_px", tam::uniformity_box_px(t, tone, level)},
-                          {"strokes", strokes}});
-      }
-    }
-    for (int level = 0; level < t.levels(); ++level) {
-      const std::string name = "threshold_" + std::to_string(t.size(level)) + "." + o.format;
-      write(t.threshold[size_t(level)], name, threshold_options);
-      thresholds.push_back({{"level", level}, {"size", t.size(level)}, {"file", name}});
-    }
-    write(tam::contact_sheet(t, o.sheet_tiles), "contact_sheet.png", image_options);
-
-    const double mean_uniformity = uniformity_sum / double(t.tones() * t.levels());
-    json manifest = {{"format", "inkpass-tam"},
-                     {"version", 1},
-                     {"generator", tam::kGeneratorVersion},
-                     {"hash", tam::tam_hash_hex(tam::tam_params_hash(params))},
-                     {"params", tam::tam_params_to_json(params)},
-                     {"targets", t.targets},
-                     {"pixels", "1 = paper, 0 = ink; tone = 1 - mean"},
-                     {"threshold_meaning",
-                      "ink where threshold <= tone (Webb et al. 2002); 1 = only at full darkness"},
-                     {"images", images},
-                     {"threshold_maps", thresholds},
-                     {"contact_sheet", "contact_sheet.png"},
-                     {"summary",
-                      {{"strokes", t.strokes.size()},
-                       {"max_tone_error", max_error},
-                       {"mean_uniformity", mean_uniformity}}}};
-    {
-      io::AtomicOutput out(dir / "tam.json");
-      std::ofstream file(out.temp_path());
-      file << manifest.dump(2) << "\n";
-      file.close();
-      if (!file) fail_usage("tam-output", "cannot write the manifest into '" + dir.string() + "'");
-      out.commit();
-    }
-    std::cout << "Saved: '" << (dir / "tam.json").string() << "'\n";
+    const tam::FolderSummary summary = tam::write_tam_folder(
+        t, params, dir, o.format, o.sheet_tiles,
+        [](const fs::path& path) { std::cout << "Saved: '" << path.string() << "'\n"; });
+    const double max_error = summary.max_tone_error, mean_uniformity = summary.mean_uniformity;
     std::fprintf(stderr,
                  "inkpass tam: %d tones x %d levels, %zu strokes in %.2f s; largest tone error "
                  "%.4f, mean uniformity (local tone std) %.4f\n",
@@ -168,9 +94,9 @@ int run_tam(const Options& o) {
                    "strokes are too wide or too long for the coarsest level\n",
                    max_error);
   } catch (...) {
-    // No partial TAM: remove what this run wrote (a manifest is only ever written last).
+    // No partial TAM: write_tam_folder has removed what it wrote; the folder goes too if
+    // this run made it.
     std::error_code ec;
-    for (const auto& path : written) fs::remove(path, ec);
     if (created) fs::remove(dir, ec);
     throw;
   }

@@ -1,11 +1,15 @@
 #include "tam/folder.h"
 
+#include <cstdio>
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
 
 #include "core/diagnostics.h"
+#include "io/atomic_file.h"
 #include "io/image_io.h"
+#include "tam/metrics.h"
+#include "tam/version.h"
 
 namespace inkpass::tam {
 namespace fs = std::filesystem;
@@ -130,6 +134,95 @@ Tam read_tam_folder(const fs::path& dir) {
     fail_malformed(manifest_path, "tam-manifest", std::string("bad entry: ") + e.what());
   }
   return tam;
+}
+
+FolderSummary write_tam_folder(const Tam& t, const TamParams& params, const fs::path& dir,
+                               const std::string& format, int sheet_tiles,
+                               const std::function<void(const fs::path&)>& saved) {
+  using nlohmann::json;
+  std::vector<fs::path> written;
+  try {
+    io::WriteOptions image_options, threshold_options;
+    image_options.data = threshold_options.data = true;
+    image_options.default_type = threshold_options.default_type = io::PixelType::float32;
+    threshold_options.bits = 16;  // thresholds are tones: 8 bits would merge neighbouring strokes
+    auto write = [&](const Plane& plane, const std::string& name, const io::WriteOptions& opts) {
+      Image image(plane.width(), plane.height());
+      image.add_channel("Y") = plane;
+      image.metadata()["inkpass/tam"] = std::string(kGeneratorVersion);
+      const fs::path path = dir / name;
+      io::write_image(image, path.string(), opts);
+      written.push_back(path);
+      saved(path);
+    };
+
+    json images = json::array(), thresholds = json::array();
+    double max_error = 0, uniformity_sum = 0;
+    for (int tone = 0; tone < t.tones(); ++tone) {
+      for (int level = 0; level < t.levels(); ++level) {
+        const int size = t.size(level);
+        const std::string name =
+            "tone" + std::to_string(tone) + "_" + std::to_string(size) + "." + format;
+        write(t.images[size_t(tone)][size_t(level)], name, image_options);
+        const double measured = t.measured_tone[size_t(tone)][size_t(level)];
+        const double error = measured - t.targets[size_t(tone)];
+        const double u = uniformity(t, tone, level);
+        int strokes = 0;
+        for (const auto& s : t.strokes) strokes += s.in_image(tone, level) ? 1 : 0;
+        max_error = std::max(max_error, std::abs(error));
+        uniformity_sum += u;
+        images.push_back({{"tone", tone},
+                          {"level", level},
+                          {"size", size},
+                          {"file", name},
+                          {"target", t.targets[size_t(tone)]},
+                          {"measured_tone", measured},
+                          {"tone_error", error},
+                          {"uniformity", u},
+                          {"uniformity_box_px", uniformity_box_px(t, tone, level)},
+                          {"strokes", strokes}});
+      }
+    }
+    for (int level = 0; level < t.levels(); ++level) {
+      const std::string name = "threshold_" + std::to_string(t.size(level)) + "." + format;
+      write(t.threshold[size_t(level)], name, threshold_options);
+      thresholds.push_back({{"level", level}, {"size", t.size(level)}, {"file", name}});
+    }
+    write(contact_sheet(t, sheet_tiles), "contact_sheet.png", image_options);
+
+    const double mean_uniformity = uniformity_sum / double(t.tones() * t.levels());
+    json manifest = {{"format", "inkpass-tam"},
+                     {"version", 1},
+                     {"generator", kGeneratorVersion},
+                     {"hash", tam_hash_hex(tam_params_hash(params))},
+                     {"params", tam_params_to_json(params)},
+                     {"targets", t.targets},
+                     {"pixels", "1 = paper, 0 = ink; tone = 1 - mean"},
+                     {"threshold_meaning",
+                      "ink where threshold <= tone (Webb et al. 2002); 1 = only at full darkness"},
+                     {"images", images},
+                     {"threshold_maps", thresholds},
+                     {"contact_sheet", "contact_sheet.png"},
+                     {"summary",
+                      {{"strokes", t.strokes.size()},
+                       {"max_tone_error", max_error},
+                       {"mean_uniformity", mean_uniformity}}}};
+    {
+      io::AtomicOutput out(dir / "tam.json");
+      std::ofstream file(out.temp_path());
+      file << manifest.dump(2) << "\n";
+      file.close();
+      if (!file) fail_usage("tam-output", "cannot write the manifest into '" + dir.string() + "'");
+      out.commit();
+    }
+    saved(dir / "tam.json");
+    return {t.strokes.size(), max_error, mean_uniformity};
+  } catch (...) {
+    // No partial TAM: remove what this call wrote (the manifest is only ever written last).
+    std::error_code ec;
+    for (const auto& path : written) fs::remove(path, ec);
+    throw;
+  }
 }
 
 }  // namespace inkpass::tam
