@@ -311,9 +311,20 @@ class HatchNode : public Node {
     if (uv_space_ && !linked_[kUv])
       result.problems.push_back(NodeProblem{"input-missing", "space 'uv' needs the uv input",
                                             "space", "uv", "link it to aovs.uv"});
+    // What validation needs of the TAM, without generating one (prepare() does that): a
+    // folder is read (small files, checked whole), generation parameters only parsed.
+    int tones = 0;
+    bool has_thresholds = true;  // generated TAMs have one per level
     try {
-      tam_ = tam_dir_.empty() ? tam::cached_tam(tam::tam_params_from_json(tam_json_))
-                              : load_tam_dir(tam_dir_);
+      if (tam_dir_.empty()) {
+        params_ = tam::tam_params_from_json(tam_json_);
+        tones = params_.tones;
+      } else {
+        tam_ = load_tam_dir(tam_dir_);
+        params_ = tam_->params;
+        tones = tam_->tones();
+        has_thresholds = int(tam_->threshold.size()) == tam_->levels();
+      }
     } catch (const Failure& f) {
       const Diagnostic& d = f.diagnostic();
       result.problems.push_back(NodeProblem{d.code,
@@ -326,20 +337,17 @@ class HatchNode : public Node {
                                             f.exit_code()});
       return result;
     }
-    packed_ = std::make_shared<const kernels::PackedTam>(kernels::pack_tam(*tam_));
-    tone_means_ = kernels::measured_tone_means(*tam_);
-    if (table_ == ToneTable::threshold && int(tam_->threshold.size()) != tam_->levels())
+    if (table_ == ToneTable::threshold && !has_thresholds)
       result.problems.push_back(NodeProblem{"param-range",
                                             "tone_table 'threshold' needs the TAM's threshold maps",
                                             "tone_table",
                                             {},
                                             "the folder's tam.json lists none"});
-    if (table_ == ToneTable::paper && tam_->tones() != 6)
-
+    if (table_ == ToneTable::paper && tones != 6)
       result.problems.push_back(
           NodeProblem{"param-range",
                       "tone_table 'paper' is the paper's Table 1 for 6 tones; this TAM has " +
-                          std::to_string(tam_->tones()),
+                          std::to_string(tones),
                       "tone_table",
                       {},
                       "use \"tone_table\": \"measured\""});
@@ -347,8 +355,16 @@ class HatchNode : public Node {
     return result;
   }
 
+  // Generates (or takes from the TAM cache) the TAM and packs it for the SIMD lookup: the
+  // expensive part, which validation never pays.
+  void prepare() override {
+    if (!tam_) tam_ = tam::cached_tam(params_);
+    packed_ = std::make_shared<const kernels::PackedTam>(kernels::pack_tam(*tam_));
+    tone_means_ = kernels::measured_tone_means(*tam_);
+  }
+
   void hash_extra(Hasher& h) const override {
-    h.value(tam::tam_params_hash(tam_->params)).text(tam_dir_);
+    h.value(tam::tam_params_hash(params_)).text(tam_dir_);
     if (!tam_dir_.empty()) h.value(manifest_stamp(tam_dir_));
   }
   int halo_px() const override { return 1; }
@@ -424,6 +440,7 @@ class HatchNode : public Node {
   std::array<float, 4> stroke_, paper_;
   nlohmann::json tam_json_;
   std::string tam_dir_;  // absolute; empty: generate from tam_json_
+  tam::TamParams params_;  // the TAM's: parsed from `tam`, or the folder's
   std::shared_ptr<const tam::Tam> tam_;
   std::shared_ptr<const kernels::PackedTam> packed_;
   std::array<bool, 4> linked_{};

@@ -43,13 +43,19 @@ const std::vector<PortChannels>& aov_ports() {
 
 class ReadNode : public Node {
  public:
-  explicit ReadNode(const NodeSetup& setup) : setup_(setup) {}
+  explicit ReadNode(const NodeSetup& setup) : setup_(setup), path_(setup.resolve_path("path")) {}
 
   InferResult infer(const InferArgs& args) override {
     InferResult result;
     const auto& ports = aov_ports();
     result.outputs.resize(ports.size() + 1);
-    if (!find_file(result)) return result;
+    std::error_code ec;
+    if (!std::filesystem::exists(path_, ec)) {
+      // The engine has applied --missing-frame; the file went away since.
+      result.problems.push_back(NodeProblem{"file-missing", path_ + " does not exist", "path",
+                                            {}, {}, ExitCode::frame_failed});
+      return result;
+    }
     io::ImageHeader header = io::read_header(path_);
     std::map<std::string, bool, std::less<>> in_file;
     for (const auto& c : header.channels) in_file[c.name] = true;
@@ -134,7 +140,7 @@ class ReadNode : public Node {
 
   void hash_extra(Hasher& h) const override {
     std::error_code ec;
-    h.text(path_).value(int(black_));
+    h.text(path_);
     h.value(uint64_t(std::filesystem::file_size(path_, ec)));
     auto time = std::filesystem::last_write_time(path_, ec);
     h.value(int64_t(time.time_since_epoch().count()));
@@ -143,7 +149,6 @@ class ReadNode : public Node {
   std::vector<std::string> files_read() const override { return {path_}; }
 
   void run(const RunArgs& args) const override {
-    if (black_) return;  // outputs are allocated zero-filled
     io::ReadOptions options;
     for (size_t p = 0; p < plan_.size(); ++p)
       if (args.outputs[p])
@@ -172,68 +177,12 @@ class ReadNode : public Node {
  private:
   NodeSetup setup_;
   std::string path_;
-  bool black_ = false;
   std::vector<std::vector<std::pair<std::string, std::string>>> plan_;  // per port
 
   static size_t first_used(const RunArgs& args) {
     for (size_t p = 0; p < args.outputs.size(); ++p)
       if (args.outputs[p]) return p;
     return 0;
-  }
-
-  // Picks the file for the frame, following --missing-frame. False (with a problem) when none.
-  bool find_file(InferResult& result) {
-    path_ = setup_.resolve_path("path");
-    std::error_code ec;
-    if (std::filesystem::exists(path_, ec)) return true;
-    const std::string wanted = path_;
-    std::optional<int> substitute;
-    if (setup_.missing_frame != "error" && io::has_frame_token(setup_.params.string("path"))) {
-      std::vector<int> frames = setup_.frames;
-      std::sort(frames.begin(), frames.end());
-      auto exists = [&](int f) {
-        return std::filesystem::exists(setup_.resolve_path("path", f), ec);
-      };
-      if (setup_.missing_frame == "hold") {
-        for (int f : frames)
-          if (f < setup_.frame && exists(f)) substitute = f;  // the nearest earlier
-        if (!substitute)
-          for (int f : frames)
-            if (f > setup_.frame && exists(f)) {
-              substitute = f;
-              break;
-            }
-      } else {
-        for (int f : frames)
-          if (exists(f)) {
-            substitute = f;
-            break;
-          }
-        black_ = substitute.has_value();
-      }
-    }
-    if (!substitute) {
-      result.problems.push_back(
-          NodeProblem{"file-missing",
-                      "frame " + std::to_string(setup_.frame) + ": " + wanted + " does not exist",
-                      "path",
-                      {},
-                      setup_.missing_frame == "error"
-                          ? "--missing-frame black|hold renders it from other frames"
-                          : "no other frame of the run exists either",
-                      ExitCode::frame_failed});
-      return false;
-    }
-    path_ = setup_.resolve_path("path", *substitute);
-    result.warnings.push_back(
-        NodeProblem{"file-missing",
-                    "frame " + std::to_string(setup_.frame) + ": " + wanted + " does not exist; " +
-                        (black_ ? "black (channels of frame " + std::to_string(*substitute) + ")"
-                                : "holding frame " + std::to_string(*substitute)),
-                    "path",
-                    {},
-                    {}});
-    return true;
   }
 };
 

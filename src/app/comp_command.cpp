@@ -40,7 +40,7 @@ std::vector<std::string> written_files(const graph::Graph& graph, int frame) {
   std::vector<std::string> files;
   for (const auto& n : graph.nodes) {
     if (n.spec->kind != graph::NodeKind::sink || !n.params.contains("path")) continue;
-    graph::NodeSetup setup{n.id, graph::Params(n.params), graph.dir, frame, {}, "error"};
+    graph::NodeSetup setup{n.id, graph::Params(n.params), graph.dir, frame, {}};
     files.push_back(setup.resolve_path("path"));
   }
   return files;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <functional>
+#include <optional>
 
 #include "core/parallel.h"
 #include "io/atomic_file.h"
@@ -18,6 +19,76 @@ std::string quote(std::string_view s) {
 }
 std::string size_text(const ImageFormat& f) {
   return std::to_string(f.width) + "x" + std::to_string(f.height);
+}
+
+// The first file a node reads that does not exist; empty when all do.
+std::string first_missing_file(const Node& node) {
+  std::error_code ec;
+  for (const std::string& file : node.files_read())
+    if (!std::filesystem::exists(file, ec)) return file;
+  return {};
+}
+
+// --missing-frame for a source whose file for `frame` is absent: "error" reports it; "hold"
+// makes the node for the nearest earlier frame of the run whose files exist (else the nearest
+// later one); "black" makes it for the first such frame and marks its outputs black (the
+// channels of that frame, all zero). No such frame: an error. Leaves n.node null on error.
+template <class Make, class Report>
+void apply_missing_frame_policy(const Graph& graph, const GraphNode& g, int frame,
+                                const CompileOptions& options, const Make& make, PlanNode& n,
+                                const Report& report) {
+  const std::string wanted = first_missing_file(*n.node);
+  if (wanted.empty()) return;
+  // The location of the node's file parameter (Read's "path").
+  std::string path_param;
+  for (const auto& param : g.spec->params)
+    if (param.type == ParamType::path && path_param.empty()) path_param = param.name;
+  const SourceLocation where =
+      path_param.empty() ? graph.where_node(g) : graph.where_param(g, path_param);
+  std::optional<int> substitute;
+  std::unique_ptr<Node> replacement;
+  if (options.missing_frame != "error") {
+    std::vector<int> frames = options.frames;
+    std::sort(frames.begin(), frames.end());
+    if (options.missing_frame == "hold") {
+      // The nearest earlier frame first, then the nearest later one.
+      std::vector<int> order;
+      for (auto it = frames.rbegin(); it != frames.rend(); ++it)
+        if (*it < frame) order.push_back(*it);
+      for (int f : frames)
+        if (f > frame) order.push_back(f);
+      frames = order;
+    }
+    for (int f : frames) {
+      if (f == frame) continue;
+      std::unique_ptr<Node> candidate = make(f);
+      // A file that does not change with the frame is as absent for every frame.
+      if (candidate->files_read() == n.node->files_read()) break;
+      if (first_missing_file(*candidate).empty()) {
+        substitute = f;
+        replacement = std::move(candidate);
+        break;
+      }
+    }
+  }
+  if (!substitute) {
+    report(Severity::error, "file-missing",
+           node_name(g) + ": frame " + std::to_string(frame) + ": " + wanted + " does not exist",
+           where,
+           options.missing_frame == "error"
+               ? "--missing-frame black|hold renders it from other frames"
+               : "no other frame of the run exists either",
+           ExitCode::frame_failed);
+    n.node.reset();
+    return;
+  }
+  n.black = options.missing_frame == "black";
+  n.node = std::move(replacement);
+  report(Severity::warning, "file-missing",
+         node_name(g) + ": frame " + std::to_string(frame) + ": " + wanted + " does not exist; " +
+             (n.black ? "black (channels of frame " + std::to_string(*substitute) + ")"
+                      : "holding frame " + std::to_string(*substitute)),
+         where, {}, ExitCode::ok);
 }
 
 }  // namespace
@@ -90,20 +161,27 @@ bool compile(const Graph& graph, int frame, const CompileOptions& options, Plan&
     for (const auto& in : n.inputs)
       if (in.node >= 0) ++plan.nodes[size_t(in.node)].readers[size_t(in.port)];
 
-  // Make the nodes.
+  // Make the nodes. A source whose file for this frame is absent follows
+  // --missing-frame here, once for every kind of source (design.md, frames).
   std::vector<bool> broken(plan.nodes.size(), false);
   for (size_t p = 0; p < plan.nodes.size(); ++p) {
     PlanNode& n = plan.nodes[p];
-    NodeSetup setup{n.source->id, Params(n.source->params), graph.dir,
-                    frame,        options.frames,           options.missing_frame};
+    auto make = [&](int for_frame) {
+      NodeSetup setup{n.source->id, Params(n.source->params), graph.dir, for_frame,
+                      options.frames};
+      return n.source->spec->make(setup);
+    };
     try {
-      n.node = n.source->spec->make(setup);
+      n.node = make(frame);
+      if (n.source->spec->kind == NodeKind::source)
+        apply_missing_frame_policy(graph, *n.source, frame, options, make, n, report);
     } catch (const Failure& f) {
       report(Severity::error, f.diagnostic().code,
              node_name(*n.source) + ": " + f.diagnostic().message, graph.where_node(*n.source),
              f.diagnostic().hint, f.exit_code());
       broken[p] = true;
     }
+    if (!n.node) broken[p] = true;
   }
 
   auto run_infer = [&](size_t p, int graph_width, int graph_height) -> bool {
@@ -284,7 +362,7 @@ std::vector<std::vector<uint64_t>> output_hashes(const Plan& plan) {
   for (size_t p = 0; p < plan.nodes.size(); ++p) {
     const PlanNode& n = plan.nodes[p];
     Hasher h;
-    h.text(n.source->type).text(n.source->params.dump());
+    h.text(n.source->type).text(n.source->params.dump()).value(int(n.black));
     n.node->hash_extra(h);
     for (const auto& in : n.inputs)
       h.value(in.node < 0 ? uint64_t(0) : hashes[size_t(in.node)][size_t(in.port)]);
@@ -517,6 +595,16 @@ void execute(const Plan& plan, Cache& cache, RunStats& stats) {
     if (!needed[s]) continue;
     const PlanNode& root = plan.nodes[size_t(step.nodes.back())];
     auto step_started = Clock::now();
+    for (int p : step.nodes) {
+      const PlanNode& n = plan.nodes[size_t(p)];
+      if (n.prepared) continue;
+      try {
+        n.node->prepare();
+      } catch (...) {
+        rethrow_for_node(*n.source, plan.frame);
+      }
+      n.prepared = true;
+    }
     std::vector<std::pair<std::pair<int, int>, std::shared_ptr<Image>>> produced;
     try {
       if (root.source->spec->kind == NodeKind::pixel) {
@@ -537,7 +625,9 @@ void execute(const Plan& plan, Cache& cache, RunStats& stats) {
           args.outputs.push_back(out.get());
           produced.emplace_back(std::pair{step.nodes.back(), int(o)}, out);
         }
-        if (root.source->spec->kind == NodeKind::stencil) {
+        if (root.black) {
+          // --missing-frame black: the outputs stay as allocated, zero.
+        } else if (root.source->spec->kind == NodeKind::stencil) {
           int height = produced.empty() ? 0 : produced.front().second->height();
           parallel_rows(0, height, kDefaultRowsPerTask,
                         [&](int y0, int y1) { root.node->run_rows(args, y0, y1); });

@@ -26,7 +26,10 @@ namespace inkpass::graph {
 struct CompileOptions {
   bool fuse = true;         // false: every pixel node is its own pass (for tests and --stats)
   std::vector<int> frames;  // the run's frames (for --missing-frame hold)
-  std::string missing_frame = "error";  // error | black | hold (NodeSetup)
+  // What a source does when its file for the frame is absent (compile applies it to every
+  // source): error, black (zeros, the channels of another frame of the run) or hold (the
+  // nearest earlier frame whose file exists, else the nearest later one).
+  std::string missing_frame = "error";
 };
 
 struct PlanInput {
@@ -41,6 +44,8 @@ struct PlanNode {
   std::vector<ImageFormat> output_formats;  // per output port
   std::vector<int> readers;                 // per output port: how many inputs read it
   int group = -1;                           // fused pixel group this node belongs to
+  bool black = false;  // --missing-frame black: a source whose outputs are zeros, not run
+  mutable bool prepared = false;  // Node::prepare() has run
 };
 
 // A unit of work: one node, or a fused chain (tree) of pixel nodes run row by row.

@@ -110,11 +110,8 @@ struct NodeSetup {
   Params params;
   std::string graph_dir;  // relative paths resolve from here
   int frame = 1;
-  // The run's frames and what to do when a source's file for `frame` is absent:
-  // "error", "black" (zeros, the channels of another frame) or "hold" (the nearest
-  // earlier frame that exists, else the nearest later one).
+  // The run's frames (the engine applies --missing-frame for every source: CompileOptions).
   std::vector<int> frames;
-  std::string missing_frame = "error";
   // A path parameter made absolute with the frame number substituted.
   std::string resolve_path(const std::string& param) const { return resolve_path(param, frame); }
   std::string resolve_path(const std::string& param, int for_frame) const;
@@ -166,6 +163,10 @@ class Node {
  public:
   virtual ~Node() = default;
   virtual InferResult infer(const InferArgs& args) = 0;
+  // Expensive setup that only running needs (Hatch generates its TAM here), called by
+  // execute() once before the node first runs, after infer(); validation never calls it, and a
+  // node whose output comes from the cache is never prepared.
+  virtual void prepare() {}
   // Extra cache-key input for what the parameters do not capture (a file's size and
   // modification time, the frame for time-dependent nodes).
   virtual void hash_extra(Hasher&) const {}

@@ -248,6 +248,34 @@ TEST_F(CompCli, MissingFrameModes) {
   for (const auto& c : image.channels()) EXPECT_EQ(c.plane.at(3, 3), 0.0f) << c.name;
 }
 
+TEST_F(CompCli, HoldTakesTheNearestLaterFrameWhenNoEarlierExists) {
+  std::filesystem::remove(dir.file("in/shot.0001.exr"));
+  auto hold = run_inkpass({"comp", dir.file("g.jsonc"), "--missing-frame", "hold"});
+  ASSERT_EQ(hold.exit_code, 0) << hold.err;
+  EXPECT_NE(hold.err.find("frame 1: " + dir.file("in/shot.0001.exr") +
+                          " does not exist; holding frame 2"),
+            std::string::npos)
+      << hold.err;
+  EXPECT_EQ(test::read_bytes(out(1)), test::read_bytes(out(2)));
+}
+
+TEST_F(CompCli, AMissingFileWithoutAFrameNumberIsMissingForEveryFrame) {
+  std::ofstream(dir.file("still.jsonc")) << R"({
+  "format": "inkpass-graph", "version": 1, "frames": "1-2",
+  "nodes": {
+    "r": {"type": "Read", "params": {"path": "in/plate.exr"}},
+    "out": {"type": "Write", "inputs": {"image": "r"}, "params": {"path": "out/still.####.exr"}}
+  }
+})";
+  auto hold = run_inkpass({"comp", dir.file("still.jsonc"), "--missing-frame", "hold"});
+  EXPECT_EQ(hold.exit_code, 1);
+  EXPECT_NE(hold.err.find("still.jsonc:4:46: error[file-missing]: node 'r' (Read): frame 1: " +
+                          dir.file("in/plate.exr") + " does not exist\n  hint: no other frame "
+                          "of the run exists either"),
+            std::string::npos)
+      << hold.err;
+}
+
 TEST_F(CompCli, SkipBadFramesGoesOnAndStillExitsOne) {
   std::filesystem::remove(dir.file("in/shot.0002.exr"));
   auto r = run_inkpass({"comp", dir.file("g.jsonc"), "--skip-bad-frames"});
@@ -304,6 +332,22 @@ TEST_F(CompCli, ExitCodesForGraphAndInputProblems) {
   EXPECT_EQ(missing_graph.exit_code, 2);
   EXPECT_EQ(missing_graph.err, "inkpass: " + dir.file("nope.jsonc") +
                                    ": error[graph-unreadable]: cannot open the graph file\n");
+}
+
+// Validation is cheap: it checks Hatch's TAM parameters without generating the TAM, which
+// only running does (issue 11). The TAM cache folder shows which one happened.
+TEST_F(CompCli, ValidateNeverGeneratesATam) {
+  const std::string toon = std::string(INKPASS_SOURCE_DIR) + "/samples/graphs/toon.jsonc";
+  const std::string aovs =
+      "aovs.path=" + std::string(INKPASS_SOURCE_DIR) + "/tests/data/comp/still_life_128x96.exr";
+  const std::string cache = dir.file("tam-cache");
+  auto validated = run_inkpass({"validate", toon, "--set", aovs, "--tam-cache", cache});
+  ASSERT_EQ(validated.exit_code, 0) << validated.err;
+  EXPECT_FALSE(exists(cache) && !std::filesystem::is_empty(cache));
+  auto ran = run_inkpass({"comp", toon, "--set", aovs, "--set", "out.path=" + dir.file("t.png"),
+                          "--tam-cache", cache});
+  ASSERT_EQ(ran.exit_code, 0) << ran.err;
+  EXPECT_TRUE(exists(cache) && !std::filesystem::is_empty(cache));
 }
 
 TEST_F(CompCli, ValidateReportsOkOrEveryProblem) {

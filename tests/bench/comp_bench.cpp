@@ -202,12 +202,13 @@ void floor_memcpy(benchmark::State& state) {
 }
 
 std::unique_ptr<graph::Node> make_node(const std::string& type, graph::Json params) {
-  graph::NodeSetup setup{type, graph::Params(std::move(params)), "", 1, {1}, "error"};
+  graph::NodeSetup setup{type, graph::Params(std::move(params)), "", 1, {1}};
   auto node = inkpass::nodes::registry().find(type)->make(setup);
   graph::InferArgs args;
   args.inputs = {graph::ImageFormat{kWidth, kHeight, {"Y"}}};
   args.outputs_used = {true};
   node->infer(args);
+  node->prepare();
   return node;
 }
 

@@ -55,7 +55,7 @@ bool same_bits(float a, float b) {
 std::unique_ptr<graph::Node> make_node(const std::string& type, graph::Json params) {
   const graph::NodeSpec* spec = nodes::registry().find(type);
   if (spec == nullptr) throw std::runtime_error("no node type " + type);
-  graph::NodeSetup setup{type, graph::Params(std::move(params)), "", 1, {1}, "error"};
+  graph::NodeSetup setup{type, graph::Params(std::move(params)), "", 1, {1}};
   return spec->make(setup);
 }
 
@@ -70,6 +70,7 @@ void infer_node(graph::Node& node, const std::vector<graph::ImageFormat>& inputs
   graph::InferResult result = node.infer(args);
   if (!result.problems.empty())
     throw std::runtime_error("infer: " + result.problems.front().message);
+  node.prepare();  // as execute() does before the node first runs
 }
 
 Image run_stencil(const graph::Node& node, const Image& in, int rows_per_strip) {
