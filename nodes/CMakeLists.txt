@@ -1,16 +1,13 @@
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc)
 pkg_check_modules(HWY REQUIRED IMPORTED_TARGET GLOBAL libhwy libhwy-contrib)
 
-add_library(inkpass_nodes STATIC
-  all_nodes.cpp
-  node_support.cpp
-  morphology.cpp
+# One file per node type: NAME.cpp defines `const graph::NodeSpec& NAME_spec()`. Adding a node
+# type is adding its file to this list (docs/adding-a-node.md): the registry is generated
+# from it.
+set(INKPASS_NODE_FILES
   add.cpp
   blur.cpp
   cel_shade.cpp
-
-  cel_shade.cpp
-
   colorspace.cpp
   constant.cpp
   dilate.cpp
@@ -25,6 +22,22 @@ add_library(inkpass_nodes STATIC
   screen.cpp
   shuffle.cpp
   write.cpp
+)
+set(INKPASS_NODE_DECLARATIONS "")
+set(INKPASS_NODE_ENTRIES "")
+foreach(file IN LISTS INKPASS_NODE_FILES)
+  get_filename_component(name ${file} NAME_WE)
+  string(APPEND INKPASS_NODE_DECLARATIONS "const graph::NodeSpec& ${name}_spec();\n")
+  string(APPEND INKPASS_NODE_ENTRIES "             &${name}_spec,\n")
+endforeach()
+configure_file(registry.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/registry.cpp @ONLY)
+
+add_library(inkpass_nodes STATIC
+  opencv_support.cpp
+  node_support.cpp
+  morphology.cpp
+  ${INKPASS_NODE_FILES}
+  ${CMAKE_CURRENT_BINARY_DIR}/registry.cpp
 )
 target_include_directories(inkpass_nodes PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(inkpass_nodes

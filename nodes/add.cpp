@@ -19,7 +19,6 @@ void AddRow(const float* a, const float* b, float* out, int width) {
 HWY_AFTER_NAMESPACE();
 
 #if HWY_ONCE
-#include "nodes/all_nodes.h"
 #include "nodes/kernels.h"
 #include "nodes/node_support.h"
 

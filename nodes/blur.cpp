@@ -5,7 +5,6 @@
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 
-#include "nodes/all_nodes.h"
 #include "nodes/kernels.h"
 #include "nodes/node_support.h"
 #include "nodes/opencv_support.h"
@@ -52,7 +51,7 @@ void gaussian_blur_reference(const Plane& in, Plane& out, double sigma_px) {
 
 namespace {
 
-class BlurNode : public Node {
+class BlurNode : public graph::StencilNode {
  public:
   explicit BlurNode(double sigma_px) : sigma_px_(sigma_px) { use_opencv_single_threaded(); }
 

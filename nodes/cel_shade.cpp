@@ -150,7 +150,6 @@ HWY_AFTER_NAMESPACE();
 #include <cstring>
 
 #include "core/simd.h"
-#include "nodes/all_nodes.h"
 #include "nodes/node_support.h"
 
 namespace inkpass::nodes {
@@ -282,7 +281,7 @@ void cel_rows_reference(const float* r, const float* g, const float* b, const fl
 
 namespace {
 
-class CelShadeNode : public Node {
+class CelShadeNode : public graph::PixelNode {
  public:
   explicit CelShadeNode(const Params& params) {
     const bool nearest = params.string("rounding") == "nearest";

@@ -6,14 +6,13 @@
 #include <cstring>
 
 #include "io/color.h"
-#include "nodes/all_nodes.h"
 #include "nodes/node_support.h"
 
 namespace inkpass::nodes {
 
 namespace {
 
-class ColorSpaceNode : public Node {
+class ColorSpaceNode : public graph::PixelNode {
  public:
   explicit ColorSpaceNode(const Params& p)
       : transform_(io::colorspace_transform(p.string("from"), p.string("to"))),

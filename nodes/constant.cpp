@@ -4,14 +4,13 @@
 #include <algorithm>
 
 #include "core/parallel.h"
-#include "nodes/all_nodes.h"
 #include "nodes/node_support.h"
 
 namespace inkpass::nodes {
 
 namespace {
 
-class ConstantNode : public Node {
+class ConstantNode : public graph::SourceNode {
  public:
   explicit ConstantNode(const Params& p)
       : color_(p.color("color")), channels_(p.string("channels")), size_(p.size("size")) {}

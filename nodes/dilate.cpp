@@ -1,7 +1,6 @@
 // Dilate: out(x) = max of in over the disk of radius_px around x (grey-level dilation);
 // the kernel is OpenCV's cv::dilate, measured against our scalar reference (nodes/morphology.cpp).
 
-#include "nodes/all_nodes.h"
 #include "nodes/morphology.h"
 
 namespace inkpass::nodes {

@@ -1,7 +1,6 @@
 // Erode: out(x) = min of in over the disk of radius_px around x (grey-level erosion);
 // the kernel is OpenCV's cv::erode, measured against our scalar reference (nodes/morphology.cpp).
 
-#include "nodes/all_nodes.h"
 #include "nodes/morphology.h"
 
 namespace inkpass::nodes {

@@ -39,7 +39,6 @@ HWY_AFTER_NAMESPACE();
 #include <cstring>
 
 #include "core/simd.h"
-#include "nodes/all_nodes.h"
 #include "nodes/node_support.h"
 
 namespace inkpass::nodes {
@@ -61,7 +60,7 @@ void grade_row_reference(const float* in, GradeChannel g, float* out, int width)
 
 namespace {
 
-class GradeNode : public Node {
+class GradeNode : public graph::PixelNode {
  public:
   explicit GradeNode(const Params& p)
       : lift_(p.color("lift")),

@@ -100,7 +100,6 @@ HWY_AFTER_NAMESPACE();
 
 #include "core/simd.h"
 #include "io/image_io.h"
-#include "nodes/all_nodes.h"
 #include "nodes/cel_kernels.h"
 #include "nodes/hatch_kernels.h"
 #include "nodes/node_support.h"
@@ -286,7 +285,7 @@ std::shared_ptr<const tam::Tam> load_tam_dir(const std::string& dir) {
   return tam;
 }
 
-class HatchNode : public Node {
+class HatchNode : public graph::StencilNode {
  public:
   HatchNode(const Params& p, std::string tam_dir)
       : uv_space_(p.string("space") == "uv"),

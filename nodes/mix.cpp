@@ -29,7 +29,6 @@ HWY_AFTER_NAMESPACE();
 #include <cstring>
 
 #include "core/simd.h"
-#include "nodes/all_nodes.h"
 #include "nodes/kernels.h"
 #include "nodes/node_support.h"
 
@@ -55,7 +54,7 @@ void mix_row_reference(const float* a, const float* b, const float* mask, float 
 
 namespace {
 
-class MixNode : public Node {
+class MixNode : public graph::PixelNode {
  public:
   explicit MixNode(float mix) : mix_(mix) {}
 

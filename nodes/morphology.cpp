@@ -51,7 +51,7 @@ void morphology_reference(const Plane& in, Plane& out, int radius_px, bool dilat
 
 namespace {
 
-class MorphologyNode : public Node {
+class MorphologyNode : public graph::StencilNode {
  public:
   MorphologyNode(Morphology op, int radius_px) : op_(op), radius_px_(radius_px) {
     use_opencv_single_threaded();

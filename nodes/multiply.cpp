@@ -20,7 +20,6 @@ void MultiplyRow(const float* a, const float* b, float* out, int width) {
 HWY_AFTER_NAMESPACE();
 
 #if HWY_ONCE
-#include "nodes/all_nodes.h"
 #include "nodes/kernels.h"
 #include "nodes/node_support.h"
 

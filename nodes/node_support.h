@@ -36,7 +36,7 @@ using BinaryRow = void (*)(const float* a, const float* b, float* out, int width
 
 // Merge of two inputs `a` and `b`, channel by channel, with a SIMD row function and its
 // scalar reference; which one runs follows the SIMD policy (core/simd.h).
-class BinaryMergeNode : public Node {
+class BinaryMergeNode : public graph::PixelNode {
  public:
   BinaryMergeNode(BinaryRow simd, BinaryRow reference) : simd_(simd), reference_(reference) {}
   InferResult infer(const InferArgs& args) override;

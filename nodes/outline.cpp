@@ -156,7 +156,6 @@ HWY_AFTER_NAMESPACE();
 #include <cmath>
 
 #include "core/simd.h"
-#include "nodes/all_nodes.h"
 #include "nodes/node_support.h"
 
 namespace inkpass::nodes {
@@ -358,7 +357,7 @@ namespace {
 
 enum Port { kDepth, kNormal, kColor, kId, kHull };
 
-class OutlineNode : public Node {
+class OutlineNode : public graph::StencilNode {
  public:
   explicit OutlineNode(const Params& p)
       : planar_(p.string("depth_mode") == "planar"),

@@ -26,7 +26,6 @@ HWY_AFTER_NAMESPACE();
 #include <cstring>
 
 #include "core/simd.h"
-#include "nodes/all_nodes.h"
 #include "nodes/kernels.h"
 #include "nodes/node_support.h"
 
@@ -51,7 +50,7 @@ namespace {
 
 // Output channels: bg's, then fg's that bg lacks. A channel only fg has is fg over 0; one
 // only bg has is bg held out by fg's alpha.
-class OverNode : public Node {
+class OverNode : public graph::PixelNode {
  public:
   InferResult infer(const InferArgs& args) override {
     const ImageFormat& fg = *args.inputs[0];

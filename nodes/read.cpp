@@ -10,7 +10,6 @@
 #include "core/aov.h"
 #include "io/frames.h"
 #include "io/image_io.h"
-#include "nodes/all_nodes.h"
 #include "nodes/node_support.h"
 
 namespace inkpass::nodes {
@@ -41,7 +40,7 @@ const std::vector<PortChannels>& aov_ports() {
   return ports;
 }
 
-class ReadNode : public Node {
+class ReadNode : public graph::SourceNode {
  public:
   explicit ReadNode(const NodeSetup& setup) : setup_(setup), path_(setup.resolve_path("path")) {}
 

@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <cstring>
 
-#include "nodes/all_nodes.h"
 #include "nodes/node_support.h"
 
 namespace inkpass::nodes {
@@ -19,7 +18,7 @@ bool valid_channel_name(const std::string& name) {
   });
 }
 
-class ShuffleNode : public Node {
+class ShuffleNode : public graph::PixelNode {
  public:
   explicit ShuffleNode(const Params& p) : map_(p.json("map")) {}
 

@@ -6,14 +6,13 @@
 
 #include "io/frames.h"
 #include "io/image_io.h"
-#include "nodes/all_nodes.h"
 #include "nodes/node_support.h"
 
 namespace inkpass::nodes {
 
 namespace {
 
-class WriteNode : public Node {
+class WriteNode : public graph::SinkNode {
  public:
   explicit WriteNode(const NodeSetup& setup) : setup_(setup), path_(setup.resolve_path("path")) {
     const Params& p = setup.params;

@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <functional>
 #include <optional>
+#include <stdexcept>
 
 #include "core/parallel.h"
 #include "io/atomic_file.h"
@@ -167,12 +168,17 @@ bool compile(const Graph& graph, int frame, const CompileOptions& options, Plan&
   for (size_t p = 0; p < plan.nodes.size(); ++p) {
     PlanNode& n = plan.nodes[p];
     auto make = [&](int for_frame) {
-      NodeSetup setup{n.source->id, Params(n.source->params), graph.dir, for_frame,
-                      options.frames};
+      NodeSetup setup{n.source->id, Params(n.source->params), graph.dir, for_frame, options.frames};
       return n.source->spec->make(setup);
     };
     try {
       n.node = make(frame);
+      if (n.node->kind() != n.source->spec->kind) {
+        // A defect of the node's file, not of the graph: its spec and its class disagree.
+        throw std::logic_error("node type " + n.source->type + " declares kind " +
+                               to_string(n.source->spec->kind) + " but makes a " +
+                               to_string(n.node->kind()) + " node");
+      }
       if (n.source->spec->kind == NodeKind::source)
         apply_missing_frame_policy(graph, *n.source, frame, options, make, n, report);
     } catch (const Failure& f) {
@@ -485,11 +491,20 @@ void run_pixel_step(const Plan& plan, const PlanStep& step,
         Member& member = members[m];
         for (const auto& e : member.external)
           member.port_channels[e.port][e.channel] = e.plane->row(y);
-        plan.nodes[size_t(step.nodes[m])].node->process_row(
-            RowArgs{member.ports.data(), member.outputs.data(), width, y});
+        static_cast<const PixelNode&>(*plan.nodes[size_t(step.nodes[m])].node)
+            .process_row(RowArgs{member.ports.data(), member.outputs.data(), width, y});
       }
     }
   });
+}
+
+// A source's or sink's one call.
+void run_whole(const Node& node, const RunArgs& args) {
+  if (node.kind() == NodeKind::source) {
+    static_cast<const SourceNode&>(node).run(args);
+  } else {
+    static_cast<const SinkNode&>(node).run(args);
+  }
 }
 
 [[noreturn]] void rethrow_for_node(const GraphNode& g, int frame) {
@@ -629,10 +644,11 @@ void execute(const Plan& plan, Cache& cache, RunStats& stats) {
           // --missing-frame black: the outputs stay as allocated, zero.
         } else if (root.source->spec->kind == NodeKind::stencil) {
           int height = produced.empty() ? 0 : produced.front().second->height();
-          parallel_rows(0, height, kDefaultRowsPerTask,
-                        [&](int y0, int y1) { root.node->run_rows(args, y0, y1); });
+          parallel_rows(0, height, kDefaultRowsPerTask, [&](int y0, int y1) {
+            static_cast<const StencilNode&>(*root.node).run_rows(args, y0, y1);
+          });
         } else {
-          root.node->run(args);
+          run_whole(*root.node, args);
         }
       }
     } catch (...) {

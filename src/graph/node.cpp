@@ -16,8 +16,6 @@ const char* to_string(NodeKind kind) {
       return "pixel";
     case NodeKind::stencil:
       return "stencil";
-    case NodeKind::global:
-      return "global";
     case NodeKind::sink:
       return "sink";
   }
@@ -117,17 +115,24 @@ const NodeSpec* Registry::find(std::string_view type) const {
 
 namespace {
 
-// Case-insensitive Levenshtein distance, so "blur" suggests "Blur".
+// Case-insensitive edit distance with adjacent transpositions (optimal string alignment,
+// as git's and clang's suggestions count): "blur" suggests "Blur", and "Raed" is one edit
+// from "Read" (two for plain Levenshtein, a tie with "Add").
 size_t edit_distance(std::string_view a, std::string_view b) {
   auto lower = [](char c) { return char(c >= 'A' && c <= 'Z' ? c - 'A' + 'a' : c); };
-  std::vector<size_t> previous(b.size() + 1), current(b.size() + 1);
+  std::vector<size_t> before(b.size() + 1), previous(b.size() + 1), current(b.size() + 1);
   for (size_t j = 0; j <= b.size(); ++j) previous[j] = j;
   for (size_t i = 1; i <= a.size(); ++i) {
     current[0] = i;
     for (size_t j = 1; j <= b.size(); ++j) {
-      size_t substitute = previous[j - 1] + (lower(a[i - 1]) == lower(b[j - 1]) ? 0 : 1);
-      current[j] = std::min({previous[j] + 1, current[j - 1] + 1, substitute});
+      const bool same = lower(a[i - 1]) == lower(b[j - 1]);
+      current[j] =
+          std::min({previous[j] + 1, current[j - 1] + 1, previous[j - 1] + (same ? 0 : 1)});
+      if (i > 1 && j > 1 && lower(a[i - 1]) == lower(b[j - 2]) &&
+          lower(a[i - 2]) == lower(b[j - 1]))
+        current[j] = std::min(current[j], before[j - 2] + 1);
     }
+    std::swap(before, previous);
     std::swap(previous, current);
   }
   return previous[b.size()];

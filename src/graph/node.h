@@ -4,15 +4,18 @@
 // A NodeSpec gives the node's typed ports, its parameters (default, range, doc string)
 // and its kind; a Node object, made per compile from the resolved parameters, infers its
 // output formats from its input formats (headers only, no pixels) and computes pixels when
-// the engine asks. Threads, strips, fusion, caching and memory belong to the engine:
+// the engine asks. Threads, strips, fusion, caching and memory belong to the engine. A node
+// derives from the base of its kind, which fixes the method the engine calls, so the kind a
+// spec declares and what its node does cannot disagree (compile() checks the two match):
 //
-//   kind     the engine calls                         with
-//   source   run(args)                                no inputs; outputs to fill
-//   pixel    process_row(args) per row, fused chains  one row of every input channel;
-//                                                     writes all of every output row
-//   stencil  run_rows(args, y0, y1) per strip          whole inputs (halo = neighbours)
-//   global   run(args) once                           whole inputs
-//   sink     run(args) once                           whole inputs; writes files
+//   kind     base         the engine calls                         with
+//   source   SourceNode   run(args)                                no inputs; outputs to fill
+//   pixel    PixelNode    process_row(args) per row, fused chains  one row of every input
+//                                                                  channel; writes all of
+//                                                                  every output row
+//   stencil  StencilNode  run_rows(args, y0, y1) per strip         whole inputs (halo_px()
+//                                                                  neighbours each side)
+//   sink     SinkNode     run(args) once                           whole inputs; writes files
 //
 // Inside the graph colour is scene-linear Rec.709, premultiplied; channels keep the base
 // names of their AOV ("R","G","B","A", "X","Y","Z", "U","V").
@@ -33,7 +36,7 @@
 
 namespace inkpass::graph {
 
-enum class NodeKind { source, pixel, stencil, global, sink };
+enum class NodeKind { source, pixel, stencil, sink };
 const char* to_string(NodeKind kind);
 
 enum class ParamType {
@@ -162,6 +165,8 @@ struct RunArgs {
 class Node {
  public:
   virtual ~Node() = default;
+  // Set by the base of each kind (below), never by a node itself.
+  virtual NodeKind kind() const = 0;
   virtual InferResult infer(const InferArgs& args) = 0;
   // Expensive setup that only running needs (Hatch generates its TAM here), called by
   // execute() once before the node first runs, after infer(); validation never calls it, and a
@@ -170,15 +175,40 @@ class Node {
   // Extra cache-key input for what the parameters do not capture (a file's size and
   // modification time, the frame for time-dependent nodes).
   virtual void hash_extra(Hasher&) const {}
-  // Pixels of neighbours a stencil reads on each side (for region inference and docs).
-  virtual int halo_px() const { return 0; }
-  virtual void process_row(const RowArgs&) const {}
-  virtual void run_rows(const RunArgs&, int /*y0*/, int /*y1*/) const {}
-  virtual void run(const RunArgs&) const {}
   // Files the node reads and writes for this frame (never write over an input; the batch
-  // runner's --skip-existing and --no-clobber look at the written ones).
+  // runner's --skip-existing and --no-clobber look at the written ones; --missing-frame
+  // looks at the read ones).
   virtual std::vector<std::string> files_read() const { return {}; }
   virtual std::vector<std::string> files_written() const { return {}; }
+};
+
+// Makes images from nothing but its parameters and files (Read, Constant).
+class SourceNode : public Node {
+ public:
+  NodeKind kind() const final { return NodeKind::source; }
+  virtual void run(const RunArgs& args) const = 0;
+};
+
+// One output row from the same row of its inputs; the engine fuses chains of them.
+class PixelNode : public Node {
+ public:
+  NodeKind kind() const final { return NodeKind::pixel; }
+  virtual void process_row(const RowArgs& args) const = 0;
+};
+
+// Output rows [y0, y1) from its whole inputs, reading up to halo_px() neighbours each side.
+class StencilNode : public Node {
+ public:
+  NodeKind kind() const final { return NodeKind::stencil; }
+  virtual int halo_px() const = 0;
+  virtual void run_rows(const RunArgs& args, int y0, int y1) const = 0;
+};
+
+// Consumes whole images and writes files (Write); never cached.
+class SinkNode : public Node {
+ public:
+  NodeKind kind() const final { return NodeKind::sink; }
+  virtual void run(const RunArgs& args) const = 0;
 };
 
 struct NodeSpec {

@@ -223,8 +223,9 @@ void stencil_node(benchmark::State& state, const std::string& type, graph::Json 
   args.inputs = {&in};
   args.outputs = {&out};
   for (auto _ : state) {
-    inkpass::parallel_rows(0, kHeight, inkpass::kDefaultRowsPerTask,
-                           [&](int y0, int y1) { node->run_rows(args, y0, y1); });
+    inkpass::parallel_rows(0, kHeight, inkpass::kDefaultRowsPerTask, [&](int y0, int y1) {
+      static_cast<const graph::StencilNode&>(*node).run_rows(args, y0, y1);
+    });
     benchmark::ClobberMemory();
   }
   set_rates(state, 2);

@@ -53,7 +53,7 @@ TEST(AovTable, RendererWritesTheTablesChannels) {
 }
 
 TEST(AovTable, ReadHasOnePortPerAovWithOne) {
-  const graph::NodeSpec& read = nodes::read_spec();
+  const graph::NodeSpec& read = *nodes::registry().find("Read");
   size_t ports = 0;
   for (const AovSpec& spec : kAovTable) {
     if (!spec.port) continue;

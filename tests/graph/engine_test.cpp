@@ -214,3 +214,48 @@ TEST_F(Engine, CacheEvictsLeastRecentlyUsedBeyondItsBudget) {
 
 }  // namespace
 }  // namespace inkpass::graph
+
+namespace inkpass::graph {
+namespace {
+
+// A node type whose spec says pixel but whose node is a stencil: the defect the typed
+// contract exists to catch, at compile, before the engine would call the wrong method. (Every
+// registered type goes through that check in determinism_cli_test, which compiles them all.)
+class MisdeclaredNode : public StencilNode {
+ public:
+  InferResult infer(const InferArgs&) override { return {{ImageFormat{4, 4, {"Y"}}}, {}, {}}; }
+  int halo_px() const override { return 0; }
+  void run_rows(const RunArgs&, int, int) const override {}
+};
+
+TEST(NodeContract, AKindThatDisagreesWithTheNodeIsRefusedAtCompile) {
+  NodeSpec misdeclared{"Misdeclared",
+                       "filter",
+                       "test",
+                       NodeKind::pixel,
+                       {},
+                       {OutputSpec{"image", ""}},
+                       {},
+                       [](const NodeSetup&) { return std::make_unique<MisdeclaredNode>(); }};
+  Registry registry;
+  registry.add(misdeclared);
+  registry.add(*nodes::registry().find("Write"));
+  test::ScratchDir dir;
+  Graph graph;
+  std::vector<Diagnostic> diagnostics;
+  ASSERT_TRUE(load_graph_text(R"({"format": "inkpass-graph", "version": 1, "nodes": {
+      "m": {"type": "Misdeclared"},
+      "out": {"type": "Write", "inputs": {"image": "m"}, "params": {"path": "o.exr"}}}})",
+                              dir.file("g.jsonc"), registry, {}, graph, diagnostics));
+  Plan plan;
+  ExitCode code;
+  try {
+    compile(graph, 1, {}, plan, diagnostics, code);
+    FAIL() << "compiled";
+  } catch (const std::logic_error& e) {
+    EXPECT_STREQ(e.what(), "node type Misdeclared declares kind pixel but makes a stencil node");
+  }
+}
+
+}  // namespace
+}  // namespace inkpass::graph

@@ -373,7 +373,10 @@ TEST(KernelSimdPolicy, SetSimdEnabledFalseRoutesANodeToTheReference) {
   const float* const port[] = {in_row};
   const float* const* ports[] = {port};
   float* outputs[] = {out.row(0)};
-  auto run = [&] { node->process_row(graph::RowArgs{ports, outputs, kWidth, 0}); };
+  auto run = [&] {
+    dynamic_cast<const graph::PixelNode&>(*node).process_row(
+        graph::RowArgs{ports, outputs, kWidth, 0});
+  };
 
   set_simd_enabled(true);
   run();
@@ -404,7 +407,8 @@ TEST(KernelSimdPolicy, SetSimdEnabledFalseRoutesAMergeToTheReference) {
   const float* const* ports[] = {a_port, b_port};
   float* outputs[] = {out.row(0)};
   set_simd_enabled(false);
-  node->process_row(graph::RowArgs{ports, outputs, kWidth, 0});
+  dynamic_cast<const graph::PixelNode&>(*node).process_row(
+      graph::RowArgs{ports, outputs, kWidth, 0});
   for (int x = 0; x < kWidth; ++x)
     ASSERT_TRUE(same_bits(out.at(x, 0), reference.at(x, 0))) << "x " << x;
 }

@@ -73,7 +73,8 @@ void infer_node(graph::Node& node, const std::vector<graph::ImageFormat>& inputs
   node.prepare();  // as execute() does before the node first runs
 }
 
-Image run_stencil(const graph::Node& node, const Image& in, int rows_per_strip) {
+Image run_stencil(const graph::Node& any, const Image& in, int rows_per_strip) {
+  const auto& node = dynamic_cast<const graph::StencilNode&>(any);
   Image out(in.width(), in.height());
   for (const auto& c : in.channels()) out.add_channel(c.name);
   graph::RunArgs args;

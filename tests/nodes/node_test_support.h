@@ -32,7 +32,7 @@ std::unique_ptr<graph::Node> make_node(const std::string& type, graph::Json para
 void infer_node(graph::Node& node, const std::vector<graph::ImageFormat>& inputs);
 
 // Runs a stencil node over `in` in strips of `rows_per_strip` rows, as the engine does.
-Image run_stencil(const graph::Node& node, const Image& in, int rows_per_strip);
+Image run_stencil(const graph::Node& stencil, const Image& in, int rows_per_strip);
 
 // An image of one channel "Y" holding `plane`.
 Image one_channel_image(const Plane& plane);
