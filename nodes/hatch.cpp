@@ -438,7 +438,7 @@ class HatchNode : public graph::StencilNode {
   bool srgb_, no_uv_paper_;
   std::array<float, 4> stroke_, paper_;
   nlohmann::json tam_json_;
-  std::string tam_dir_;  // absolute; empty: generate from tam_json_
+  std::string tam_dir_;    // absolute; empty: generate from tam_json_
   tam::TamParams params_;  // the TAM's: parsed from `tam`, or the folder's
   std::shared_ptr<const tam::Tam> tam_;
   std::shared_ptr<const kernels::PackedTam> packed_;

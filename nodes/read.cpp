@@ -51,8 +51,8 @@ class ReadNode : public graph::SourceNode {
     std::error_code ec;
     if (!std::filesystem::exists(path_, ec)) {
       // The engine has applied --missing-frame; the file went away since.
-      result.problems.push_back(NodeProblem{"file-missing", path_ + " does not exist", "path",
-                                            {}, {}, ExitCode::frame_failed});
+      result.problems.push_back(NodeProblem{
+          "file-missing", path_ + " does not exist", "path", {}, {}, ExitCode::frame_failed});
       return result;
     }
     io::ImageHeader header = io::read_header(path_);

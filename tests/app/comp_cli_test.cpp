@@ -270,7 +270,8 @@ TEST_F(CompCli, AMissingFileWithoutAFrameNumberIsMissingForEveryFrame) {
   auto hold = run_inkpass({"comp", dir.file("still.jsonc"), "--missing-frame", "hold"});
   EXPECT_EQ(hold.exit_code, 1);
   EXPECT_NE(hold.err.find("still.jsonc:4:46: error[file-missing]: node 'r' (Read): frame 1: " +
-                          dir.file("in/plate.exr") + " does not exist\n  hint: no other frame "
+                          dir.file("in/plate.exr") +
+                          " does not exist\n  hint: no other frame "
                           "of the run exists either"),
             std::string::npos)
       << hold.err;
