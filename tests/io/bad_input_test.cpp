@@ -188,3 +188,66 @@ TEST(BadInput, TruncatedPng) {
 
 }  // namespace
 }  // namespace inkpass
+
+namespace inkpass {
+namespace {
+
+// Where an EXR's header ends and its chunks begin: past the attributes (name, type, size,
+// value; an empty name ends them) and the offset table (one 8-byte offset per chunk).
+size_t header_and_offsets_size(const std::string& bytes, int chunks) {
+  size_t at = 8;  // magic number and version
+  while (bytes.at(at) != '\0') {
+    at = bytes.find('\0', at) + 1;  // name
+    at = bytes.find('\0', at) + 1;  // type
+    uint32_t size = 0;
+    std::memcpy(&size, &bytes.at(at), 4);
+    at += 4 + size;
+  }
+  return at + 1 + 8 * size_t(chunks);
+}
+
+// Every single-bit flip in a real header and its offset table (issue 18, "damaged inputs are
+// reported, not guessed at"): the read either succeeds with the header's own size or is a
+// Failure naming the file, exit 3. Never another exception, a crash or a hang (the sanitizer
+// build runs this too). Half and float channels, so a flipped type changes chunk sizes.
+TEST(BadInput, EveryOneBitFlipOfAHeaderIsReadOrRefused) {
+  test::ScratchDir dir;
+  io::WriteOptions options;
+  options.compression = io::Compression::zip;  // 16 scanlines per chunk: one chunk here
+  options.channel_types = {{"Z", io::PixelType::float32}};
+  const std::string original = dir.file("original.exr");
+  io::write_image(test::make_gradient_image(12, 8, {"R", "G", "B", "A", "Z"}), original, options);
+  const std::string bytes = test::read_bytes(original);
+  const size_t end = header_and_offsets_size(bytes, 1);
+  ASSERT_LT(end, bytes.size());
+  const std::string path = dir.file("flipped.exr");
+  int read = 0, refused = 0;
+  for (size_t byte = 0; byte < end; ++byte) {
+    for (int bit = 0; bit < 8; ++bit) {
+      std::string flipped = bytes;
+      flipped[byte] = char(flipped[byte] ^ (1 << bit));
+      test::write_bytes(path, flipped);
+      try {
+        const Image image = io::read_image(path);
+        EXPECT_LE(image.width() * int64_t(image.height()), int64_t(1) << 24)
+            << "byte " << byte << " bit " << bit;
+        ++read;
+      } catch (const Failure& f) {
+        EXPECT_EQ(f.exit_code(), ExitCode::malformed_input) << "byte " << byte << ": " << f.what();
+        EXPECT_EQ(f.diagnostic().where.file, path) << "byte " << byte << ": " << f.what();
+        ++refused;
+      } catch (const std::exception& e) {
+        ADD_FAILURE() << "byte " << byte << " bit " << bit << ": " << e.what();
+      }
+    }
+  }
+  // Both outcomes occur: flips in names of optional attributes read fine, flips in the
+  // magic number, versions, types and sizes are refused.
+  RecordProperty("read", read);
+  RecordProperty("refused", refused);
+  EXPECT_GT(read, 0);
+  EXPECT_GT(refused, 8 * 8);
+}
+
+}  // namespace
+}  // namespace inkpass
