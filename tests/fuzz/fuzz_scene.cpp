@@ -1,8 +1,9 @@
 // The scene-loading wrapper over Assimp, for the formats it opens by default (glTF 2.0 as
 // .gltf and .glb, OBJ, PLY, FBX): load, evaluate at two times, pick the camera. The first
 // byte of the input chooses the extension, the rest is the file. Assimp runs in the loader's
-// import process (render/isolated_import.h), so its own crashes are a Failure here
-// ("scene-import-crashed"): the child's sanitizer report is printed, and fuzzing goes on.
+// helper program, inkpass-import-scene (render/assimp_import.h), so its own crashes are a
+// Failure here ("scene-import-crashed"): the helper's sanitizer report is printed, and
+// fuzzing goes on.
 
 #include "core/diagnostics.h"
 #include "render/camera.h"
