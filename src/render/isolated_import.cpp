@@ -123,9 +123,10 @@ std::string how_it_died(int status) {
 }  // namespace
 
 int serve_isolated(const std::function<IsolatedOutput()>& work) {
-  // Dies with the parent: a SIGKILLed render leaves no import running.
+  // Dies with the parent: a SIGKILLed render leaves no import running. (No check of
+  // getppid() against 1: in a container inkpass itself may be process 1. A parent that died
+  // before this line leaves a pipe without a reader, and the first write ends the helper.)
   ::prctl(PR_SET_PDEATHSIG, SIGKILL);
-  if (::getppid() == 1) return 1;
   MessageWriter message;
   try {
     IsolatedOutput output = work();
