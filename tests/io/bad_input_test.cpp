@@ -192,20 +192,6 @@ TEST(BadInput, TruncatedPng) {
 namespace inkpass {
 namespace {
 
-// Where an EXR's header ends and its chunks begin: past the attributes (name, type, size,
-// value; an empty name ends them) and the offset table (one 8-byte offset per chunk).
-size_t header_and_offsets_size(const std::string& bytes, int chunks) {
-  size_t at = 8;  // magic number and version
-  while (bytes.at(at) != '\0') {
-    at = bytes.find('\0', at) + 1;  // name
-    at = bytes.find('\0', at) + 1;  // type
-    uint32_t size = 0;
-    std::memcpy(&size, &bytes.at(at), 4);
-    at += 4 + size;
-  }
-  return at + 1 + 8 * size_t(chunks);
-}
-
 // Every single-bit flip in a real header and its offset table (issue 18, "damaged inputs are
 // reported, not guessed at"): the read either succeeds with the header's own size or is a
 // Failure naming the file, exit 3. Never another exception, a crash or a hang (the sanitizer
@@ -218,7 +204,7 @@ TEST(BadInput, EveryOneBitFlipOfAHeaderIsReadOrRefused) {
   const std::string original = dir.file("original.exr");
   io::write_image(test::make_gradient_image(12, 8, {"R", "G", "B", "A", "Z"}), original, options);
   const std::string bytes = test::read_bytes(original);
-  const size_t end = header_and_offsets_size(bytes, 1);
+  const size_t end = offset_table_start(bytes) + 8;  // the header and one chunk's offset
   ASSERT_LT(end, bytes.size());
   const std::string path = dir.file("flipped.exr");
   int read = 0, refused = 0;
