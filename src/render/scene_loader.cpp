@@ -21,19 +21,13 @@
 //  - Some readers trust the counts in a file's header (OFF, PLY): only glTF, OBJ, PLY and FBX
 //    are enabled, and a PLY header is checked against the file size first.
 //  - Some mutated PLY and OBJ files make it free a pointer it never allocated: it runs in a
-//    separate process (isolated_import.h), which sends the scene back as assbin.
+//    helper program, inkpass-import-scene (assimp_import.h), which sends the scene back as assbin.
 
 #include "render/scene_loader.h"
 
-#include <assimp/BaseImporter.h>
-#include <assimp/commonMetaData.h>
-#include <assimp/config.h>
-#include <assimp/postprocess.h>
 #include <assimp/scene.h>
 
 #include <algorithm>
-#include <assimp/Exporter.hpp>
-#include <assimp/Importer.hpp>
 #include <cctype>
 #include <cmath>
 #include <cstdint>
