@@ -1,6 +1,7 @@
 // Blur: separable Gaussian, out = in * G(sigma_px) along x then y, kernel radius
 // ceil(3 sigma), clamp-to-edge. The kernel is OpenCV's cv::GaussianBlur (SIMD, separable),
-// run on each strip's rows of the whole image so strips see their real neighbours.
+// run on each strip of the output region as a view into the input window, so OpenCV reads
+// the real neighbours around it and replicates only at the window's (the frame's) edge.
 
 #include <cmath>
 #include <opencv2/imgproc.hpp>
@@ -68,8 +69,8 @@ class BlurNode : public graph::StencilNode {
     Image& out = *args.outputs[0];
     const int size = 2 * halo_px() + 1;
     for (size_t c = 0; c < in.channels().size(); ++c) {
-      cv::Mat src = mat_of(in.channels()[c].plane).rowRange(y0, y1);
-      cv::Mat dst = mat_of(out.channels()[c].plane).rowRange(y0, y1);
+      cv::Mat src = mat_of(in, c, out.data_window(), y0, y1);
+      cv::Mat dst = mat_of(out, c, out.data_window(), y0, y1);
       if (size == 1) {
         src.copyTo(dst);
       } else {

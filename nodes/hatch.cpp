@@ -368,10 +368,14 @@ class HatchNode : public graph::StencilNode {
   }
   int halo_px() const override { return 1; }
 
+  // Inputs are read in their window's coordinates (lx, ly), the output in its region's
+  // (x, y - region.y0); screen-space strokes follow display coordinates.
   void run_rows(const RunArgs& args, int y0, int y1) const override {
     const Image& light = *args.inputs[kLight];
     Image& out = *args.outputs[0];
-    const int w = out.width(), h = out.height();
+    const Region window = light.data_window(), region = out.data_window();
+    const int ww = window.width(), wh = window.height();
+    const int w = region.width(), ox = region.x0 - window.x0;
     const float finest = float(tam_->size(tam_->levels() - 1));
     const float cos_r = std::cos(rotation_), sin_r = std::sin(rotation_);
     const Plane* u_plane = linked_[kUv] ? &args.inputs[kUv]->channels()[0].plane : nullptr;
@@ -390,20 +394,22 @@ class HatchNode : public graph::StencilNode {
         rows.row(0), rows.row(1),       rows.row(2), 0.04f};
     auto& channels = out.channels();
     for (int y = y0; y < y1; ++y) {
+      const int ly = y - window.y0;
       (simd ? kernels::lightness_row_simd : kernels::lightness_row_reference)(
-          light_channel(light, 0).row(y), light_channel(light, 1).row(y),
-          light_channel(light, 2).row(y), w, srgb_, lightness_row.row(0));
+          light_channel(light, 0).row(ly) + ox, light_channel(light, 1).row(ly) + ox,
+          light_channel(light, 2).row(ly) + ox, w, srgb_, lightness_row.row(0));
       for (int x = 0; x < w; ++x) {
+        const int lx = x + ox;
         const float lightness = lightness_row.at(x, 0);
-        const bool covered = !alpha || alpha->at(x, y) > 0;
+        const bool covered = !alpha || alpha->at(lx, ly) > 0;
         paper[size_t(x)] = uv_space_ && !covered && no_uv_paper_;
         float tu, tv, lod;
         if (uv_space_ && covered) {
-          tu = u_plane->at(x, y) * repeat_ * finest;
-          tv = v_plane->at(x, y) * repeat_ * finest;
-          lod = kernels::footprint_lod(footprint(args, x, y, w, h) * repeat_ * finest);
+          tu = u_plane->at(lx, ly) * repeat_ * finest;
+          tv = v_plane->at(lx, ly) * repeat_ * finest;
+          lod = kernels::footprint_lod(footprint(args, lx, ly, ww, wh) * repeat_ * finest);
         } else {
-          tu = (float(x) + 0.5f) * finest / scale_px_;
+          tu = (float(region.x0 + x) + 0.5f) * finest / scale_px_;
           tv = (float(y) + 0.5f) * finest / scale_px_;
           lod = kernels::footprint_lod(finest / scale_px_);
         }
@@ -426,7 +432,8 @@ class HatchNode : public graph::StencilNode {
       } else {
         kernels::hatch_lookup_row_reference(*tam_, lookup, w, rows.row(5));
       }
-      for (int x = 0; x < w; ++x) write(channels, x, y, paper[size_t(x)] ? 1.0f : rows.at(x, 5));
+      for (int x = 0; x < w; ++x)
+        write(channels, x, y - region.y0, paper[size_t(x)] ? 1.0f : rows.at(x, 5));
     }
   }
 

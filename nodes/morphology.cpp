@@ -1,7 +1,8 @@
 // Shared by dilate.cpp and erode.cpp: out(x) = max (dilate) or min (erode) of in over the
 // disk of radius r around x, pixels outside the image ignored (OpenCV's default border for
-// morphology). Run as cv::dilate / cv::erode on the strip's rows of the whole image, so the
-// neighbours above and below a strip are real pixels and strips give the whole-image result.
+// morphology). Run as cv::dilate / cv::erode on each strip of the output region as a view
+// into the input window, so the neighbours around a strip are real pixels and strips and
+// regions give the whole-image result.
 
 #include "nodes/morphology.h"
 
@@ -70,8 +71,8 @@ class MorphologyNode : public graph::StencilNode {
     const Image& in = *args.inputs[0];
     Image& out = *args.outputs[0];
     for (size_t c = 0; c < in.channels().size(); ++c) {
-      cv::Mat src = mat_of(in.channels()[c].plane).rowRange(y0, y1);
-      cv::Mat dst = mat_of(out.channels()[c].plane).rowRange(y0, y1);
+      cv::Mat src = mat_of(in, c, out.data_window(), y0, y1);
+      cv::Mat dst = mat_of(out, c, out.data_window(), y0, y1);
       if (op_ == Morphology::dilate) {
         cv::dilate(src, dst, element_);
       } else {

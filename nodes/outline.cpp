@@ -394,9 +394,16 @@ class OutlineNode : public graph::StencilNode {
   float max_width() const { return reference_depth_ > 0 ? width_px_ * kMaxDepthScale : width_px_; }
   int halo_px() const override { return int(std::ceil(max_width() / 2 + 0.5f)) + 1; }
 
+  // Works in the input window's coordinates (every input has the same window, RunArgs):
+  // its edges are treated as the frame's, which they are or which lie beyond the halo.
   void run_rows(const RunArgs& args, int y0, int y1) const override {
     Image& out = *args.outputs[0];
-    const int w = out.width(), h = out.height();
+    const Region window = any_input(args).data_window();
+    const Region region = out.data_window();
+    const int w = window.width(), h = window.height();
+    const int ox = region.x0 - window.x0, oy = region.y0 - window.y0;
+    y0 -= window.y0;  // local rows from here on
+    y1 -= window.y0;
     const int reach = int(std::ceil(max_width() / 2 + 0.5f));
     const int e0 = std::max(0, y0 - reach), e1 = std::min(h, y1 + reach);
     // One-pixel edges (and their widths) for the rows [e0, e1) this strip's lines can come
@@ -455,18 +462,26 @@ class OutlineNode : public graph::StencilNode {
     auto& channels = out.channels();
     for (int y = y0; y < y1; ++y) {
       const float* c = coverage.row(y - y0);
-      for (int x = 0; x < w; ++x) {
-        float a = hull ? std::max(c[x], std::clamp(hull->at(x, y), 0.0f, 1.0f)) : c[x];
+      for (int x = 0; x < region.width(); ++x) {
+        const int lx = x + ox;
+        float a = hull ? std::max(c[lx], std::clamp(hull->at(lx, y), 0.0f, 1.0f)) : c[lx];
         a *= color_[3];
         // Premultiplied: the colour is given unpremultiplied, as a user picks it.
-        for (int k = 0; k < 3; ++k) channels[size_t(k)].plane.at(x, y) = color_[size_t(k)] * a;
-        channels[3].plane.at(x, y) = a;
+        for (int k = 0; k < 3; ++k) channels[size_t(k)].plane.at(x, y - oy) = color_[size_t(k)] * a;
+        channels[3].plane.at(x, y - oy) = a;
       }
     }
   }
 
  private:
   static constexpr float kMaxDepthScale = 4.0f;
+
+  const Image& any_input(const RunArgs& args) const {
+    for (const Image* in : args.inputs)
+      if (in) return *in;
+    throw std::logic_error("Outline runs with no input");  // infer() refuses that
+  }
+
   bool planar_;
   float depth_threshold_, crease_, color_threshold_, width_px_, reference_depth_;
   std::array<float, 4> color_;

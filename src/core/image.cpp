@@ -91,6 +91,7 @@ size_t recycled_plane_bytes() {
 }
 
 void PlaneMemory::operator()(float* p) const {
+  if (borrowed) return;
   if (mapped_bytes > 0) {
     block_pool().give(p, mapped_bytes);
   } else {
@@ -135,6 +136,19 @@ Plane::Plane(int width, int height, bool zero) : width_(width), height_(height) 
   data_.reset(static_cast<float*>(p));
 }
 
+Plane Plane::view(const Plane& parent, int x0, int y0, int width, int height) {
+  if (x0 % kRowAlignFloats != 0 || x0 < 0 || y0 < 0 || width < 0 || height < 0 ||
+      x0 + width > parent.width_ || y0 + height > parent.height_)
+    throw std::logic_error("plane view outside its parent or not aligned");
+  Plane plane;
+  plane.width_ = width;
+  plane.height_ = height;
+  plane.stride_ = parent.stride_;
+  float* first = const_cast<float*>(parent.data_.get()) + std::ptrdiff_t(y0) * parent.stride_ + x0;
+  plane.data_ = std::unique_ptr<float[], PlaneMemory>(first, PlaneMemory{0, true});
+  return plane;
+}
+
 Plane::Plane(const Plane& other) : Plane() {
   *this = other;
 }
@@ -146,8 +160,13 @@ Plane& Plane::operator=(const Plane& other) {
     return *this;
   }
   Plane copy = uninitialized(other.width_, other.height_);
-  std::memcpy(copy.data_.get(), other.data_.get(),
-              size_t(other.stride_) * size_t(other.height_) * sizeof(float));
+  if (!other.data_.get_deleter().borrowed) {
+    std::memcpy(copy.data_.get(), other.data_.get(),
+                size_t(other.stride_) * size_t(other.height_) * sizeof(float));
+  } else {  // a view into a wider plane: its row padding is the parent's pixels, not zeros
+    for (int y = 0; y < other.height_; ++y)
+      std::memcpy(copy.row(y), other.row(y), size_t(other.width_) * sizeof(float));
+  }
   *this = std::move(copy);
   return *this;
 }
@@ -176,8 +195,8 @@ Plane& Image::add_uninitialized_channel(std::string name) {
 
 Plane& Image::add_plane(std::string name, bool zero) {
   if (has_channel(name)) throw std::invalid_argument("channel '" + name + "' already exists");
-  channels_.push_back(
-      {std::move(name), zero ? Plane(width_, height_) : Plane::uninitialized(width_, height_)});
+  const int w = data_.width(), h = data_.height();
+  channels_.push_back({std::move(name), zero ? Plane(w, h) : Plane::uninitialized(w, h)});
   return channels_.back().plane;
 }
 

@@ -23,6 +23,7 @@ inline constexpr int kRowAlignFloats = 16;
 // or are unmapped, small ones are freed.
 struct PlaneMemory {
   size_t mapped_bytes = 0;  // > 0: the block came from mmap and is that long
+  bool borrowed = false;    // a view (Plane::view): the block belongs to another plane
   void operator()(float* p) const;
 };
 
@@ -34,6 +35,12 @@ class Plane {
   // Contents unspecified (a recycled block keeps its old pixels): only for planes that are
   // written whole before anything reads them. Saves the zero fill of a recycled block.
   static Plane uninitialized(int width, int height);
+  // The pixels [x0, x0 + width) x [y0, y0 + height) of `parent`, not copied: the view reads
+  // (and through a non-const plane, writes) the parent's memory, which must outlive it. x0
+  // must be a multiple of kRowAlignFloats, so the view's rows stay SIMD-aligned and reading
+  // up to the next multiple of 16 stays inside the parent's padded row. Copying a view makes
+  // an ordinary plane.
+  static Plane view(const Plane& parent, int x0, int y0, int width, int height);
   Plane(const Plane& other);
   Plane& operator=(const Plane& other);
   Plane(Plane&&) noexcept = default;
@@ -84,14 +91,23 @@ struct Channel {
   Plane plane;
 };
 
+// An image has a display window, the frame [0, width) x [0, height), and a data window, the
+// pixels its planes hold, in the display window's coordinates (as OpenEXR's two windows; the
+// data window may be smaller, as for a region the engine was asked for, or larger, for
+// overscan). Plane coordinates are relative to the data window: plane.at(x, y) is the pixel
+// at display (data_window().x0 + x, data_window().y0 + y).
 class Image {
  public:
   Image() = default;
-  Image(int width, int height) : width_(width), height_(height) {}
+  Image(int width, int height)
+      : width_(width), height_(height), data_(Region::of_size(width, height)) {}
+  Image(int width, int height, Region data_window)
+      : width_(width), height_(height), data_(data_window) {}
 
   int width() const { return width_; }
   int height() const { return height_; }
   Region region() const { return Region::of_size(width_, height_); }
+  const Region& data_window() const { return data_; }
 
   // Adds a zero-filled channel; throws std::invalid_argument if the name exists.
   // References to planes stay valid as channels are added.
@@ -120,6 +136,7 @@ class Image {
 
   int width_ = 0;
   int height_ = 0;
+  Region data_;
   std::deque<Channel> channels_;  // a deque: add_channel never moves existing planes
   Metadata metadata_;
 };

@@ -399,7 +399,13 @@ void Cache::insert(uint64_t hash, std::shared_ptr<const Image> image) {
   for (const auto& c : image->channels())
     bytes += size_t(c.plane.stride()) * size_t(c.plane.height()) * sizeof(float);
   std::lock_guard lock(mutex_);
-  if (index_.count(hash) || bytes > budget_) return;
+  if (bytes > budget_) return;
+  if (auto old = index_.find(hash); old != index_.end()) {
+    // The same output again, for another region: the newer one replaces it.
+    bytes_ -= old->second->bytes;
+    entries_.erase(old->second);
+    index_.erase(old);
+  }
   entries_.push_front(Entry{hash, std::move(image), bytes});
   index_[hash] = entries_.begin();
   bytes_ += bytes;
@@ -424,25 +430,88 @@ size_t Cache::bytes() const {
 
 namespace {
 
+Region display_of(const ImageFormat& format) {
+  return Region::of_size(format.width, format.height);
+}
+
+// The region with its first column rounded down to a multiple of kRowAlignFloats, so rows of
+// every image the engine makes start SIMD-aligned in display coordinates.
+Region aligned(Region r) {
+  if (r.empty()) return {};
+  r.x0 = r.x0 >= 0 ? r.x0 / kRowAlignFloats * kRowAlignFloats
+                   : -((-r.x0 + kRowAlignFloats - 1) / kRowAlignFloats) * kRowAlignFloats;
+  return r;
+}
+
+Region bounding(const Region& a, const Region& b) {
+  if (a.empty()) return b;
+  if (b.empty()) return a;
+  return {std::min(a.x0, b.x0), std::min(a.y0, b.y0), std::max(a.x1, b.x1), std::max(a.y1, b.y1)};
+}
+
+bool covers(const Region& outer, const Region& inner) {
+  return inner.empty() || (outer.x0 <= inner.x0 && outer.y0 <= inner.y0 && outer.x1 >= inner.x1 &&
+                           outer.y1 >= inner.y1);
+}
+
+// What a stencil reads of an input to produce `region`: the region grown by its halo, clipped
+// to the input's frame (the stencil's own edge rule applies there), aligned.
+Region stencil_window(const PlanNode& n, const Region& region, const ImageFormat& input) {
+  if (region.empty()) return {};
+  const int halo = static_cast<const StencilNode&>(*n.node).halo_px();
+  const Region grown{region.x0 - halo, region.y0 - halo, region.x1 + halo, region.y1 + halo};
+  return aligned(grown.intersect(display_of(input)));
+}
+
 // Pixel steps write every row of every output channel (process_row's contract), so their
 // outputs need no zero fill; other nodes get zero-filled outputs.
-std::shared_ptr<Image> allocate(const ImageFormat& format, bool written_whole) {
-  auto image = std::make_shared<Image>(format.width, format.height);
+std::shared_ptr<Image> allocate(const ImageFormat& format, const Region& window,
+                                bool written_whole) {
+  auto image = std::make_shared<Image>(format.width, format.height, window);
   for (const auto& c : format.channels)
     written_whole ? image->add_uninitialized_channel(c) : image->add_channel(c);
   return image;
 }
 
-// Runs a fused chain row by row: leaves read whole images, inner links live in scratch rows.
+// `window` of `image` as an image of its own: planes that view the image's (no copy), valid
+// while the image lives.
+std::shared_ptr<const Image> window_of(const std::shared_ptr<const Image>& image,
+                                       const Region& window) {
+  const Region& data = image->data_window();
+  if (data == window) return image;
+  if (!covers(data, window) || (window.x0 - data.x0) % kRowAlignFloats != 0)
+    throw std::logic_error("engine: an input's data window does not hold what its reader needs");
+  auto view = std::make_shared<Image>(image->width(), image->height(), window);
+  for (const auto& c : image->channels())
+    view->channels().push_back(
+        {c.name, window.empty() ? Plane()
+                                : Plane::view(c.plane, window.x0 - data.x0, window.y0 - data.y0,
+                                              window.width(), window.height())});
+  view->metadata() = image->metadata();
+  return view;
+}
+
+// Runs a fused chain row by row over the output's data window: leaves read the images they
+// link to (whose data windows hold it), inner links live in scratch rows.
 void run_pixel_step(const Plan& plan, const PlanStep& step,
                     const std::map<std::pair<int, int>, std::shared_ptr<const Image>>& materialized,
                     Image& out) {
-  const int width = out.width();
+  const Region region = out.data_window();
+  const int width = region.width();
   const int root = step.nodes.back();
-  parallel_rows(0, out.height(), kDefaultRowsPerTask, [&](int y0, int y1) {
+  for (int p : step.nodes)
+    for (const auto& in : plan.nodes[size_t(p)].inputs) {
+      auto image = materialized.find({in.node, in.port});
+      if (image == materialized.end()) continue;  // unlinked, or inside the step
+      const Region& data = image->second->data_window();
+      if (!covers(data, region) || (region.x0 - data.x0) % kRowAlignFloats != 0)
+        throw std::logic_error("engine: an input's data window does not hold the step's region");
+    }
+  parallel_rows(region.y0, region.y1, kDefaultRowsPerTask, [&](int y0, int y1) {
     struct External {
       size_t port, channel;
       const Plane* plane;
+      Region data;  // the plane's data window
     };
     struct Member {
       std::vector<std::vector<const float*>> port_channels;
@@ -475,7 +544,8 @@ void run_pixel_step(const Plan& plan, const PlanStep& step,
         } else {
           const Image& image = *materialized.at({in.node, in.port});
           for (const auto& c : image.channels()) {
-            member.external.push_back(External{i, member.port_channels[i].size(), &c.plane});
+            member.external.push_back(
+                External{i, member.port_channels[i].size(), &c.plane, image.data_window()});
             member.port_channels[i].push_back(nullptr);
           }
         }
@@ -486,13 +556,14 @@ void run_pixel_step(const Plan& plan, const PlanStep& step,
     Member& root_member = members.back();
     for (int y = y0; y < y1; ++y) {
       for (size_t c = 0; c < root_member.outputs.size(); ++c)
-        root_member.outputs[c] = out.channels()[c].plane.row(y);
+        root_member.outputs[c] = out.channels()[c].plane.row(y - region.y0);
       for (size_t m = 0; m < members.size(); ++m) {
         Member& member = members[m];
         for (const auto& e : member.external)
-          member.port_channels[e.port][e.channel] = e.plane->row(y);
+          member.port_channels[e.port][e.channel] =
+              e.plane->row(y - e.data.y0) + (region.x0 - e.data.x0);
         static_cast<const PixelNode&>(*plan.nodes[size_t(step.nodes[m])].node)
-            .process_row(RowArgs{member.ports.data(), member.outputs.data(), width, y});
+            .process_row(RowArgs{member.ports.data(), member.outputs.data(), width, y, region.x0});
       }
     }
   });
@@ -531,9 +602,25 @@ void run_whole(const Node& node, const RunArgs& args) {
   }
 }
 
-}  // namespace
+// The fused step that holds `node` cut down to `node` and what it reads inside the step, so
+// `node` is its root and its output is materialised (a viewer looking inside a chain).
+PlanStep chain_up_to(const Plan& plan, const PlanStep& step, int node) {
+  std::vector<bool> wanted(plan.nodes.size(), false);
+  wanted[size_t(node)] = true;
+  PlanStep cut;
+  for (auto it = step.nodes.rbegin(); it != step.nodes.rend(); ++it) {
+    if (!wanted[size_t(*it)]) continue;
+    cut.nodes.push_back(*it);
+    for (const auto& in : plan.nodes[size_t(*it)].inputs)
+      if (in.node >= 0) wanted[size_t(in.node)] = true;
+  }
+  std::reverse(cut.nodes.begin(), cut.nodes.end());
+  return cut;
+}
 
-void execute(const Plan& plan, Cache& cache, RunStats& stats) {
+// execute() (target null: every sink, whole frames) and evaluate() (one output, a region).
+std::shared_ptr<const Image> run_plan(const Plan& plan, Cache& cache, RunStats& stats,
+                                      const Request* target) {
   auto started = Clock::now();
   if (stats.nodes.size() != plan.nodes.size()) {
     stats.nodes.assign(plan.nodes.size(), {});
@@ -542,18 +629,43 @@ void execute(const Plan& plan, Cache& cache, RunStats& stats) {
       stats.nodes[p].type = plan.nodes[p].source->type;
     }
   }
-  const auto hashes = output_hashes(plan);
+  std::vector<PlanStep> steps = plan.steps;
   std::vector<int> step_of(plan.nodes.size(), -1);
-  for (size_t s = 0; s < plan.steps.size(); ++s)
-    for (int p : plan.steps[s].nodes) step_of[size_t(p)] = int(s);
+  for (size_t s = 0; s < steps.size(); ++s)
+    for (int p : steps[s].nodes) step_of[size_t(p)] = int(s);
+  if (target) {
+    if (target->node < 0 || size_t(target->node) >= plan.nodes.size() || target->port < 0 ||
+        size_t(target->port) >= plan.nodes[size_t(target->node)].output_formats.size())
+      throw std::invalid_argument("evaluate: no such node output in the plan");
+    const int s = step_of[size_t(target->node)];
+    if (steps[size_t(s)].nodes.back() != target->node) {
+      steps[size_t(s)] = chain_up_to(plan, steps[size_t(s)], target->node);
+      step_of.assign(plan.nodes.size(), -1);
+      for (size_t t = 0; t < steps.size(); ++t)
+        for (int p : steps[t].nodes) step_of[size_t(p)] = int(t);
+    }
+  }
+  const auto hashes = output_hashes(plan);
+  const std::vector<Region> regions =
+      target ? requested_regions(plan, {*target}) : requested_regions(plan, {});
+  auto kind_of = [&](int p) { return plan.nodes[size_t(p)].source->spec->kind; };
+  // The region a step's root produces: sources always make whole frames.
+  auto produced_region = [&](int root) {
+    return kind_of(root) == NodeKind::source
+               ? plan.nodes[size_t(root)].output_formats.empty()
+                     ? Region{}
+                     : display_of(plan.nodes[size_t(root)].output_formats[0])
+               : regions[size_t(root)];
+  };
 
-  // Outputs a step materialises: the root's only, for a fused step; every read port otherwise.
+  // Outputs a step materialises: the root's read ports (and the request's).
   auto step_outputs = [&](const PlanStep& step) {
     std::vector<std::pair<int, int>> outputs;
     int root = step.nodes.back();
     const PlanNode& n = plan.nodes[size_t(root)];
     for (size_t o = 0; o < n.readers.size(); ++o)
-      if (n.readers[o] > 0) outputs.emplace_back(root, int(o));
+      if (n.readers[o] > 0 || (target && target->node == root && target->port == int(o)))
+        outputs.emplace_back(root, int(o));
     return outputs;
   };
   // Inputs a step reads from outside itself.
@@ -567,15 +679,16 @@ void execute(const Plan& plan, Cache& cache, RunStats& stats) {
   };
 
   std::map<std::pair<int, int>, std::shared_ptr<const Image>> materialized;
-  std::vector<bool> cached(plan.steps.size(), false);
-  for (size_t s = 0; s < plan.steps.size(); ++s) {
-    const PlanStep& step = plan.steps[s];
-    if (plan.nodes[size_t(step.nodes.back())].source->spec->kind == NodeKind::sink) continue;
+  std::vector<bool> cached(steps.size(), false);
+  for (size_t s = 0; s < steps.size(); ++s) {
+    const PlanStep& step = steps[s];
+    if (kind_of(step.nodes.back()) == NodeKind::sink) continue;
     bool all = true;
     std::vector<std::pair<std::pair<int, int>, std::shared_ptr<const Image>>> found;
     for (auto out : step_outputs(step)) {
       auto image = cache.find(hashes[size_t(out.first)][size_t(out.second)]);
-      if (!image) {
+      // A cached image made for a smaller region does not serve a larger one.
+      if (!image || !covers(image->data_window(), regions[size_t(out.first)])) {
         all = false;
         break;
       }
@@ -586,29 +699,32 @@ void execute(const Plan& plan, Cache& cache, RunStats& stats) {
       for (auto& [key, image] : found) materialized[key] = std::move(image);
     }
   }
-  // Demand: sinks, and what uncached needed steps read.
-  std::vector<bool> needed(plan.steps.size(), false);
-  for (size_t s = plan.steps.size(); s-- > 0;) {
-    const PlanStep& step = plan.steps[s];
-    if (plan.nodes[size_t(step.nodes.back())].source->spec->kind == NodeKind::sink)
-      needed[s] = true;
+  // Demand: the sinks (or the request), and what uncached needed steps read.
+  std::vector<bool> needed(steps.size(), false);
+  if (target) needed[size_t(step_of[size_t(target->node)])] = true;
+  for (size_t s = steps.size(); s-- > 0;) {
+    const PlanStep& step = steps[s];
+    if (!target && kind_of(step.nodes.back()) == NodeKind::sink) needed[s] = true;
     if (!needed[s] || cached[s]) continue;
     for (auto in : step_inputs(step)) needed[size_t(step_of[size_t(in.first)])] = true;
   }
   // Readers still to come, so buffers go as soon as their last reader has run.
   std::map<std::pair<int, int>, int> pending;
-  for (size_t s = 0; s < plan.steps.size(); ++s)
+  for (size_t s = 0; s < steps.size(); ++s)
     if (needed[s] && !cached[s])
-      for (auto in : step_inputs(plan.steps[s])) ++pending[in];
+      for (auto in : step_inputs(steps[s])) ++pending[in];
 
-  for (size_t s = 0; s < plan.steps.size(); ++s) {
-    const PlanStep& step = plan.steps[s];
+  for (size_t s = 0; s < steps.size(); ++s) {
+    const PlanStep& step = steps[s];
     if (cached[s]) {
       for (int p : step.nodes) ++stats.nodes[size_t(p)].cache_hits;
       continue;
     }
     if (!needed[s]) continue;
-    const PlanNode& root = plan.nodes[size_t(step.nodes.back())];
+    const int root_index = step.nodes.back();
+    const PlanNode& root = plan.nodes[size_t(root_index)];
+    const NodeKind kind = kind_of(root_index);
+    const Region region = produced_region(root_index);
     auto step_started = Clock::now();
     for (int p : step.nodes) {
       const PlanNode& n = plan.nodes[size_t(p)];
@@ -622,29 +738,37 @@ void execute(const Plan& plan, Cache& cache, RunStats& stats) {
     }
     std::vector<std::pair<std::pair<int, int>, std::shared_ptr<Image>>> produced;
     try {
-      if (root.source->spec->kind == NodeKind::pixel) {
-        auto out = allocate(root.output_formats[0], true);
+      if (kind == NodeKind::pixel) {
+        auto out = allocate(root.output_formats[0], region, true);
         run_pixel_step(plan, step, materialized, *out);
-        produced.emplace_back(std::pair{step.nodes.back(), 0}, out);
+        produced.emplace_back(std::pair{root_index, 0}, out);
       } else {
         RunArgs args;
         args.frame = plan.frame;
-        for (const auto& in : root.inputs)
-          args.inputs.push_back(in.node < 0 ? nullptr : materialized.at({in.node, in.port}).get());
-        for (size_t o = 0; o < root.output_formats.size(); ++o) {
-          if (root.readers[o] == 0) {
-            args.outputs.push_back(nullptr);
+        std::vector<std::shared_ptr<const Image>> windows;  // keep the input views alive
+        for (const auto& in : root.inputs) {
+          if (in.node < 0) {
+            args.inputs.push_back(nullptr);
             continue;
           }
-          auto out = allocate(root.output_formats[o], false);
-          args.outputs.push_back(out.get());
-          produced.emplace_back(std::pair{step.nodes.back(), int(o)}, out);
+          const auto& image = materialized.at({in.node, in.port});
+          const ImageFormat& format = plan.nodes[size_t(in.node)].output_formats[size_t(in.port)];
+          windows.push_back(window_of(image, kind == NodeKind::stencil
+                                                 ? stencil_window(root, region, format)
+                                                 : display_of(format)));
+          args.inputs.push_back(windows.back().get());
         }
+        for (auto out : step_outputs(step)) {
+          args.outputs.resize(size_t(out.second), nullptr);
+          auto image = allocate(root.output_formats[size_t(out.second)], region, false);
+          args.outputs.push_back(image.get());
+          produced.emplace_back(out, image);
+        }
+        args.outputs.resize(root.output_formats.size(), nullptr);
         if (root.black) {
           // --missing-frame black: the outputs stay as allocated, zero.
-        } else if (root.source->spec->kind == NodeKind::stencil) {
-          int height = produced.empty() ? 0 : produced.front().second->height();
-          parallel_rows(0, height, kDefaultRowsPerTask, [&](int y0, int y1) {
+        } else if (kind == NodeKind::stencil) {
+          parallel_rows(region.y0, region.y1, kDefaultRowsPerTask, [&](int y0, int y1) {
             static_cast<const StencilNode&>(*root.node).run_rows(args, y0, y1);
           });
         } else {
@@ -659,7 +783,8 @@ void execute(const Plan& plan, Cache& cache, RunStats& stats) {
       NodeStats& ns = stats.nodes[size_t(p)];
       ++ns.executions;
       ns.seconds += seconds / double(step.nodes.size());
-      ns.pixels += int64_t(plan.width) * plan.height;
+      ns.pixels +=
+          kind == NodeKind::sink ? int64_t(plan.width) * plan.height : region.pixel_count();
     }
     for (auto& [key, image] : produced) {
       cache.insert(hashes[size_t(key.first)][size_t(key.second)], image);
@@ -669,6 +794,49 @@ void execute(const Plan& plan, Cache& cache, RunStats& stats) {
       if (--pending[in] == 0) materialized.erase(in);
   }
   stats.seconds += std::chrono::duration<double>(Clock::now() - started).count();
+  if (!target) return nullptr;
+  return materialized.at({target->node, target->port});
+}
+
+}  // namespace
+
+std::vector<Region> requested_regions(const Plan& plan, const std::vector<Request>& requests) {
+  std::vector<Region> regions(plan.nodes.size());
+  for (const auto& r : requests) {
+    const PlanNode& n = plan.nodes.at(size_t(r.node));
+    regions[size_t(r.node)] =
+        bounding(regions[size_t(r.node)],
+                 aligned(r.region.intersect(display_of(n.output_formats.at(size_t(r.port))))));
+  }
+  // Readers come after their producers in the plan: walk it backwards.
+  for (size_t p = plan.nodes.size(); p-- > 0;) {
+    const PlanNode& n = plan.nodes[p];
+    const NodeKind kind = n.source->spec->kind;
+    if (kind == NodeKind::sink && !requests.empty()) continue;  // only the request runs
+    for (const auto& in : n.inputs) {
+      if (in.node < 0) continue;
+      const ImageFormat& format = plan.nodes[size_t(in.node)].output_formats[size_t(in.port)];
+      Region need;
+      if (kind == NodeKind::sink) {
+        need = display_of(format);  // a sink reads whole frames
+      } else if (kind == NodeKind::stencil) {
+        need = stencil_window(n, regions[p], format);
+      } else {
+        need = regions[p];  // a pixel node reads what it writes
+      }
+      regions[size_t(in.node)] = bounding(regions[size_t(in.node)], need);
+    }
+  }
+  return regions;
+}
+
+void execute(const Plan& plan, Cache& cache, RunStats& stats) {
+  run_plan(plan, cache, stats, nullptr);
+}
+
+std::shared_ptr<const Image> evaluate(const Plan& plan, Cache& cache, RunStats& stats,
+                                      const Request& request) {
+  return run_plan(plan, cache, stats, &request);
 }
 
 }  // namespace inkpass::graph

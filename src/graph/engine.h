@@ -7,6 +7,8 @@
 // execute(plan, cache): hashes every output from node type, resolved parameters and input
 // hashes, takes from the cache what it already holds, computes the rest over TBB row
 // strips (identical for any thread count), and releases buffers after their last reader.
+// evaluate(plan, cache, request): the same for one node output and a region of it, each node
+// computing only the pixels that region needs.
 
 #include <chrono>
 #include <list>
@@ -109,6 +111,26 @@ struct RunStats {
 // Runs the plan: every sink's run() is called once (sinks are never cached). Throws
 // Failure for run-time errors, which name the node.
 void execute(const Plan& plan, Cache& cache, RunStats& stats);
+
+// One node output, for a region of its display window (a viewer's crop).
+struct Request {
+  int node = -1;  // plan index
+  int port = 0;
+  Region region;  // display coordinates; clipped to the output's display window
+};
+
+// Computes what `request` needs and nothing more (no sink runs): each node only the region
+// its readers ask of it, a stencil's inputs that grown by its halo (Nuke's request pass,
+// Halide's bounds inference). The result's data window contains the request's region (it
+// may hold more: a source's whole frame, a column start rounded down to a multiple of 16, or
+// a larger region already in the cache), and its pixels there equal, bit for bit, those of
+// the whole frame. A node inside a fused chain is computed up to itself. Throws as execute().
+std::shared_ptr<const Image> evaluate(const Plan& plan, Cache& cache, RunStats& stats,
+                                      const Request& request);
+
+// The region each plan node must produce (all its ports share one) for these requests, or
+// for every sink's whole input when `requests` is empty; empty for nodes nothing needs.
+std::vector<Region> requested_regions(const Plan& plan, const std::vector<Request>& requests);
 
 // The hash of every node output, by plan index and port (what the cache is keyed by).
 std::vector<std::vector<uint64_t>> output_hashes(const Plan& plan);

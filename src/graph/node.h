@@ -13,8 +13,8 @@
 //   pixel    PixelNode    process_row(args) per row, fused chains  one row of every input
 //                                                                  channel; writes all of
 //                                                                  every output row
-//   stencil  StencilNode  run_rows(args, y0, y1) per strip         whole inputs (halo_px()
-//                                                                  neighbours each side)
+//   stencil  StencilNode  run_rows(args, y0, y1) per strip         input windows halo_px()
+//                                                                  beyond the output region
 //   sink     SinkNode     run(args) once                           whole inputs; writes files
 //
 // Inside the graph colour is scene-linear Rec.709, premultiplied; channels keep the base
@@ -153,9 +153,17 @@ struct RowArgs {
   const float* const* const* inputs;
   float* const* outputs;
   int width;
-  int y;
+  int y;       // the row, in display coordinates
+  int x0 = 0;  // the display column of the first pixel (a multiple of kRowAlignFloats)
 };
 
+// A stencil's outputs hold the region the engine asks for (their data window), and each of
+// its inputs exactly that region grown by halo_px() and clipped to the display window, with
+// the start column rounded down to a multiple of kRowAlignFloats: plane coordinates are
+// relative to each image's data_window(). Where an input's window ends inside the display
+// window, the pixels beyond it are more than halo_px() away from every output pixel, so a
+// stencil may treat every input window's edge as the frame's edge. Sources and sinks see
+// whole frames (data window = display window).
 struct RunArgs {
   std::vector<const Image*> inputs;  // per input port; nullptr: not linked
   std::vector<Image*> outputs;       // per output port, channels allocated; nullptr: unused
@@ -196,7 +204,8 @@ class PixelNode : public Node {
   virtual void process_row(const RowArgs& args) const = 0;
 };
 
-// Output rows [y0, y1) from its whole inputs, reading up to halo_px() neighbours each side.
+// Output rows [y0, y1) (display coordinates, inside the outputs' data window) from input
+// windows that reach halo_px() pixels beyond the outputs' on every side (RunArgs).
 class StencilNode : public Node {
  public:
   NodeKind kind() const final { return NodeKind::stencil; }
