@@ -18,6 +18,7 @@ add_executable(inkpass_tests
   graph/diagnostics_test.cpp
 
   graph/engine_test.cpp
+  graph/region_test.cpp
   graph/jsonc_test.cpp
   io/atomic_write_test.cpp
   io/write_faults_test.cpp
