@@ -425,7 +425,49 @@ void graph_rerun(benchmark::State& state, bool fuse, bool recycling) {
   inkpass::set_plane_recycling_limit(inkpass::kDefaultPlaneRecyclingBytes);
 }
 
+// The viewer's re-run: the same Grade change, then evaluate() of the Over for a centred crop
+// of 1/divisor of the frame's width and height (a viewer zoomed in), no sinks. divisor 1 is
+// the whole frame through the same path.
+void graph_viewer_rerun(benchmark::State& state, int divisor) {
+  inkpass::set_thread_count(2);
+  inkpass::io::configure_codec_threads();
+  graph::Graph g = load_graph();
+  graph::GraphNode* grade = nullptr;
+  for (auto& n : g.nodes)
+    if (n.id == "grade") grade = &n;
+  graph::Cache cache(size_t(512) << 20);
+  int change = 0;
+  const int w = kWidth / divisor, h = kHeight / divisor;
+  const inkpass::Region crop{(kWidth - w) / 2, (kHeight - h) / 2, (kWidth + w) / 2,
+                             (kHeight + h) / 2};
+  auto run = [&] {
+    grade->params["gain"] = graph::Json::array({1.1 + 1e-4 * ++change, 1.0, 0.9});
+    const graph::Plan plan = compile(g, true);
+    int over = -1;
+    for (size_t p = 0; p < plan.nodes.size(); ++p)
+      if (plan.nodes[p].source->id == "over") over = int(p);
+    graph::RunStats stats;
+    graph::evaluate(plan, cache, stats, graph::Request{over, 0, crop});
+    if (std::getenv("COMP_BENCH_NODES"))
+      for (const auto& n : stats.nodes)
+        std::fprintf(stderr, "%-10s %-9s runs %d cached %d %8.2f ms %10lld px\n", n.id.c_str(),
+                     n.type.c_str(), n.executions, n.cache_hits, n.seconds * 1e3,
+                     static_cast<long long>(n.pixels));
+  };
+  for (int warm = 0; warm < 8; ++warm) run();
+  for (auto _ : state) run();
+  state.counters["crop_px"] = double(crop.pixel_count());
+  inkpass::set_thread_count(0);
+}
+
 void register_graph() {
+  for (int divisor : {1, 2, 4})
+    benchmark::RegisterBenchmark(
+        ("Graph/viewer_rerun_after_grade_change/crop_1_of_" + std::to_string(divisor)).c_str(),
+        [divisor](benchmark::State& s) { graph_viewer_rerun(s, divisor); })
+        ->Unit(benchmark::kMillisecond)
+        ->UseRealTime()
+        ->Iterations(100);
   benchmark::RegisterBenchmark("Graph/full_run_with_io", graph_full_run)
       ->Unit(benchmark::kMillisecond)
       ->UseRealTime()
