@@ -61,7 +61,8 @@ pkg_check_modules(HWY REQUIRED IMPORTED_TARGET libhwy)
 target_link_libraries(inkpass_tests PRIVATE inkpass_nodes PkgConfig::HWY)
 target_compile_definitions(inkpass_tests PRIVATE
   INKPASS_BINARY="$<TARGET_FILE:inkpass>"
-  INKPASS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  INKPASS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  INKPASS_GOLDEN_CANDIDATES="${CMAKE_BINARY_DIR}/golden-candidates")
 add_dependencies(inkpass_tests inkpass)
 # A stand-in for inkpass-import-scene that fails in each way a helper can
 # (render/isolated_import_test.cpp).
@@ -74,3 +75,9 @@ target_link_libraries(inkpass_tests PRIVATE inkpass_assimp_import)
 # Tests never share generated TAMs through a user cache folder (main.cpp, --tam-cache).
 gtest_discover_tests(inkpass_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300
                      ENVIRONMENT "INKPASS_TAM_CACHE=off")
+
+# Goldens are blessed only by a person: the update script refuses to run under CI.
+add_test(NAME UpdateGoldens.RefusesToRunUnderCi
+  COMMAND ${CMAKE_COMMAND} -E env CI=true ${PROJECT_SOURCE_DIR}/scripts/update-goldens.sh ${CMAKE_BINARY_DIR})
+set_tests_properties(UpdateGoldens.RefusesToRunUnderCi PROPERTIES
+  PASS_REGULAR_EXPRESSION "refusing to run under CI")

@@ -98,6 +98,43 @@ TEST_F(CompGraph, GradeWithDefaultsIsIdentity) {
   EXPECT_EQ(test::first_bit_difference(*out, a), "");
 }
 
+// Each merge node's formula, pinned on constants where the identities above cannot tell
+// formulas apart (Screen as a + b, or Over ignoring the foreground's alpha, passed them):
+// Screen a + b - ab, Multiply ab, Add a + b, Over fg + bg (1 - fg.A), Mix a (1 - t) + b t.
+std::string constant(const std::string& id, const std::string& rgba) {
+  return "\"" + id + R"(": { "type": "Constant", "params": { "color": )" + rgba +
+         R"(, "size": [19, 7] } })";
+}
+
+TEST_F(CompGraph, EveryMergeNodeComputesItsFormula) {
+  struct Case {
+    std::string type, inputs, params;
+    float expected_rgb, expected_a;
+  };
+  const std::vector<Case> cases = {
+      {"Screen", R"("a": "half", "b": "half")", "{}", 0.75f, 0.75f},
+      {"Multiply", R"("a": "half", "b": "fg")", "{}", 0.1f, 0.2f},
+      {"Add", R"("a": "quarter", "b": "half")", "{}", 0.75f, 0.75f},
+      {"Over", R"("fg": "fg", "bg": "half")", "{}", 0.2f + 0.5f * 0.6f, 0.4f + 0.5f * 0.6f},
+      {"Mix", R"("a": "quarter", "b": "half")", R"({ "mix": 0.25 })", 0.3125f, 0.3125f},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.type);
+    const std::string nodes = constant("half", "[0.5, 0.5, 0.5, 0.5]") + "," +
+                              constant("quarter", "[0.25, 0.25, 0.25, 0.25]") + "," +
+                              // premultiplied: colour 0.2 at alpha 0.4
+                              constant("fg", "[0.2, 0.2, 0.2, 0.4]") + R"(,
+        "merge": { "type": ")" +
+                              c.type + R"(", "inputs": { )" + c.inputs + R"( }, "params": )" +
+                              c.params + " }, " + write_of("merge");
+    auto out = run(nodes, "merge");
+    for (const char* channel : {"R", "G", "B", "A"})
+      EXPECT_FLOAT_EQ(out->plane(channel).at(11, 3),
+                      std::string(channel) == "A" ? c.expected_a : c.expected_rgb)
+          << channel;
+  }
+}
+
 std::string mix_graph(double mix) {
   return read_of("a", "a.exr") + "," + read_of("b", "b.exr") + R"(,
       "mix": { "type": "Mix", "inputs": { "a": "a.beauty", "b": "b.beauty" },
@@ -110,25 +147,6 @@ TEST_F(CompGraph, MixZeroGivesA) {
       input("a.exr", test::random_image(kWidth, kHeight, {"R", "G", "B", "A"}, -1, 2, 5));
   input("b.exr", test::random_image(kWidth, kHeight, {"R", "G", "B", "A"}, -1, 2, 6));
   EXPECT_EQ(test::first_bit_difference(*run(mix_graph(0.0), "mix"), a), "");
-}
-
-// Mix computes a + (b - a) * mix, which at mix 1 is b only up to the rounding of b - a:
-// within 2^-23 * (|a| + |b|) (two roundings of numbers at most that large).
-TEST_F(CompGraph, MixOneGivesBWithinRounding) {
-  const Image& a =
-      input("a.exr", test::random_image(kWidth, kHeight, {"R", "G", "B", "A"}, -1, 2, 7));
-  const Image& b =
-      input("b.exr", test::random_image(kWidth, kHeight, {"R", "G", "B", "A"}, -1, 2, 8));
-  auto out = run(mix_graph(1.0), "mix");
-  for (const auto& channel : b.channels()) {
-    const Plane& o = out->plane(channel.name);
-    for (int y = 0; y < kHeight; ++y)
-      for (int x = 0; x < kWidth; ++x) {
-        const float av = a.plane(channel.name).at(x, y), bv = channel.plane.at(x, y);
-        ASSERT_NEAR(o.at(x, y), bv, std::ldexp(std::abs(av) + std::abs(bv), -23))
-            << channel.name << " (" << x << ", " << y << ")";
-      }
-  }
 }
 
 // Mix 1 gives b bit for bit (the lerp a (1 - t) + b t; a + (b - a) t would not: a = 0.7,

@@ -39,22 +39,8 @@ struct ResetTargets {
   ~ResetTargets() { hwy::SetSupportedTargetsForTest(0); }
 };
 
-// The targets AVX2 and up: their target attributes include FMA, and GCC (which contracts
-// a * b + c by default, -ffp-contract=fast) fuses the Mul+Add pairs of the pixel kernels
-// into one rounding there; the scalar references (x86-64 baseline, no FMA) round twice.
-bool target_has_fma(int64_t target) {
-#if HWY_ARCH_X86
-  return target == HWY_AVX2 || target == HWY_AVX3 || target == HWY_AVX3_DL;
-#else
-  (void)target;
-  return false;
-#endif
-}
-
 // One kernel call on rows of `inputs` (row i = input i), writing `out`.
 using RowCall = std::function<void(bool simd, const Plane& inputs, float* out, int width)>;
-// The value the kernel computes in one FMA-contracted form (for the FMA tolerance below).
-using FusedModel = std::function<float(const Plane& inputs, int x)>;
 
 struct Comparison {
   int64_t max_ulp = 0;  // over every target, width and pixel
@@ -63,14 +49,12 @@ struct Comparison {
 
 // How strict a comparison is on one target.
 enum class Rule {
-  bits,           // bit for bit
-  bits_or_fused,  // bit for bit, or (FMA targets only) equal to the fused model's bits
-  ulp,            // within `ulp` units in the last place
+  bits,  // bit for bit
+  ulp,   // within `ulp` units in the last place
 };
 
 Comparison compare_on_every_target(const char* kernel, int inputs, const RowCall& call, Rule rule,
-                                   int64_t ulp = 0, const FusedModel& fused = {},
-                                   uint32_t seed = 1) {
+                                   int64_t ulp = 0, uint32_t seed = 1) {
   ResetTargets reset;
   Comparison result;
   const auto targets = hwy::SupportedAndGeneratedTargets();
@@ -100,7 +84,6 @@ Comparison compare_on_every_target(const char* kernel, int inputs, const RowCall
         result.max_ulp = std::max(result.max_ulp, d);
         bool ok = false;
         if (rule == Rule::ulp) ok = d <= ulp;
-        if (rule == Rule::bits_or_fused && target_has_fma(target)) ok = same_bits(s, fused(in, x));
         if (ok) continue;
         std::ostringstream inputs_text;
         inputs_text.precision(9);
@@ -146,42 +129,24 @@ TEST(KernelSimd, AddIsBitExact) {
       Rule::bits);
 }
 
-// The row calls and fused models of the kernels with a multiply feeding an add.
+// The row calls of the kernels with a multiply feeding an add.
 const RowCall kScreen = [](bool simd, const Plane& in, float* out, int w) {
   (simd ? k::screen_row_simd : k::screen_row_reference)(in.row(0), in.row(1), out, w);
 };
-float screen_fused(const Plane& in, int x) {
-  const float a = in.at(x, 0), b = in.at(x, 1);
-  return std::fma(-a, b, a + b);
-}
 const RowCall kOver = [](bool simd, const Plane& in, float* out, int w) {
   (simd ? k::over_row_simd : k::over_row_reference)(in.row(0), in.row(1), in.row(2), out, w);
 };
-float over_fused(const Plane& in, int x) {
-  return std::fma(in.at(x, 2), 1.0f - in.at(x, 1), in.at(x, 0));
-}
 constexpr float kMix = 0.3f;
 const RowCall kMixMasked = [](bool simd, const Plane& in, float* out, int w) {
   (simd ? k::mix_row_simd : k::mix_row_reference)(in.row(0), in.row(1), in.row(2), kMix, out, w);
 };
-float mix_masked_fused(const Plane& in, int x) {
-  const float a = in.at(x, 0), b = in.at(x, 1);
-  return std::fma(b - a, kMix * in.at(x, 2), a);
-}
 const RowCall kMixUnmasked = [](bool simd, const Plane& in, float* out, int w) {
   (simd ? k::mix_row_simd : k::mix_row_reference)(in.row(0), in.row(1), nullptr, kMix, out, w);
 };
-float mix_unmasked_fused(const Plane& in, int x) {
-  const float a = in.at(x, 0), b = in.at(x, 1);
-  return std::fma(b - a, kMix, a);
-}
 constexpr k::GradeChannel kGradeLinear{1.7f, -0.13f, 1.0f};
 const RowCall kGrade1 = [](bool simd, const Plane& in, float* out, int w) {
   (simd ? k::grade_row_simd : k::grade_row_reference)(in.row(0), kGradeLinear, out, w);
 };
-float grade1_fused(const Plane& in, int x) {
-  return std::fma(kGradeLinear.scale, in.at(x, 0), kGradeLinear.add);
-}
 
 // What the design asks: bit for bit on every target. GCC would contract a * b + c into one
 // FMA on AVX2/AVX3 (rounding once where the references round twice); nodes/ is built with
@@ -192,25 +157,6 @@ TEST(KernelSimd, MulAddKernelsAreBitExactOnEveryTarget) {
   compare_on_every_target("mix (mask)", 3, kMixMasked, Rule::bits);
   compare_on_every_target("mix (no mask)", 2, kMixUnmasked, Rule::bits);
   compare_on_every_target("grade (gamma 1)", 1, kGrade1, Rule::bits);
-}
-
-// Until then: bit for bit on the targets without FMA; on FMA targets every pixel is either
-// the reference's bits or exactly the single-rounding a * b + c (so any other error fails).
-TEST(KernelSimd, ScreenIsBitExactOrFused) {
-  compare_on_every_target("screen", 2, kScreen, Rule::bits_or_fused, 0, screen_fused);
-}
-TEST(KernelSimd, OverIsBitExactOrFused) {
-  compare_on_every_target("over", 3, kOver, Rule::bits_or_fused, 0, over_fused);
-}
-TEST(KernelSimd, MixWithMaskIsBitExactOrFused) {
-  compare_on_every_target("mix (mask)", 3, kMixMasked, Rule::bits_or_fused, 0, mix_masked_fused);
-}
-TEST(KernelSimd, MixWithoutMaskIsBitExactOrFused) {
-  compare_on_every_target("mix (no mask)", 2, kMixUnmasked, Rule::bits_or_fused, 0,
-                          mix_unmasked_fused);
-}
-TEST(KernelSimd, GradeGammaOneIsBitExactOrFused) {
-  compare_on_every_target("grade (gamma 1)", 1, kGrade1, Rule::bits_or_fused, 0, grade1_fused);
 }
 
 // Mix at the ends of its range: mix 0 must give a, on every target.
