@@ -64,7 +64,20 @@ class WriteNode : public graph::SinkNode {
         fail_usage("write-failed",
                    "cannot create folder '" + folder.string() + "': " + ec.message());
     }
-    io::write_image(*args.inputs[0], path_, options_);
+    size_t non_finite = 0;
+    io::WriteOptions options = options_;
+    options.non_finite_pixels = &non_finite;
+    io::write_image(*args.inputs[0], path_, options);
+    if (non_finite > 0 && args.warnings)
+      args.warnings->push_back(NodeProblem{
+          "non-finite-pixels",
+          std::to_string(non_finite) + " pixel" + (non_finite == 1 ? "" : "s") +
+              " held NaN or infinite values, which '" + path_ +
+              "' cannot store: NaN written as 0, infinities clamped",
+          "path",
+          {},
+          "a float EXR keeps them: write the nodes above this one to EXR to find where they "
+          "start (a division by a zero alpha, a log of 0)"});
   }
 
  private:

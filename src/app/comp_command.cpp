@@ -129,6 +129,7 @@ int run_comp(const Options& o) {
     }
     std::lock_guard lock(output_mutex);
     print_diagnostics(diagnostics);
+    print_diagnostics(frame_stats.warnings);
     if (!ok) {
       std::cerr << "inkpass: error[frame-failed]: frame " << frame << " failed\n";
       return code;

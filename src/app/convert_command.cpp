@@ -69,7 +69,13 @@ int run_convert(const Options& o) {
   write.display = o.display;
   write.view = o.view;
   write.bits = o.bits;
+  size_t non_finite = 0;
+  write.non_finite_pixels = &non_finite;
   io::write_image(out, o.output, write);
+  if (non_finite > 0)
+    std::cerr << "inkpass: warning[non-finite-pixels]: " << o.input << ": " << non_finite
+              << " pixel" << (non_finite == 1 ? "" : "s") << " held NaN or infinite values, which '"
+              << o.output << "' cannot store: NaN written as 0, infinities clamped\n";
   std::cout << "Saved: '" << o.output << "'\n";
   return int(ExitCode::ok);
 }

@@ -737,6 +737,7 @@ std::shared_ptr<const Image> run_plan(const Plan& plan, Cache& cache, RunStats& 
       n.prepared = true;
     }
     std::vector<std::pair<std::pair<int, int>, std::shared_ptr<Image>>> produced;
+    std::vector<NodeProblem> warnings;
     try {
       if (kind == NodeKind::pixel) {
         auto out = allocate(root.output_formats[0], region, true);
@@ -745,6 +746,7 @@ std::shared_ptr<const Image> run_plan(const Plan& plan, Cache& cache, RunStats& 
       } else {
         RunArgs args;
         args.frame = plan.frame;
+        args.warnings = &warnings;
         std::vector<std::shared_ptr<const Image>> windows;  // keep the input views alive
         for (const auto& in : root.inputs) {
           if (in.node < 0) {
@@ -778,6 +780,13 @@ std::shared_ptr<const Image> run_plan(const Plan& plan, Cache& cache, RunStats& 
     } catch (...) {
       rethrow_for_node(*root.source, plan.frame);
     }
+    for (auto& w : warnings)
+      stats.warnings.push_back(Diagnostic{
+          Severity::warning,
+          std::move(w.code),
+          node_name(*root.source) + ", frame " + std::to_string(plan.frame) + ": " + w.message,
+          {},
+          std::move(w.hint)});
     double seconds = std::chrono::duration<double>(Clock::now() - step_started).count();
     for (int p : step.nodes) {
       NodeStats& ns = stats.nodes[size_t(p)];

@@ -106,6 +106,8 @@ struct NodeStats {
 struct RunStats {
   std::vector<NodeStats> nodes;  // by plan index; execute() accumulates into it
   double seconds = 0;
+  // Warnings of the run (RunArgs::warnings), each naming its node and frame; appended to.
+  std::vector<Diagnostic> warnings;
 };
 
 // Runs the plan: every sink's run() is called once (sinks are never cached). Throws

@@ -168,6 +168,9 @@ struct RunArgs {
   std::vector<const Image*> inputs;  // per input port; nullptr: not linked
   std::vector<Image*> outputs;       // per output port, channels allocated; nullptr: unused
   int frame = 1;
+  // Sources and sinks: what a run found worth telling but did not fail on (a Write that
+  // sanitised NaN pixels); the engine reports them with the node and the frame.
+  std::vector<NodeProblem>* warnings = nullptr;
 };
 
 class Node {

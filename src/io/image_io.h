@@ -99,6 +99,11 @@ struct WriteOptions {
   // half the time of libpng's default 6 for a file about 8% larger (performance.md).
   int png_compression = 3;
 
+  // PNG/JPEG/TIFF: when set, gets the number of pixels with a NaN or an infinity in a
+  // written channel, which an integer file cannot hold (NaN is written as 0, infinities
+  // clamp to the range). EXR keeps such values as they are and leaves it 0.
+  size_t* non_finite_pixels = nullptr;
+
   // Called between blocks of rows with the rows written so far; may throw to abandon the
   // write (interrupts; fault injection in tests). The partial file is then removed.
   std::function<void(int rows_done, int rows_total)> on_progress;

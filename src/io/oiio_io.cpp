@@ -6,6 +6,7 @@
 #include <OpenImageIO/imageio.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -315,6 +316,7 @@ void write_oiio(const Image& image, CheckedFile& file, const std::string& final_
   if (!out->open(file.path().string(), spec))
     fail("write-failed", "cannot open for writing: " + out->geterror(), ExitCode::frame_failed);
   const int block = kWriteRowsPerBlock;
+  std::atomic<size_t> non_finite{0};
   std::vector<uint16_t> buf16;
   std::vector<uint8_t> buf8;
   const size_t block_values = size_t(w) * size_t(block) * size_t(nch);
@@ -341,6 +343,17 @@ void write_oiio(const Image& image, CheckedFile& file, const std::string& final_
       for (int c = 0; c < nch; ++c)
         for (int r = r0; r < r1; ++r)
           std::copy_n(planes[size_t(c)]->row(y0 + r), w, work[size_t(c)]->row(r));
+      if (options.non_finite_pixels) {
+        size_t count = 0;
+        for (int r = r0; r < r1; ++r)
+          for (int x = 0; x < w; ++x) {
+            bool finite = true;
+            for (int c = 0; c < nch; ++c)
+              finite = finite && std::isfinite(work[size_t(c)]->at(x, r));
+            count += !finite;
+          }
+        non_finite += count;
+      }
       if (!options.data) {
         const int colour_channels = colour_rgb ? 3 : 1;
         // Only a file that keeps alpha stores unassociated colour; without it (JPEG) the
@@ -397,6 +410,7 @@ void write_oiio(const Image& image, CheckedFile& file, const std::string& final_
       }
     }
   }
+  if (options.non_finite_pixels) *options.non_finite_pixels = non_finite;
   if (!out->close())
     fail("write-failed", "cannot finish the file: " + out->geterror(), ExitCode::frame_failed);
 }

@@ -8,6 +8,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 #include "core/diagnostics.h"
@@ -15,6 +16,7 @@
 #include "graph/graph.h"
 #include "io/image_io.h"
 #include "nodes/all_nodes.h"
+#include "nodes/node_test_support.h"
 #include "support/test_support.h"
 
 namespace inkpass {
@@ -51,6 +53,49 @@ TEST_F(Hardening, DiffNeverWritesItsDifferenceOverAnInput) {
     EXPECT_NE(r.err.find("error[write-over-input]"), std::string::npos) << r.err;
   }
   EXPECT_EQ(test::read_bytes(image), before);
+}
+
+// NaN and infinities cannot reach an 8-bit file as they are: comp's Write and convert say
+// how many pixels they sanitised (a frame that silently turned black or white hides a
+// broken graph), write NaN as 0 and clamp infinities, and still succeed.
+TEST_F(Hardening, NonFinitePixelsWrittenToPngAreCountedAndSanitised) {
+  Image bad = test::make_gradient_image(16, 8, {"R", "G", "B"});
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const float inf = std::numeric_limits<float>::infinity();
+  bad.plane("R").at(1, 1) = nan;
+  bad.plane("G").at(1, 1) = nan;  // one pixel, two channels: counted once
+  bad.plane("B").at(5, 2) = nan;
+  bad.plane("R").at(7, 3) = inf;
+  bad.plane("G").at(9, 4) = -inf;
+  test::write_float_exr(bad, dir.file("bad.exr"));
+  const std::string graph = dir.file("g.jsonc");
+  std::ofstream(graph) << R"({"format": "inkpass-graph", "version": 1, "nodes": {
+      "in": {"type": "Read", "params": {"path": "bad.exr"}},
+      "out": {"type": "Write", "inputs": {"image": "in.beauty"}, "params": {"path": "out.png", "data": true}}}})";
+  auto comp = run_inkpass({"comp", graph});
+  EXPECT_EQ(comp.exit_code, 0) << comp.err;
+  EXPECT_NE(
+      comp.err.find("warning[non-finite-pixels]: node 'out' (Write), frame 1: 4 pixels held NaN "
+                    "or infinite values"),
+      std::string::npos)
+      << comp.err;
+  auto convert = run_inkpass({"convert", dir.file("bad.exr"), dir.file("c.png"), "--data"});
+  EXPECT_EQ(convert.exit_code, 0) << convert.err;
+  EXPECT_NE(convert.err.find("warning[non-finite-pixels]: " + dir.file("bad.exr") + ": 4 pixels"),
+            std::string::npos)
+      << convert.err;
+  for (const std::string& png : {dir.file("out.png"), dir.file("c.png")}) {
+    io::ReadOptions raw;
+    raw.input_colorspace = "Raw";
+    const Image written = io::read_image(png, raw);
+    EXPECT_EQ(written.plane("R").at(1, 1), 0.0f) << png;
+    EXPECT_EQ(written.plane("B").at(5, 2), 0.0f) << png;
+    EXPECT_EQ(written.plane("R").at(7, 3), 1.0f) << png;
+    EXPECT_EQ(written.plane("G").at(9, 4), 0.0f) << png;
+  }
+  // A clean frame says nothing.
+  auto clean = run_inkpass({"convert", image, dir.file("clean.png")});
+  EXPECT_EQ(clean.err.find("non-finite"), std::string::npos) << clean.err;
 }
 
 TEST_F(Hardening, ThreadCountsNoMachineHasAreUsageErrors) {
