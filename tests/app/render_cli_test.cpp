@@ -82,7 +82,7 @@ TEST(RenderCli, OutputIsIdenticalForAnyThreadCount) {
 
 TEST(RenderCli, OtherAssimpFormatsOnlyWhenAsked) {
   const std::string duck = "/usr/share/assimp/models/Collada/duck.dae";
-  if (!std::filesystem::exists(duck)) GTEST_SKIP() << "assimp-testmodels is not installed";
+  if (!std::filesystem::exists(duck)) INKPASS_SKIP_OPTIONAL("assimp-testmodels is not installed");
   test::ScratchDir dir;
   auto r = test::run_inkpass({"render", duck, "-o", dir.file("duck.exr"), "--size", "16x16"});
   EXPECT_EQ(r.exit_code, 3);

@@ -48,7 +48,7 @@ TEST(ColorIo, BundledConfigIsFoundAndNamed) {
 
 TEST(ColorIo, BundledConfigPassesOciocheck) {
   const std::string config = std::string(INKPASS_SOURCE_DIR) + "/samples/ocio/config.ocio";
-  if (std::system("command -v ociocheck > /dev/null") != 0) GTEST_SKIP() << "no ociocheck";
+  if (std::system("command -v ociocheck > /dev/null") != 0) INKPASS_SKIP_OPTIONAL("no ociocheck");
   EXPECT_EQ(std::system(("ociocheck --iconfig " + config + " > /dev/null 2>&1").c_str()), 0);
 }
 

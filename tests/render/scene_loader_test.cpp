@@ -777,7 +777,8 @@ void expect_renderable(const Scene& scene, const std::string& name) {
 }
 
 TEST(SceneLoaderModels, GltfObjPlyLoadOrFailCleanly) {
-  if (!fs::is_directory(kModels)) GTEST_SKIP() << kModels << " is absent (assimp-testmodels)";
+  if (!fs::is_directory(kModels))
+    INKPASS_SKIP_OPTIONAL(kModels << " is absent (assimp-testmodels)");
   std::vector<fs::path> files = models_under(kModels / "glTF2", {".gltf", ".glb"});
   for (const auto& more :
        {models_under(kModels / "OBJ", {".obj"}), models_under(kModels / "PLY", {".ply"}),
@@ -849,7 +850,7 @@ TEST(SceneLoaderModels, GltfObjPlyLoadOrFailCleanly) {
 }
 
 TEST(SceneLoaderModels, EveryInvalidModelIsAFailure) {
-  if (!fs::is_directory(kModels / "invalid")) GTEST_SKIP() << "no assimp-testmodels";
+  if (!fs::is_directory(kModels / "invalid")) INKPASS_SKIP_OPTIONAL("no assimp-testmodels");
   size_t count = 0;
   for (const auto& entry : fs::directory_iterator(kModels / "invalid")) {
     if (!entry.is_regular_file() || entry.path().filename() == "readme.txt") continue;
@@ -870,7 +871,7 @@ TEST(SceneLoaderModels, EveryInvalidModelIsAFailure) {
 TEST(SceneLoaderModels, GlbEmbeddedTextureAndCamera) {
   const fs::path box = kModels / "glTF2/BoxTextured-glTF-Binary/BoxTextured.glb";
   const fs::path engine = kModels / "glTF2/2CylinderEngine-glTF-Binary/2CylinderEngine.glb";
-  if (!fs::exists(box) || !fs::exists(engine)) GTEST_SKIP() << "no assimp-testmodels";
+  if (!fs::exists(box) || !fs::exists(engine)) INKPASS_SKIP_OPTIONAL("no assimp-testmodels");
   const Scene scene = SceneFile::load(box.string()).evaluate(0);
   ASSERT_EQ(scene.textures->size(), 1u);
   EXPECT_EQ((*scene.textures)[0].name, box.string() + "#embedded 0");
@@ -885,7 +886,7 @@ TEST(SceneLoaderModels, GlbEmbeddedTextureAndCamera) {
 
 TEST(SceneLoaderModels, FbxCameraUsesTheFullHorizontalAngle) {
   const fs::path path = kModels / "FBX/global_settings.fbx";
-  if (!fs::exists(path)) GTEST_SKIP() << "no assimp-testmodels";
+  if (!fs::exists(path)) INKPASS_SKIP_OPTIONAL("no assimp-testmodels");
   const Scene scene = SceneFile::load(path.string()).evaluate(0);
   // Blender's default camera: 49.13 degrees across a 16:9 frame, 28.84 degrees high.
   const Camera& camera = named(scene.cameras, "Camera");
@@ -899,7 +900,7 @@ TEST(SceneLoaderModels, FbxCameraUsesTheFullHorizontalAngle) {
 
 TEST(SceneLoaderModels, ObjTexturesWithWindowsPaths) {
   const fs::path path = kModels / "OBJ/spider.obj";
-  if (!fs::exists(path)) GTEST_SKIP() << "no assimp-testmodels";
+  if (!fs::exists(path)) INKPASS_SKIP_OPTIONAL("no assimp-testmodels");
   const Scene scene = SceneFile::load(path.string()).evaluate(0);
   EXPECT_EQ(scene.textures->size(), 5u);  // named like ".\\wal67ar_small.jpg"
   // Its only warnings: the file's own zero-length normals ("vn 0 0 0", repaired).
@@ -909,7 +910,7 @@ TEST(SceneLoaderModels, ObjTexturesWithWindowsPaths) {
 
 TEST(SceneLoaderModels, SampleStillLifeLoadsWithoutWarnings) {
   const std::string path = std::string(INKPASS_SOURCE_DIR) + "/samples/scenes/still_life.gltf";
-  if (!fs::exists(path)) GTEST_SKIP() << path << " is absent";
+  if (!fs::exists(path)) INKPASS_SKIP_OPTIONAL(path << " is absent");
   const Scene scene = SceneFile::load(path).evaluate(0);
   expect_renderable(scene, path);
   EXPECT_FALSE(scene.cameras.empty());
@@ -927,7 +928,7 @@ namespace {
 // compares with the file's declared index counts and warns.
 TEST(SceneLoaderModels, DroppedOutOfRangeTrianglesAreAWarning) {
   const std::string path = "/usr/share/assimp/models/glTF2/IndexOutOfRange/IndexOutOfRange.gltf";
-  if (!std::filesystem::exists(path)) GTEST_SKIP() << "assimp-testmodels is not installed";
+  if (!std::filesystem::exists(path)) INKPASS_SKIP_OPTIONAL("assimp-testmodels is not installed");
   const Scene scene = SceneFile::load(path).evaluate(0);
   ASSERT_EQ(scene.warnings.size(), 1u);
   EXPECT_EQ(scene.warnings[0].code, "scene-index");

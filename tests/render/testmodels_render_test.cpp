@@ -12,6 +12,7 @@
 #include "render/embree_scene.h"
 #include "render/renderer.h"
 #include "render/scene_loader.h"
+#include "support/test_support.h"
 
 namespace inkpass::render {
 namespace {
@@ -19,7 +20,7 @@ namespace fs = std::filesystem;
 
 TEST(TestModelsRender, EveryLoadableModelRendersFiniteAovs) {
   const fs::path root = "/usr/share/assimp/models";
-  if (!fs::exists(root)) GTEST_SKIP() << "assimp-testmodels is not installed";
+  if (!fs::exists(root)) INKPASS_SKIP_OPTIONAL("assimp-testmodels is not installed");
   int rendered = 0, refused = 0;
   for (const char* folder : {"glTF2", "OBJ", "PLY"}) {
     for (const auto& entry : fs::recursive_directory_iterator(root / folder)) {

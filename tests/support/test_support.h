@@ -3,12 +3,24 @@
 // building small images.
 
 #include <cstdint>
+#include <cstdlib>
 #include <filesystem>
 #include <functional>
 #include <string>
 #include <vector>
 
 #include "core/image.h"
+
+// Skips a test whose optional package (assimp-testmodels, opencolorio-tools) is absent, with
+// `message`; under CI (.ci/run sets INKPASS_REQUIRE_OPTIONAL_TESTS=1, and installs them) the
+// same test fails instead, so a skip can never stand in for a pass there.
+#define INKPASS_SKIP_OPTIONAL(message)                                        \
+  do {                                                                        \
+    if (const char* required = std::getenv("INKPASS_REQUIRE_OPTIONAL_TESTS"); \
+        required && std::string(required) == "1")                             \
+      GTEST_FAIL() << "INKPASS_REQUIRE_OPTIONAL_TESTS=1, but: " << message;   \
+    GTEST_SKIP() << message;                                                  \
+  } while (false)
 
 namespace inkpass::test {
 
