@@ -10,12 +10,18 @@
 namespace inkpass {
 namespace {
 
-const std::vector<std::string> kCommands = {"diff", "info", "convert"};
+const std::vector<std::string> kCommands = {"diff", "info",     "convert", "render",
+                                            "comp", "validate", "nodes",   "tam"};
 
+// Each subcommand on a line of its own under "Subcommands:" (a word found anywhere in the
+// help, such as "render" in an option's text, would not do).
 TEST(Cli, HelpListsEverySubcommand) {
   const auto r = test::run_inkpass({"--help"});
   EXPECT_EQ(r.exit_code, 0);
-  for (const auto& c : kCommands) EXPECT_NE(r.out.find(c), std::string::npos) << c;
+  const size_t section = r.out.find("\nSubcommands:\n");
+  ASSERT_NE(section, std::string::npos) << r.out;
+  for (const auto& c : kCommands)
+    EXPECT_NE(r.out.find("\n  " + c + " ", section), std::string::npos) << c;
 }
 
 TEST(Cli, VersionEverywhere) {
@@ -73,6 +79,15 @@ TEST(Cli, ConvertWritesAViewablePngOfALayer) {
   const auto r = test::run_inkpass({"convert", in, dir.file("light.png"), "--layer", "light"});
   EXPECT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(r.out, "Saved: '" + dir.file("light.png") + "'\n");
+  // The layer's three channels, and only those, through the sRGB display: 18% grey is code
+  // value 118 (0.18 encoded is 0.4613).
+  io::ReadOptions raw;
+  raw.input_colorspace = "Raw";
+  const Image png = io::read_image(dir.file("light.png"), raw);
+  EXPECT_EQ(png.channel_names(), (std::vector<std::string>{"R", "G", "B"}));
+  ASSERT_EQ(png.width(), 8);
+  for (const char* c : {"R", "G", "B"})
+    EXPECT_FLOAT_EQ(png.plane(c).at(3, 5) * 255.0f, 118.0f) << c;
   const auto bad = test::run_inkpass({"convert", in, dir.file("x.png"), "--layer", "albedo"});
   EXPECT_EQ(bad.exit_code, 3);
   EXPECT_NE(bad.err.find("no layer 'albedo'"), std::string::npos) << bad.err;

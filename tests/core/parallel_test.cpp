@@ -2,25 +2,28 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <mutex>
-#include <set>
 #include <thread>
 #include <utility>
+#include <vector>
 
 namespace inkpass {
 namespace {
 
-std::set<std::pair<int, int>> strips_for(int threads, int begin, int end, int rows) {
+// Every strip the loop ran, sorted; a strip run twice appears twice (a set would hide it).
+std::vector<std::pair<int, int>> strips_for(int threads, int begin, int end, int rows) {
   set_thread_count(threads);
   std::mutex m;
-  std::set<std::pair<int, int>> strips;
+  std::vector<std::pair<int, int>> strips;
   parallel_rows(begin, end, rows, [&](int y0, int y1) {
     std::lock_guard lock(m);
-    strips.insert({y0, y1});
+    strips.push_back({y0, y1});
   });
   set_thread_count(0);
+  std::sort(strips.begin(), strips.end());
   return strips;
 }
 

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 
+#include "core/aov.h"
 #include "core/diagnostics.h"
 #include "render/camera.h"
 #include "render/embree_scene.h"
@@ -51,6 +52,24 @@ TEST(TestModelsRender, EveryLoadableModelRendersFiniteAovs) {
         for (int y = 0; y < image.height(); ++y)
           for (int x = 0; x < image.width(); ++x)
             ASSERT_TRUE(std::isfinite(c.plane.at(x, y))) << c.name << " at " << x << "," << y;
+      // The camera framed the model: some pixels are covered, at a depth that is a hit, and
+      // lit (all-zero AOVs are finite too).
+      int covered = 0;
+      float brightest = 0;
+      for (int y = 0; y < image.height(); ++y)
+        for (int x = 0; x < image.width(); ++x)
+          if (image.plane("A").at(x, y) > 0 && image.plane("Z").at(x, y) < kNoHitDepth) {
+            ++covered;
+            brightest = std::max(brightest, image.plane("light.R").at(x, y));
+          }
+      // number_formats.obj's one face is degenerate: (0,0,0), (1,2,3) and (-1,-2,-3) lie on
+      // one line, so nothing can be hit.
+      if (entry.path().filename() != "number_formats.obj") {
+        EXPECT_GT(covered, 0) << "the framed model covers no pixel";
+      }
+      if (covered > 0) {
+        EXPECT_GT(brightest, 0.0f) << "no covered pixel is lit";
+      }
       ++rendered;
     }
   }
