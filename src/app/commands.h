@@ -6,6 +6,7 @@
 #include <CLI/CLI.hpp>
 #include <functional>
 #include <string>
+#include <vector>
 
 namespace inkpass::app {
 
@@ -22,6 +23,17 @@ void add_version_flag(CLI::App& app);
 CLI::Validator number_in(double lo, double hi, const std::string& description);
 
 Subcommand add_diff_command(CLI::App& root);
+
+// `inkpass diff` exits 2 for FAILURE (idiff's code), so its usage errors get 64 (EX_USAGE in
+// sysexits.h) rather than inkpass's usual 2: a broken command line never reads as a verdict.
+inline constexpr int kDiffUsageExit = 64;
+
+// idiff's single-dash spellings after the "diff" subcommand (-fail, -hardfail, -od, -abs,
+// ...), rewritten to inkpass's (--fail, ...), so an idiff command line means the same here;
+// CLI11 alone read "-hardfail" as -h and printed the help with exit 0. A single-dash word
+// that is neither an idiff option nor a number is returned in `unknown` (empty when none).
+// Returns whether the subcommand is diff.
+bool accept_idiff_spellings(std::vector<std::string>& args, std::string& unknown);
 Subcommand add_info_command(CLI::App& root);
 Subcommand add_convert_command(CLI::App& root);
 Subcommand add_render_command(CLI::App& root);

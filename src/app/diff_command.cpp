@@ -3,6 +3,7 @@
 // comparison itself is core/compare.
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdint>
 #include <iomanip>
@@ -10,6 +11,7 @@
 #include <limits>
 #include <memory>
 #include <new>
+#include <set>
 #include <sstream>
 #include <string>
 #include <utility>
@@ -278,12 +280,33 @@ int run_diff(const DiffOptions& o) {
 
 }  // namespace
 
+bool accept_idiff_spellings(std::vector<std::string>& args, std::string& unknown) {
+  static const std::set<std::string, std::less<>> kIdiffOptions = {
+      "fail",         "failrelative", "failpercent", "hardfail", "allowfailures", "warn",
+      "warnrelative", "warnpercent",  "hardwarn",    "od",       "abs",           "scale"};
+  unknown.clear();
+  auto diff = std::find(args.begin(), args.end(), "diff");
+  if (diff == args.end()) return false;
+  for (auto it = std::next(diff); it != args.end(); ++it) {
+    std::string& arg = *it;
+    if (arg.size() < 3 || arg[0] != '-' || arg[1] == '-') continue;  // -o, -q, --x, files
+    if (std::isdigit(static_cast<unsigned char>(arg[1])) || arg[1] == '.') continue;  // -0.5
+    if (kIdiffOptions.count(std::string_view(arg).substr(1))) {
+      arg.insert(0, "-");
+    } else if (unknown.empty()) {
+      unknown = arg;
+    }
+  }
+  return true;
+}
+
 Subcommand add_diff_command(CLI::App& root) {
   auto o = std::make_shared<DiffOptions>();
   CLI::App* cmd = root.add_subcommand(
       "diff",
-      "Compare two images numerically (OIIO idiff's thresholds and report). Exit code: 0 PASS, "
-      "1 WARNING, 2 FAILURE, 3 different size or channels, 4 a file could not be read");
+      "Compare two images numerically (OIIO idiff's thresholds and report; idiff's spellings "
+      "such as -fail, -hardfail work too). Exit code: 0 PASS, 1 WARNING, 2 FAILURE, 3 different "
+      "size or channels, 4 a file could not be read, 64 a usage error");
   cmd->add_option("A", o->a, "First image")->required();
   cmd->add_option("B", o->b, "Second image")->required();
 

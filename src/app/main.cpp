@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -109,8 +110,19 @@ int run(int argc, char** argv) {
     c.cli->add_option("--tam-cache", tam_cache, tam_cache_help);
   }
 
+  std::vector<std::string> args(argv + 1, argv + argc);
+  std::string unknown_idiff_option;
+  const bool diff = accept_idiff_spellings(args, unknown_idiff_option);
+  const int usage_exit = diff ? kDiffUsageExit : int(ExitCode::usage);
+  if (!unknown_idiff_option.empty()) {
+    std::cerr << "inkpass: error: diff: unknown option '" << unknown_idiff_option
+              << "' (idiff's -p and -a are not supported)\n"
+              << "Run 'inkpass diff --help' for usage.\n";
+    return usage_exit;
+  }
+  std::reverse(args.begin(), args.end());  // CLI11 takes a vector last argument first
   try {
-    root.parse(argc, argv);
+    root.parse(args);
   } catch (const CLI::CallForHelp& e) {
     return root.exit(e);
   } catch (const CLI::CallForAllHelp& e) {
@@ -120,7 +132,7 @@ int run(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     std::cerr << "inkpass: error: " << e.what() << "\n"
               << "Run 'inkpass --help' (or 'inkpass COMMAND --help') for usage.\n";
-    return int(ExitCode::usage);
+    return usage_exit;
   }
 
   if (root.get_subcommands().empty()) {
@@ -133,7 +145,15 @@ int run(int argc, char** argv) {
   if (!colorconfig.empty()) io::set_color_config_override(colorconfig);
   if (!tam_cache.empty() && tam_cache != "off") tam::set_tam_disk_cache(tam_cache);
   for (auto& c : commands) {
-    if (c.cli->parsed()) return c.run();
+    if (!c.cli->parsed()) continue;
+    if (!diff) return c.run();
+    try {
+      return c.run();
+    } catch (const Failure& f) {
+      if (f.exit_code() != ExitCode::usage) throw;
+      std::cerr << "inkpass: " << f.what() << "\n";
+      return kDiffUsageExit;
+    }
   }
   return int(ExitCode::usage);
 }

@@ -199,6 +199,36 @@ TEST_F(DiffThresholds, AllowFailures) {
   expect_exit({"--allowfailures", "0"}, 2);
 }
 
+// idiff's own command lines work unchanged: single-dash options (CLI11 alone read
+// "-hardfail" as -h, printed the help and exited 0, so an idiff-style golden check passed
+// without comparing anything), an unknown single-dash word is a usage error, and a usage
+// error never shares FAILURE's exit code 2.
+TEST_F(DiffThresholds, IdiffSpellingsMeanWhatTheyMeanInIdiff) {
+  const CliResult idiff_style =
+      run_inkpass({"diff", "-fail", "0.004", "-failpercent", "0.02", "-hardfail", "0.012", "-warn",
+                   "0.002", "-abs", "-scale", "2", "-od", "-o", dir.file("d.exr"), a, b});
+  const CliResult long_style = run_inkpass({"diff", "--fail", "0.004", "--failpercent", "0.02",
+                                            "--hardfail", "0.012", "--warn", "0.002", a, b});
+  EXPECT_EQ(idiff_style.exit_code, long_style.exit_code) << idiff_style.err;
+  EXPECT_EQ(idiff_style.out, long_style.out);
+  EXPECT_EQ(idiff_style.out.find("Usage"), std::string::npos) << idiff_style.out;
+  EXPECT_NE(idiff_style.out.find("Max error"), std::string::npos) << idiff_style.out;
+  const CliResult hardwarn = run_inkpass({"diff", "-hardwarn", "1e-9", a, b});
+  EXPECT_EQ(hardwarn.out.find("Usage"), std::string::npos) << hardwarn.out;
+  EXPECT_NE(hardwarn.out.find("Max error"), std::string::npos) << hardwarn.out;
+
+  const CliResult typo = run_inkpass({"diff", "-hardfial", "0.012", a, b});
+  EXPECT_EQ(typo.exit_code, 64);
+  EXPECT_EQ(typo.out, "");
+  EXPECT_NE(typo.err.find("unknown option '-hardfial'"), std::string::npos) << typo.err;
+  const CliResult missing = run_inkpass({"diff", a});
+  EXPECT_EQ(missing.exit_code, 64) << missing.err;
+  EXPECT_EQ(run_inkpass({"diff", "--help"}).exit_code, 0);
+  // Negative numbers are values, not options; other commands keep exit 2 for usage errors.
+  EXPECT_EQ(run_inkpass({"diff", "--scale", "-2", a, a}).exit_code, 0);
+  EXPECT_EQ(run_inkpass({"info", "--bogus", a}).exit_code, 2);
+}
+
 TEST_F(DiffThresholds, OutOfRangeNumbersAreUsageErrors) {
   for (const std::vector<std::string>& options :
        std::vector<std::vector<std::string>>{{"--fail", "-1"},
@@ -208,8 +238,8 @@ TEST_F(DiffThresholds, OutOfRangeNumbersAreUsageErrors) {
                                              {"--allowfailures", "-2"},
                                              {"--warn", "abc"}}) {
     const CliResult r = diff(a, b, options);
-    // Exit 2 is also FAILURE: nothing on stdout tells the usage error apart.
-    EXPECT_EQ(r.exit_code, 2) << options[0] << " " << options[1];
+    // 64, not inkpass's usual 2: for diff, 2 is FAILURE, a verdict.
+    EXPECT_EQ(r.exit_code, 64) << options[0] << " " << options[1];
     EXPECT_EQ(r.out, "") << options[0] << " " << options[1];
     EXPECT_NE(r.err.find(options[0]), std::string::npos) << r.err;
   }
@@ -264,7 +294,7 @@ TEST(DiffCli, ChannelsLimitTheComparison) {
   EXPECT_EQ(subset.out.find("  B "), std::string::npos) << subset.out;
 
   const CliResult empty = diff(a, b, {"--channels", ","});
-  EXPECT_EQ(empty.exit_code, 2);
+  EXPECT_EQ(empty.exit_code, 64);
   EXPECT_NE(empty.err.find("names no channel"), std::string::npos) << empty.err;
 }
 

@@ -49,7 +49,7 @@ TEST_F(Hardening, DiffNeverWritesItsDifferenceOverAnInput) {
   const std::string before = test::read_bytes(image);
   for (const std::string& out : {image, dir.file("b.exr")}) {
     auto r = run_inkpass({"diff", image, dir.file("b.exr"), "-o", out});
-    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_EQ(r.exit_code, 64) << r.err;  // diff's usage errors (2 is its FAILURE)
     EXPECT_NE(r.err.find("error[write-over-input]"), std::string::npos) << r.err;
   }
   EXPECT_EQ(test::read_bytes(image), before);
@@ -104,7 +104,7 @@ TEST_F(Hardening, ThreadCountsNoMachineHasAreUsageErrors) {
         std::vector<std::string>{"diff", image, image, "--threads", "100000"},
         std::vector<std::string>{"--threads", "-1", "info", image}}) {
     auto r = run_inkpass(args);
-    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_EQ(r.exit_code, args[0] == "diff" ? 64 : 2) << r.err;  // diff's 2 is FAILURE
     EXPECT_NE(r.err.find("--threads"), std::string::npos) << r.err;
   }
 }
