@@ -203,8 +203,13 @@ Metadata frame_metadata(const render::Camera& camera, float aspect, const Option
     return out;
   };
   Metadata md;
-  md["worldToCamera"] = to_exr(render::world_to_camera(camera));
-  md["worldToNDC"] = to_exr(render::world_to_ndc(camera, aspect));
+  // The standard attributes as OpenEXR (and RenderMan, Nuke's camera recipes) define them:
+  // left-handed +Z forward, NDC (0,0) top-left to (1,1) bottom-right.
+  md["worldToCamera"] = to_exr(render::world_to_camera_exr(camera));
+  md["worldToNDC"] = to_exr(render::world_to_ndc_exr(camera, aspect));
+  // glTF's own convention (right-handed, -Z forward; NDC [-1,1], +Y up), for GL tools.
+  md["inkpass/worldToCameraGL"] = to_exr(render::world_to_camera(camera));
+  md["inkpass/worldToClipGL"] = to_exr(render::world_to_ndc(camera, aspect));
   md["chromaticities"] = Chromaticities{};  // Rec.709 primaries, D65
   md["software"] = std::string("inkpass render");
   md["inkpass/scene"] = o.scene;
@@ -212,8 +217,10 @@ Metadata frame_metadata(const render::Camera& camera, float aspect, const Option
   md["inkpass/spp"] = settings.samples_per_pixel;
   md["inkpass/seed"] = int(settings.seed);
   md["inkpass/frame"] = settings.frame;
-  md["inkpass/cameraSpace"] =
-      std::string("right-handed, -Z forward, +Y up (glTF); matrices are row-vector (Imath)");
+  md["inkpass/cameraSpace"] = std::string(
+      "worldToCamera and worldToNDC as OpenEXR's standard attributes (left-handed, +Z "
+      "forward; NDC (0,0) top-left, (1,1) bottom-right); inkpass/*GL as glTF (right-handed, "
+      "-Z forward, +Y up); all row-vector (Imath)");
   md.merge(render::aov_descriptions(settings.aovs));
   return md;
 }

@@ -104,4 +104,23 @@ Mat4 world_to_ndc(const Camera& camera, float aspect) {
   return projection * world_to_camera(camera);
 }
 
+Mat4 world_to_camera_exr(const Camera& camera) {
+  Mat4 flip_z;  // right-handed -Z forward to left-handed +Z forward
+  flip_z.m[2] = {0, 0, -1, 0};
+  return flip_z * world_to_camera(camera);
+}
+
+Mat4 world_to_ndc_exr(const Camera& camera, float aspect) {
+  // x' = (x + 1) / 2 and y' = (1 - y) / 2 of the [-1, 1] NDC, in homogeneous form:
+  // x' w = (x w + w) / 2, y' w = (w - y w) / 2.
+  Mat4 to_top_left;
+  to_top_left.m[0] = {0.5f, 0, 0, 0.5f};
+  to_top_left.m[1] = {0, -0.5f, 0, 0.5f};
+  to_top_left.m[2] = {0, 0, 1, 0};
+  to_top_left.m[3] = {0, 0, 0, 1};
+  // The w row (w = -z_camera) is the fourth row of the projection: apply the remap to the
+  // clip coordinates, before the divide.
+  return to_top_left * world_to_ndc(camera, aspect);
+}
+
 }  // namespace inkpass::render

@@ -50,4 +50,11 @@ float pixel_footprint(const Camera& camera, int height, Vec3 point);
 Mat4 world_to_camera(const Camera& camera);
 Mat4 world_to_ndc(const Camera& camera, float aspect);
 
+// The same as OpenEXR's standard attributes define them (ImfStandardAttributes.h, as
+// RenderMan): camera space left-handed, +X right, +Y up, +Z the viewing direction (so a
+// point's z is its planar depth, the Z AOV); NDC (0, 0) at the display window's top-left
+// corner and (1, 1) at its bottom-right, +Y down, after the perspective divide.
+Mat4 world_to_camera_exr(const Camera& camera);
+Mat4 world_to_ndc_exr(const Camera& camera, float aspect);
+
 }  // namespace inkpass::render

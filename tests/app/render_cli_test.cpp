@@ -5,6 +5,7 @@
 
 #include <filesystem>
 
+#include "core/metadata.h"
 #include "io/image_io.h"
 #include "support/test_support.h"
 
@@ -35,6 +36,44 @@ TEST(RenderCli, SampleSceneWritesEveryAov) {
   EXPECT_TRUE(h.metadata.count("worldToCamera"));
   EXPECT_TRUE(h.metadata.count("worldToNDC"));
   EXPECT_TRUE(h.metadata.count("cryptomatte/3ae39a5/manifest"));
+}
+
+// The header's camera follows OpenEXR's standard attributes, as Nuke's camera-from-metadata
+// recipes read them: every covered pixel's world position P, taken through worldToNDC (row
+// vectors), lands within half a pixel of the pixel's centre with (0, 0) at the top-left and
+// (1, 1) at the bottom-right, and its z through worldToCamera (left-handed, +Z forward) is
+// the Z AOV. Before, both were glTF's (-Z forward, NDC [-1, 1] with +Y up): a camera built
+// from them looked backwards.
+TEST(RenderCli, CameraMatricesAreOpenExrsStandardAttributes) {
+  test::ScratchDir dir;
+  const int w = 40, h = 30;
+  const auto r = test::run_inkpass({"render", kSample, "-o", dir.file("cam.exr"), "--size", "40x30",
+                                    "--spp", "1", "--aovs", "beauty,depth,position"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const Image image = io::read_image(dir.file("cam.exr"));
+  const auto ndc = std::get<Matrix44>(image.metadata().at("worldToNDC"));
+  const auto cam = std::get<Matrix44>(image.metadata().at("worldToCamera"));
+  auto times = [](const std::array<float, 4>& p, const Matrix44& m) {
+    std::array<double, 4> out{};
+    for (int j = 0; j < 4; ++j)
+      for (int i = 0; i < 4; ++i) out[size_t(j)] += double(p[size_t(i)]) * m[size_t(i * 4 + j)];
+    return out;
+  };
+  int covered = 0;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      if (image.plane("A").at(x, y) < 1.0f) continue;  // no hit, or a silhouette's mix
+      ++covered;
+      const std::array<float, 4> p{image.plane("P.X").at(x, y), image.plane("P.Y").at(x, y),
+                                   image.plane("P.Z").at(x, y), 1.0f};
+      const auto q = times(p, ndc);
+      EXPECT_NEAR(q[0] / q[3] * w, x + 0.5, 0.5 + 1e-3) << "pixel " << x << "," << y;
+      EXPECT_NEAR(q[1] / q[3] * h, y + 0.5, 0.5 + 1e-3) << "pixel " << x << "," << y;
+      const auto c = times(p, cam);
+      const float z = image.plane("Z").at(x, y);
+      EXPECT_NEAR(c[2], z, 1e-4 * z) << "pixel " << x << "," << y;
+    }
+  EXPECT_GT(covered, w * h / 4);
 }
 
 TEST(RenderCli, FrameSequenceFollowsThePattern) {
