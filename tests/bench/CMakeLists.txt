@@ -15,4 +15,6 @@ target_link_libraries(inkpass_tam_bench PRIVATE inkpass_tam inkpass_core benchma
 
 add_executable(inkpass_comp_bench comp_bench.cpp)
 target_link_libraries(inkpass_comp_bench PRIVATE inkpass_nodes inkpass_graph inkpass_io inkpass_core
-  benchmark::benchmark inkpass_warnings)
+  inkpass_render benchmark::benchmark inkpass_warnings)
+# The toon benchmark renders its 1080p AOVs from the bundled sample once.
+target_compile_definitions(inkpass_comp_bench PRIVATE INKPASS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

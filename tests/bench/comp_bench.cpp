@@ -28,6 +28,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <map>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 #include <random>
@@ -41,6 +42,10 @@
 #include "io/image_io.h"
 #include "nodes/all_nodes.h"
 #include "nodes/kernels.h"
+#include "render/camera.h"
+#include "render/embree_scene.h"
+#include "render/renderer.h"
+#include "render/scene_loader.h"
 
 namespace {
 
@@ -460,7 +465,127 @@ void graph_viewer_rerun(benchmark::State& state, int divisor) {
   inkpass::set_thread_count(0);
 }
 
+// The toon graph (samples/graphs/toon.jsonc: CelShade, UV-space Hatch, Multiply, Outline on
+// depth, normal and hull, Over) on a real 1080p render of the still life, in memory: the
+// Read is cached; each run changes a parameter of CelShade, Hatch and Outline, so all three
+// kernels (and Hatch's prepare: packing its TAM) run again. Timed: compile + execute without
+// the Write sink. Counters: each node's time (a fused step's shared evenly, so cel, shade
+// and comp are one pass of three nodes).
+std::string toon_aov_file() {
+  const std::string path = (bench_dir() / "toon_aov.exr").string();
+  if (std::filesystem::exists(path)) return path;
+  namespace render = inkpass::render;
+  const auto file =
+      render::SceneFile::load(std::string(INKPASS_SOURCE_DIR) + "/samples/scenes/still_life.gltf");
+  const render::Scene scene = file.evaluate(0);
+  const render::RayScene rays(scene, {});
+  render::RenderSettings settings;
+  settings.width = kWidth;
+  settings.height = kHeight;
+  settings.samples_per_pixel = 1;
+  const render::Camera camera = render::choose_camera(scene, float(kWidth) / kHeight, {});
+  inkpass::io::WriteOptions options;
+  options.default_type = inkpass::io::PixelType::float32;
+  options.compression = inkpass::io::Compression::none;
+  inkpass::io::write_image(render::render_frame(rays, camera, settings), path, options);
+  return path;
+}
+
+void graph_toon_rerun(benchmark::State& state) {
+  inkpass::set_thread_count(2);
+  inkpass::io::configure_codec_threads();
+  const std::string graph_file = std::string(INKPASS_SOURCE_DIR) + "/samples/graphs/toon.jsonc";
+  graph::Graph g;
+  std::vector<inkpass::Diagnostic> diagnostics;
+  const std::vector<graph::ParamOverride> overrides = {
+      graph::parse_param_override("aovs.path=" + toon_aov_file()),
+      graph::parse_param_override("out.path=" + (bench_dir() / "toon.png").string())};
+  if (!graph::load_graph(graph_file, inkpass::nodes::registry(), overrides, g, diagnostics))
+    throw std::runtime_error("toon graph: " + diagnostics.front().format());
+  auto node = [&](const char* id) -> graph::GraphNode& {
+    for (auto& n : g.nodes)
+      if (n.id == id) return n;
+    throw std::runtime_error(std::string("no node ") + id);
+  };
+  // As graph_rerun: a 512 MiB cache, full before timing starts, so every run evicts older
+  // runs' outputs and their planes are recycled (a viewer session after a few changes).
+  graph::Cache cache(size_t(512) << 20);
+  int change = 0;
+  std::map<std::string, double> node_ms;
+  auto run = [&](bool timed) {
+    ++change;
+    node("cel").params["softness"] = 0.08 + 1e-5 * change;
+    node("hatch").params["rotation_deg"] = 30 + 1e-4 * change;
+    node("ink").params["width_px"] = 2 + 1e-5 * change;
+    const auto t0 = std::chrono::steady_clock::now();
+    const graph::Plan plan = compile(g, true);
+    const auto t1 = std::chrono::steady_clock::now();
+    graph::RunStats stats;
+    graph::execute(plan, cache, stats);
+    if (!timed) return;
+    state.SetIterationTime(std::chrono::duration<double>(t1 - t0).count() + stats.seconds -
+                           sink_seconds(plan, stats));
+    for (const auto& n : stats.nodes)
+      if (n.type != "Read" && n.type != "Write") node_ms[n.id] += n.seconds * 1e3;
+  };
+  for (int warm = 0; warm < 8; ++warm) run(false);
+  for (auto _ : state) run(true);
+  for (const auto& [id, ms] : node_ms)
+    state.counters[id + "_ms"] = benchmark::Counter(ms, benchmark::Counter::kAvgIterations);
+  inkpass::set_thread_count(0);
+}
+
+// The same cel + outline work from OpenCV calls, on the same planes, 2 threads (OpenCV's
+// own): HLS cel bands on the beauty (cvtColor to HLS, L quantised to 4 bands, back), Sobel
+// edges of Z and of the normal's three channels thresholded into a mask, dilated to the
+// line width, and the ink put over the bands. No hatching (OpenCV has nothing like it).
+void graph_toon_opencv(benchmark::State& state) {
+  cv::setNumThreads(2);
+  inkpass::io::ReadOptions read;
+  read.channels = {"R", "G", "B", "Z", "N.X", "N.Y", "N.Z"};
+  const inkpass::Image aovs = inkpass::io::read_image(toon_aov_file(), read);
+  auto mat = [&](const char* name) {
+    const Plane& p = aovs.plane(name);
+    return cv::Mat(p.height(), p.width(), CV_32F, const_cast<float*>(p.data()),
+                   size_t(p.stride()) * sizeof(float));
+  };
+  cv::Mat rgb, hls, out;
+  cv::merge(std::vector<cv::Mat>{mat("R"), mat("G"), mat("B")}, rgb);
+  const cv::Mat element = cv::getStructuringElement(cv::MORPH_ELLIPSE, {5, 5});
+  for (auto _ : state) {
+    cv::cvtColor(rgb, hls, cv::COLOR_RGB2HLS);
+    std::vector<cv::Mat> c;
+    cv::split(hls, c);
+    c[1].convertTo(c[1], CV_32F, 4.0);  // L in [0, 1]: 4 bands, floor, band centre
+    cv::Mat bands;
+    c[1].convertTo(bands, CV_32S, 1.0, -0.5);
+    bands.convertTo(c[1], CV_32F, 0.25, 0.125);
+    cv::merge(c, hls);
+    cv::cvtColor(hls, out, cv::COLOR_HLS2RGB);
+    cv::Mat edges = cv::Mat::zeros(rgb.size(), CV_8U);
+    for (const char* name : {"Z", "N.X", "N.Y", "N.Z"}) {
+      cv::Mat gx, gy, magnitude;
+      cv::Sobel(mat(name), gx, CV_32F, 1, 0);
+      cv::Sobel(mat(name), gy, CV_32F, 0, 1);
+      cv::magnitude(gx, gy, magnitude);
+      edges |= magnitude > 0.3f;
+    }
+    cv::dilate(edges, edges, element);
+    out.setTo(cv::Scalar(0.02, 0.02, 0.025), edges);
+    benchmark::DoNotOptimize(out.data);
+  }
+  cv::setNumThreads(0);
+}
+
 void register_graph() {
+  benchmark::RegisterBenchmark("Graph/toon_rerun_in_memory", graph_toon_rerun)
+      ->Unit(benchmark::kMillisecond)
+      ->UseManualTime()
+      ->Iterations(10);
+  benchmark::RegisterBenchmark("Graph/toon_cel_outline/opencv", graph_toon_opencv)
+      ->Unit(benchmark::kMillisecond)
+      ->UseRealTime()
+      ->Iterations(10);
   for (int divisor : {1, 2, 4})
     benchmark::RegisterBenchmark(
         ("Graph/viewer_rerun_after_grade_change/crop_1_of_" + std::to_string(divisor)).c_str(),
