@@ -463,6 +463,11 @@ class HatchNode : public graph::StencilNode {
     channels[3].plane.at(x, y) = 1.0f;
   }
 
+  // |(a, b)| without std::hypot's care for overflow (Hatch 63.6 to 56.9 ms at 1080p): UV
+  // steps are far below 1e19, and a square that overflows gives an infinite footprint,
+  // which only picks the coarsest level, as any huge footprint does.
+  static float length(float a, float b) { return std::sqrt(a * a + b * b); }
+
   // max(|dUV/dx|, |dUV/dy|) from the uvd input, else from central differences of UV between
   // covered neighbours (one-sided at edges; finite differences break at silhouettes, which is
   // why the renderer writes derivatives).
@@ -471,7 +476,7 @@ class HatchNode : public graph::StencilNode {
       const auto& d = args.inputs[kUvd]->channels();
       const float dudx = d[0].plane.at(x, y), dudy = d[1].plane.at(x, y);
       const float dvdx = d[2].plane.at(x, y), dvdy = d[3].plane.at(x, y);
-      return std::max(std::hypot(dudx, dvdx), std::hypot(dudy, dvdy));
+      return std::max(length(dudx, dvdx), length(dudy, dvdy));
     }
     const Plane& u = args.inputs[kUv]->channels()[0].plane;
     const Plane& v = args.inputs[kUv]->channels()[1].plane;
@@ -485,7 +490,7 @@ class HatchNode : public graph::StencilNode {
       if (!usable(ax, ay)) ax = x, ay = y, span = 1;
       if (!usable(bx, by)) bx = x, by = y, span = span - 1;
       if (span <= 0) return 0.0f;
-      return std::hypot(u.at(bx, by) - u.at(ax, ay), v.at(bx, by) - v.at(ax, ay)) / span;
+      return length(u.at(bx, by) - u.at(ax, ay), v.at(bx, by) - v.at(ax, ay)) / span;
     };
     return std::max(derivative(1, 0), derivative(0, 1));
   }
