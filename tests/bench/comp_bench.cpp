@@ -346,6 +346,12 @@ graph::Plan compile(const graph::Graph& g, bool fuse) {
   return plan;
 }
 
+graph::GraphNode& node_of(graph::Graph& g, const std::string& id) {
+  for (auto& n : g.nodes)
+    if (n.id == id) return n;
+  throw std::runtime_error("no node " + id);
+}
+
 double sink_seconds(const graph::Plan& plan, const graph::RunStats& stats) {
   double seconds = 0;
   for (size_t p = 0; p < plan.nodes.size(); ++p)
@@ -372,6 +378,21 @@ void graph_full_run(benchmark::State& state) {
   inkpass::set_thread_count(0);
 }
 
+// The graph of (b), (c) and the viewer's re-run, 2 threads, with a 512 MiB cache and a new
+// Grade gain at each change_grade() (so nothing below the Read is cached).
+struct GradeChanges {
+  graph::Graph graph = load_graph();
+  graph::Cache cache{size_t(512) << 20};
+  int changes = 0;
+  GradeChanges() {
+    inkpass::set_thread_count(2);
+    inkpass::io::configure_codec_threads();
+  }
+  void change_grade() {
+    node_of(graph, "grade").params["gain"] = graph::Json::array({1.1 + 1e-4 * ++changes, 1.0, 0.9});
+  }
+};
+
 // (b), (c) The interactive re-run: one Grade gain change (a new value each time, so nothing
 // downstream of the Read is cached), compile, execute with the warm Cache. Timed: compile
 // plus execute without the sinks (a viewer has none); the writes are reported apart.
@@ -381,17 +402,10 @@ void graph_full_run(benchmark::State& state) {
 // faulted in. The variants without recycling get fresh pages every time (the page faults).
 void graph_rerun(benchmark::State& state, bool fuse, bool recycling) {
   inkpass::set_plane_recycling_limit(recycling ? inkpass::kDefaultPlaneRecyclingBytes : 0);
-  inkpass::set_thread_count(2);
-  inkpass::io::configure_codec_threads();
-  graph::Graph g = load_graph();
-  graph::GraphNode* grade = nullptr;
-  for (auto& n : g.nodes)
-    if (n.id == "grade") grade = &n;
-  graph::Cache cache(size_t(512) << 20);
-  int change = 0;
-  const auto change_grade = [&] {
-    grade->params["gain"] = graph::Json::array({1.1 + 1e-4 * ++change, 1.0, 0.9});
-  };
+  GradeChanges session;
+  graph::Graph& g = session.graph;
+  graph::Cache& cache = session.cache;
+  const auto change_grade = [&] { session.change_grade(); };
   for (int warm = 0; warm < 8; ++warm) {  // the first reads and caches the EXR
     change_grade();
     const graph::Plan plan = compile(g, fuse);
@@ -434,25 +448,18 @@ void graph_rerun(benchmark::State& state, bool fuse, bool recycling) {
 // of 1/divisor of the frame's width and height (a viewer zoomed in), no sinks. divisor 1 is
 // the whole frame through the same path.
 void graph_viewer_rerun(benchmark::State& state, int divisor) {
-  inkpass::set_thread_count(2);
-  inkpass::io::configure_codec_threads();
-  graph::Graph g = load_graph();
-  graph::GraphNode* grade = nullptr;
-  for (auto& n : g.nodes)
-    if (n.id == "grade") grade = &n;
-  graph::Cache cache(size_t(512) << 20);
-  int change = 0;
+  GradeChanges session;
   const int w = kWidth / divisor, h = kHeight / divisor;
   const inkpass::Region crop{(kWidth - w) / 2, (kHeight - h) / 2, (kWidth + w) / 2,
                              (kHeight + h) / 2};
   auto run = [&] {
-    grade->params["gain"] = graph::Json::array({1.1 + 1e-4 * ++change, 1.0, 0.9});
-    const graph::Plan plan = compile(g, true);
+    session.change_grade();
+    const graph::Plan plan = compile(session.graph, true);
     int over = -1;
     for (size_t p = 0; p < plan.nodes.size(); ++p)
       if (plan.nodes[p].source->id == "over") over = int(p);
     graph::RunStats stats;
-    graph::evaluate(plan, cache, stats, graph::Request{over, 0, crop});
+    graph::evaluate(plan, session.cache, stats, graph::Request{over, 0, crop});
     if (std::getenv("COMP_BENCH_NODES"))
       for (const auto& n : stats.nodes)
         std::fprintf(stderr, "%-10s %-9s runs %d cached %d %8.2f ms %10lld px\n", n.id.c_str(),
@@ -502,11 +509,6 @@ void graph_toon_rerun(benchmark::State& state) {
       graph::parse_param_override("out.path=" + (bench_dir() / "toon.png").string())};
   if (!graph::load_graph(graph_file, inkpass::nodes::registry(), overrides, g, diagnostics))
     throw std::runtime_error("toon graph: " + diagnostics.front().format());
-  auto node = [&](const char* id) -> graph::GraphNode& {
-    for (auto& n : g.nodes)
-      if (n.id == id) return n;
-    throw std::runtime_error(std::string("no node ") + id);
-  };
   // As graph_rerun: a 512 MiB cache, full before timing starts, so every run evicts older
   // runs' outputs and their planes are recycled (a viewer session after a few changes).
   graph::Cache cache(size_t(512) << 20);
@@ -514,9 +516,9 @@ void graph_toon_rerun(benchmark::State& state) {
   std::map<std::string, double> node_ms;
   auto run = [&](bool timed) {
     ++change;
-    node("cel").params["softness"] = 0.08 + 1e-5 * change;
-    node("hatch").params["rotation_deg"] = 30 + 1e-4 * change;
-    node("ink").params["width_px"] = 2 + 1e-5 * change;
+    node_of(g, "cel").params["softness"] = 0.08 + 1e-5 * change;
+    node_of(g, "hatch").params["rotation_deg"] = 30 + 1e-4 * change;
+    node_of(g, "ink").params["width_px"] = 2 + 1e-5 * change;
     const auto t0 = std::chrono::steady_clock::now();
     const graph::Plan plan = compile(g, true);
     const auto t1 = std::chrono::steady_clock::now();
@@ -577,26 +579,22 @@ void graph_toon_opencv(benchmark::State& state) {
   cv::setNumThreads(0);
 }
 
+// A whole-graph benchmark in milliseconds, `iterations` runs, on wall time (or the time the
+// benchmark reports itself).
+template <class Run>
+void register_ms(const std::string& name, Run run, int iterations, bool manual_time = false) {
+  auto* b = benchmark::RegisterBenchmark(name.c_str(), run)->Unit(benchmark::kMillisecond);
+  (manual_time ? b->UseManualTime() : b->UseRealTime())->Iterations(iterations);
+}
+
 void register_graph() {
-  benchmark::RegisterBenchmark("Graph/toon_rerun_in_memory", graph_toon_rerun)
-      ->Unit(benchmark::kMillisecond)
-      ->UseManualTime()
-      ->Iterations(10);
-  benchmark::RegisterBenchmark("Graph/toon_cel_outline/opencv", graph_toon_opencv)
-      ->Unit(benchmark::kMillisecond)
-      ->UseRealTime()
-      ->Iterations(10);
+  register_ms("Graph/toon_rerun_in_memory", graph_toon_rerun, 10, true);
+  register_ms("Graph/toon_cel_outline/opencv", graph_toon_opencv, 10);
   for (int divisor : {1, 2, 4})
-    benchmark::RegisterBenchmark(
-        ("Graph/viewer_rerun_after_grade_change/crop_1_of_" + std::to_string(divisor)).c_str(),
-        [divisor](benchmark::State& s) { graph_viewer_rerun(s, divisor); })
-        ->Unit(benchmark::kMillisecond)
-        ->UseRealTime()
-        ->Iterations(100);
-  benchmark::RegisterBenchmark("Graph/full_run_with_io", graph_full_run)
-      ->Unit(benchmark::kMillisecond)
-      ->UseRealTime()
-      ->Iterations(2);
+    register_ms(
+        "Graph/viewer_rerun_after_grade_change/crop_1_of_" + std::to_string(divisor),
+        [divisor](benchmark::State& s) { graph_viewer_rerun(s, divisor); }, 100);
+  register_ms("Graph/full_run_with_io", graph_full_run, 2);
   for (bool recycling : {true, false})
     for (bool fuse : {true, false})
       benchmark::RegisterBenchmark(
