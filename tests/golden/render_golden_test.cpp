@@ -8,6 +8,7 @@
 
 #include "core/aov.h"
 #include "golden/golden.h"
+#include "io/image_io.h"
 #include "render/renderer.h"
 #include "support/test_support.h"
 
@@ -68,6 +69,28 @@ TEST(RenderGolden, StillLife) {
                                     "--seed", "7", "--embree-isa", "sse4.2", "--threads", "2"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   test::check_golden(out, "render/still_life.exr", aov_groups(render::default_aovs()));
+}
+
+// Cryptomatte's deeper ranks: at 2 spp (the golden above) a pixel sees at most 2 objects, so
+// CryptoObject01 and 02 (ranks 2-5) are zero there and a renderer writing only 2 ranks passed.
+// Small pixels and 16 samples put 3 and 4 objects in the pixels where the objects meet: the
+// test first checks that ranks 2 and 3 are populated, then compares exactly. (No pixel of the
+// still life sees 5 objects, even at 8x6 and 64 spp, so ranks 4 and 5 stay zero here.)
+TEST(RenderGolden, CryptomatteRanksBeyondTheSecond) {
+  test::ScratchDir dir;
+  const std::string out = dir.file("crypto.exr");
+  const auto r = test::run_inkpass({"render", kSample, "-o", out, "--size", "32x24", "--spp", "16",
+                                    "--seed", "7", "--embree-isa", "sse4.2", "--aovs", "id"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const Image image = io::read_image(out);
+  for (const char* coverage : {"CryptoObject01.G", "CryptoObject01.A"}) {
+    int populated = 0;
+    const Plane& p = image.plane(coverage);
+    for (int y = 0; y < p.height(); ++y)
+      for (int x = 0; x < p.width(); ++x) populated += p.at(x, y) > 0;
+    EXPECT_GT(populated, 0) << coverage << " (a rank's coverage) is zero everywhere";
+  }
+  test::check_golden(out, "render/still_life_cryptomatte_ranks.exr", aov_groups({Aov::id}));
 }
 
 TEST(RenderGolden, StillLifeTurntableFrame) {
