@@ -62,12 +62,21 @@ std::vector<test::ChannelGroup> aov_groups(const std::set<Aov>& aovs) {
   return out;
 }
 
+// Renders the sample to `out` with seed 7 and Embree's SSE4.2 path (the same bits on any
+// x86-64 machine) and `options`; false (with a test failure) when the render fails.
+bool render_sample(const std::string& out, std::vector<std::string> options) {
+  std::vector<std::string> args = {"render", kSample, "-o",           out,
+                                   "--seed", "7",     "--embree-isa", "sse4.2"};
+  args.insert(args.end(), options.begin(), options.end());
+  const auto r = test::run_inkpass(args);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  return r.exit_code == 0;
+}
+
 TEST(RenderGolden, StillLife) {
   test::ScratchDir dir;
   const std::string out = dir.file("still_life.exr");
-  const auto r = test::run_inkpass({"render", kSample, "-o", out, "--size", "160x120", "--spp", "2",
-                                    "--seed", "7", "--embree-isa", "sse4.2", "--threads", "2"});
-  ASSERT_EQ(r.exit_code, 0) << r.err;
+  ASSERT_TRUE(render_sample(out, {"--size", "160x120", "--spp", "2", "--threads", "2"}));
   test::check_golden(out, "render/still_life.exr", aov_groups(render::default_aovs()));
 }
 
@@ -79,9 +88,7 @@ TEST(RenderGolden, StillLife) {
 TEST(RenderGolden, CryptomatteRanksBeyondTheSecond) {
   test::ScratchDir dir;
   const std::string out = dir.file("crypto.exr");
-  const auto r = test::run_inkpass({"render", kSample, "-o", out, "--size", "32x24", "--spp", "16",
-                                    "--seed", "7", "--embree-isa", "sse4.2", "--aovs", "id"});
-  ASSERT_EQ(r.exit_code, 0) << r.err;
+  ASSERT_TRUE(render_sample(out, {"--size", "32x24", "--spp", "16", "--aovs", "id"}));
   const Image image = io::read_image(out);
   for (const char* coverage : {"CryptoObject01.G", "CryptoObject01.A"}) {
     int populated = 0;
