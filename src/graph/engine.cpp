@@ -443,15 +443,11 @@ Region aligned(Region r) {
   return r;
 }
 
-Region bounding(const Region& a, const Region& b) {
-  if (a.empty()) return b;
-  if (b.empty()) return a;
-  return {std::min(a.x0, b.x0), std::min(a.y0, b.y0), std::max(a.x1, b.x1), std::max(a.y1, b.y1)};
-}
-
-bool covers(const Region& outer, const Region& inner) {
-  return inner.empty() || (outer.x0 <= inner.x0 && outer.y0 <= inner.y0 && outer.x1 >= inner.x1 &&
-                           outer.y1 >= inner.y1);
+// An image whose data window is `data` can be read over `region` by row pointers that stay
+// SIMD-aligned: it holds the region, and the region starts a whole number of vectors in.
+void check_readable(const Region& data, const Region& region) {
+  if (!data.contains(region) || (region.x0 - data.x0) % kRowAlignFloats != 0)
+    throw std::logic_error("engine: an input's data window does not hold what its reader needs");
 }
 
 // What a stencil reads of an input to produce `region`: the region grown by its halo, clipped
@@ -479,8 +475,7 @@ std::shared_ptr<const Image> window_of(const std::shared_ptr<const Image>& image
                                        const Region& window) {
   const Region& data = image->data_window();
   if (data == window) return image;
-  if (!covers(data, window) || (window.x0 - data.x0) % kRowAlignFloats != 0)
-    throw std::logic_error("engine: an input's data window does not hold what its reader needs");
+  check_readable(data, window);
   auto view = std::make_shared<Image>(image->width(), image->height(), window);
   for (const auto& c : image->channels())
     view->channels().push_back(
@@ -503,9 +498,7 @@ void run_pixel_step(const Plan& plan, const PlanStep& step,
     for (const auto& in : plan.nodes[size_t(p)].inputs) {
       auto image = materialized.find({in.node, in.port});
       if (image == materialized.end()) continue;  // unlinked, or inside the step
-      const Region& data = image->second->data_window();
-      if (!covers(data, region) || (region.x0 - data.x0) % kRowAlignFloats != 0)
-        throw std::logic_error("engine: an input's data window does not hold the step's region");
+      check_readable(image->second->data_window(), region);
     }
   parallel_rows(region.y0, region.y1, kDefaultRowsPerTask, [&](int y0, int y1) {
     struct External {
@@ -630,32 +623,27 @@ std::shared_ptr<const Image> run_plan(const Plan& plan, Cache& cache, RunStats& 
     }
   }
   std::vector<PlanStep> steps = plan.steps;
-  std::vector<int> step_of(plan.nodes.size(), -1);
-  for (size_t s = 0; s < steps.size(); ++s)
-    for (int p : steps[s].nodes) step_of[size_t(p)] = int(s);
   if (target) {
     if (target->node < 0 || size_t(target->node) >= plan.nodes.size() || target->port < 0 ||
         size_t(target->port) >= plan.nodes[size_t(target->node)].output_formats.size())
       throw std::invalid_argument("evaluate: no such node output in the plan");
-    const int s = step_of[size_t(target->node)];
-    if (steps[size_t(s)].nodes.back() != target->node) {
-      steps[size_t(s)] = chain_up_to(plan, steps[size_t(s)], target->node);
-      step_of.assign(plan.nodes.size(), -1);
-      for (size_t t = 0; t < steps.size(); ++t)
-        for (int p : steps[t].nodes) step_of[size_t(p)] = int(t);
-    }
+    for (PlanStep& step : steps)
+      if (step.nodes.back() != target->node &&
+          std::find(step.nodes.begin(), step.nodes.end(), target->node) != step.nodes.end())
+        step = chain_up_to(plan, step, target->node);
   }
+  std::vector<int> step_of(plan.nodes.size(), -1);
+  for (size_t s = 0; s < steps.size(); ++s)
+    for (int p : steps[s].nodes) step_of[size_t(p)] = int(s);
   const auto hashes = output_hashes(plan);
   const std::vector<Region> regions =
       target ? requested_regions(plan, {*target}) : requested_regions(plan, {});
   auto kind_of = [&](int p) { return plan.nodes[size_t(p)].source->spec->kind; };
-  // The region a step's root produces: sources always make whole frames.
+  // The region a step's root produces: sources always make their whole frame.
   auto produced_region = [&](int root) {
-    return kind_of(root) == NodeKind::source
-               ? plan.nodes[size_t(root)].output_formats.empty()
-                     ? Region{}
-                     : display_of(plan.nodes[size_t(root)].output_formats[0])
-               : regions[size_t(root)];
+    const PlanNode& n = plan.nodes[size_t(root)];
+    return kind_of(root) == NodeKind::source ? display_of(n.output_formats.front())
+                                             : regions[size_t(root)];
   };
 
   // Outputs a step materialises: the root's read ports (and the request's).
@@ -688,7 +676,7 @@ std::shared_ptr<const Image> run_plan(const Plan& plan, Cache& cache, RunStats& 
     for (auto out : step_outputs(step)) {
       auto image = cache.find(hashes[size_t(out.first)][size_t(out.second)]);
       // A cached image made for a smaller region does not serve a larger one.
-      if (!image || !covers(image->data_window(), regions[size_t(out.first)])) {
+      if (!image || !image->data_window().contains(regions[size_t(out.first)])) {
         all = false;
         break;
       }
@@ -813,9 +801,8 @@ std::vector<Region> requested_regions(const Plan& plan, const std::vector<Reques
   std::vector<Region> regions(plan.nodes.size());
   for (const auto& r : requests) {
     const PlanNode& n = plan.nodes.at(size_t(r.node));
-    regions[size_t(r.node)] =
-        bounding(regions[size_t(r.node)],
-                 aligned(r.region.intersect(display_of(n.output_formats.at(size_t(r.port))))));
+    regions[size_t(r.node)] = regions[size_t(r.node)].bounding(
+        aligned(r.region.intersect(display_of(n.output_formats.at(size_t(r.port))))));
   }
   // Readers come after their producers in the plan: walk it backwards.
   for (size_t p = plan.nodes.size(); p-- > 0;) {
@@ -833,7 +820,7 @@ std::vector<Region> requested_regions(const Plan& plan, const std::vector<Reques
       } else {
         need = regions[p];  // a pixel node reads what it writes
       }
-      regions[size_t(in.node)] = bounding(regions[size_t(in.node)], need);
+      regions[size_t(in.node)] = regions[size_t(in.node)].bounding(need);
     }
   }
   return regions;
