@@ -20,6 +20,7 @@ add_executable(inkpass_tests
   graph/engine_test.cpp
   graph/region_test.cpp
   graph/jsonc_test.cpp
+  graph/graph_edit_test.cpp
   io/atomic_write_test.cpp
   io/write_faults_test.cpp
   io/bad_input_test.cpp
@@ -52,6 +53,10 @@ target_sources(inkpass_tests PRIVATE
   tam/tam_test.cpp
 )
 target_link_libraries(inkpass_tests PRIVATE inkpass_tam)
+# inkpass view (src/view): its server through a real HTTP client.
+target_sources(inkpass_tests PRIVATE view/view_test.cpp)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+target_link_libraries(inkpass_tests PRIVATE inkpass_view PkgConfig::HTTPLIB)
 target_include_directories(inkpass_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 # Some tests write files with OpenEXR and OIIO directly, as other tools would.
 target_link_libraries(inkpass_tests PRIVATE inkpass_nodes inkpass_graph inkpass_render PkgConfig::HWY inkpass_io inkpass_core GTest::gtest_main
@@ -81,3 +86,16 @@ add_test(NAME UpdateGoldens.RefusesToRunUnderCi
   COMMAND ${CMAKE_COMMAND} -E env CI=true ${PROJECT_SOURCE_DIR}/scripts/update-goldens.sh ${CMAKE_BINARY_DIR})
 set_tests_properties(UpdateGoldens.RefusesToRunUnderCi PROPERTIES
   PASS_REGULAR_EXPRESSION "refusing to run under CI")
+
+# inkpass view in a real headless Chromium (tests/view/browser_test.py), in the release build
+# only: the browser drives the same server code that the View.* tests cover under ASan. It
+# skips (77) without chromium, chromium-driver or python3-selenium, except where
+# INKPASS_REQUIRE_OPTIONAL_TESTS=1 (CI installs them), where a skip is a failure.
+if(NOT INKPASS_SANITIZE)
+  add_test(NAME ViewBrowser.EndToEndInHeadlessChromium
+    COMMAND sh -c "/usr/bin/python3 \"$0\" --inkpass \"$1\" --source-dir \"$2\" --workdir \"$3\" --screenshot \"$3/page.png\"; rc=$?; if [ $rc -eq 77 ] && [ \"$INKPASS_REQUIRE_OPTIONAL_TESTS\" = 1 ]; then echo 'INKPASS_REQUIRE_OPTIONAL_TESTS=1, but the browser test skipped'; exit 1; fi; exit $rc"
+            ${PROJECT_SOURCE_DIR}/tests/view/browser_test.py $<TARGET_FILE:inkpass>
+            ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/view-browser-test)
+  set_tests_properties(ViewBrowser.EndToEndInHeadlessChromium PROPERTIES
+    SKIP_RETURN_CODE 77 TIMEOUT 240 ENVIRONMENT "INKPASS_TAM_CACHE=off")
+endif()

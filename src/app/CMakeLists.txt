@@ -14,3 +14,6 @@ target_link_libraries(inkpass PRIVATE inkpass_nodes inkpass_graph inkpass_render
 # inkpass tam (Tonal Art Maps, src/tam)
 target_sources(inkpass PRIVATE tam_command.cpp)
 target_link_libraries(inkpass PRIVATE inkpass_tam)
+# inkpass view (src/view)
+target_sources(inkpass PRIVATE view_command.cpp)
+target_link_libraries(inkpass PRIVATE inkpass_view)

@@ -1,6 +1,7 @@
 add_library(inkpass_graph STATIC
   engine.cpp
   graph.cpp
+  graph_edit.cpp
   jsonc.cpp
   node.cpp
 )

@@ -416,6 +416,15 @@ void Cache::insert(uint64_t hash, std::shared_ptr<const Image> image) {
   }
 }
 
+void Cache::erase(uint64_t hash) {
+  std::lock_guard lock(mutex_);
+  if (auto it = index_.find(hash); it != index_.end()) {
+    bytes_ -= it->second->bytes;
+    entries_.erase(it->second);
+    index_.erase(it);
+  }
+}
+
 void Cache::clear() {
   std::lock_guard lock(mutex_);
   entries_.clear();
@@ -705,7 +714,9 @@ std::shared_ptr<const Image> run_plan(const Plan& plan, Cache& cache, RunStats& 
   for (size_t s = 0; s < steps.size(); ++s) {
     const PlanStep& step = steps[s];
     if (cached[s]) {
-      for (int p : step.nodes) ++stats.nodes[size_t(p)].cache_hits;
+      // A hit only where the output was wanted: what the request does not reach stays idle.
+      if (needed[s])
+        for (int p : step.nodes) ++stats.nodes[size_t(p)].cache_hits;
       continue;
     }
     if (!needed[s]) continue;

@@ -76,6 +76,9 @@ class Cache {
   explicit Cache(size_t budget_bytes = size_t(2) << 30) : budget_(budget_bytes) {}
   std::shared_ptr<const Image> find(uint64_t hash);
   void insert(uint64_t hash, std::shared_ptr<const Image> image);
+  // Drops one entry (a viewer drops the outputs an edit superseded, so their planes go back
+  // to the recycling pool, already faulted in, for the outputs that replace them).
+  void erase(uint64_t hash);
   void clear();
   size_t bytes() const;
   size_t hits() const { return hits_; }

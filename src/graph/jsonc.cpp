@@ -117,7 +117,19 @@ class Parser {
 
   void parse_value(Json& out, const std::string& pointer, int depth) {
     if (depth > kMaxDepth) fail("nesting is deeper than 200 levels");
-    if (recording_) doc_.value_at[pointer] = here();
+    // std::map keeps references valid across insertions, so the span is found once and its
+    // end written when the value is done (children insert their own entries meanwhile).
+    std::pair<size_t, size_t>* span = nullptr;
+    if (recording_) {
+      doc_.value_at[pointer] = here();
+      span = &doc_.value_span[pointer];
+      *span = {pos_, pos_};
+    }
+    parse_value_text(out, pointer, depth);
+    if (span != nullptr) span->second = pos_;
+  }
+
+  void parse_value_text(Json& out, const std::string& pointer, int depth) {
     char c = peek();
     if (c == '{') {
       parse_object(out, pointer, depth);
@@ -154,6 +166,7 @@ class Parser {
     advance();  // {
     skip_space();
     if (peek() == '}') {
+      if (recording_) doc_.object_end[pointer] = pos_;
       advance();
       return;
     }
@@ -198,6 +211,7 @@ class Parser {
         continue;
       }
       if (peek() == '}') {
+        if (recording_) doc_.object_end[pointer] = pos_;
         advance();
         return;
       }

@@ -4,13 +4,17 @@
 // nlohmann-json accepts comments but gives no positions and keeps the last of duplicate
 // keys without a word (style.md), so graph files are parsed here: the result is an
 // nlohmann::ordered_json (members in file order) plus a line:column for every value and
-// every object key, addressed by JSON pointer ("/nodes/ink/params/width"). Syntax errors
-// stop the parse; duplicate keys are reported (all of them) and the first value is kept.
+// every object key, addressed by JSON pointer ("/nodes/ink/params/width"), and the byte span
+// of every value in the text, so an edit can replace one value's text and nothing else
+// (graph_edit.h). Syntax errors stop the parse; duplicate keys are reported (all of them) and
+// the first value is kept (its positions and span too).
 
+#include <cstddef>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "core/diagnostics.h"
@@ -24,6 +28,11 @@ struct JsonDocument {
   Json value;
   std::map<std::string, SourceLocation, std::less<>> value_at;  // pointer -> value's first char
   std::map<std::string, SourceLocation, std::less<>> key_at;    // pointer -> its key's quote
+  // pointer -> the value's bytes in the text: [first, second), second one past its last
+  // character (an object's or array's closing bracket, a string's closing quote).
+  std::map<std::string, std::pair<size_t, size_t>, std::less<>> value_span;
+  // pointer of an object -> the byte offset of its closing '}'.
+  std::map<std::string, size_t, std::less<>> object_end;
 
   // Where a value (or, with key = true, its key) starts; falls back to the nearest
   // enclosing value that has a position, then to the file alone.

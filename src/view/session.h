@@ -1,0 +1,138 @@
+#pragma once
+// One viewer session (`inkpass view`): a graph file, the edits made in the page on top of it,
+// the plan for the frame on screen and the engine's cache, kept across every change so only
+// what depends on a change is computed again (Gaffer's and Nuke's viewers work the same way).
+//
+// Edits are --set overrides held in memory: each one is checked by loading the graph text
+// with it, so the page gets the diagnostics `inkpass validate --set` prints. Save writes them
+// into the file, changing only their value text (graph/graph_edit.h). The file is watched:
+// when it changes on disk, it is loaded again and the edits that still apply are kept.
+//
+// Every method is safe to call from many threads (the HTTP server's): one mutex orders them.
+
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "graph/engine.h"
+#include "graph/graph.h"
+#include "view/display.h"
+
+namespace inkpass::view {
+
+using Json = nlohmann::ordered_json;
+
+struct SessionOptions {
+  std::string graph_path;
+  std::string frames;            // --frames; empty: the graph's "frames", else 1
+  std::vector<std::string> set;  // --set: edits the session starts with
+  size_t cache_bytes = size_t(2) << 30;
+  // Fused pixel chains are one cache entry: an edit above a chain reruns all of it. The
+  // viewer keeps each node's output instead (as Nuke's viewer does), so an edit reruns only
+  // the nodes below it; docs/performance.md has both figures.
+  bool fuse = false;
+};
+
+struct ImageQuery {
+  std::string node;
+  std::string port;  // empty: the main output (a sink: the image it writes)
+  std::optional<int> frame;
+  DisplayRequest display;  // region empty: the whole frame; display/view empty: the graph's
+};
+
+struct ViewedImage {
+  DisplayImage image;
+  double compute_ms = 0;  // the engine's time for this request
+  double display_ms = 0;  // the display conversion's
+};
+
+// What a POST did: applied, or refused with the diagnostics that say why.
+struct EditResult {
+  bool applied = false;
+  std::vector<Diagnostic> diagnostics;
+};
+
+class Session {
+ public:
+  // Loads the graph; a graph with errors still makes a session (its state shows them).
+  // Throws Failure only for a bad --set or --frames.
+  explicit Session(SessionOptions options);
+
+  Json state() const;        // docs/viewer-api.md, GET /api/state
+  uint64_t version() const;  // increases with every change the page must see
+
+  EditResult set_param(const std::string& node, const std::string& param, const Json& value);
+  EditResult set_position(const std::string& node, const Json& position);
+  EditResult set_frame(int frame);
+  // Writes the edits into the graph file (atomically) and reloads it. Returns the
+  // "node.param" names written. Throws Failure when the file cannot be written.
+  std::vector<std::string> save();
+
+  // Computes a node's output for the query. Throws Failure for a bad query or a run-time
+  // error (its diagnostic names the node).
+  ViewedImage image(const ImageQuery& query);
+  // The linear values of every channel of the viewed port at (x, y) and its display codes.
+  Json probe(const ImageQuery& query, int x, int y);
+
+  // Reloads the graph when its file's modification time or size changed; true when it did.
+  bool reload_if_changed();
+
+  // Diagnostics as the page gets them: with the node and parameter each belongs to.
+  Json describe(const std::vector<Diagnostic>& diagnostics) const;
+
+  // `inkpass comp FILE --set node.param=value ...` for the current edits.
+  std::string command() const;
+
+ private:
+  struct ParamEdit {
+    std::string node, param;
+    Json value;
+  };
+  struct NodeRun {
+    double ms = 0;
+    std::string state = "idle";  // computed | cached | idle
+  };
+
+  void load_locked();  // the file, then the edits that still apply, then compile
+  bool load_text_with(const std::vector<ParamEdit>& edits, graph::Graph& graph,
+                      std::vector<Diagnostic>& diagnostics) const;
+  void compile_locked();
+  void drop_superseded_locked(const std::vector<std::vector<uint64_t>>& before);
+  int plan_index_locked(const std::string& node) const;
+  std::shared_ptr<const Image> evaluate_locked(const ImageQuery& query, Region region,
+                                               double& compute_ms);
+  void ensure_frame_locked(std::optional<int> frame);
+  std::pair<std::string, std::string> display_view_locked() const;
+  Json diagnostic_json(const Diagnostic& d) const;
+  std::string command_locked() const;
+
+  SessionOptions options_;
+  mutable std::mutex mutex_;
+  uint64_t version_ = 1;
+  std::string text_;  // the file as last read
+  std::filesystem::file_time_type mtime_{};
+  uintmax_t size_ = 0;
+  std::vector<ParamEdit> edits_;
+  std::map<std::string, Json> position_edits_;
+  std::unique_ptr<graph::Graph> graph_;
+  bool graph_ok_ = false;
+  std::vector<Diagnostic> load_diagnostics_;
+  std::vector<int> frames_;
+  int frame_ = 1;
+  std::unique_ptr<graph::Plan> plan_;
+  bool plan_ok_ = false;
+  std::vector<Diagnostic> compile_diagnostics_;
+  std::vector<Diagnostic> run_diagnostics_;
+  graph::Cache cache_;
+  std::map<std::string, NodeRun> runs_;
+};
+
+// A word for a POSIX shell: as it is when it needs no quoting, else in single quotes.
+std::string shell_quote(const std::string& word);
+
+}  // namespace inkpass::view

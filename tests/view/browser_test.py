@@ -1,0 +1,598 @@
+#!/usr/bin/env python3
+"""Real-browser test of `inkpass view`: the page in headless Chromium against the real server.
+
+    python3 tests/view/browser_test.py --inkpass build/release/src/app/inkpass \
+        --source-dir . --workdir /tmp/view-test [--screenshot out.png]
+
+Needs Debian's python3-selenium, /usr/bin/chromium and /usr/bin/chromedriver; without them it
+prints `SKIP: ...` and exits 77 (CTest's SKIP_RETURN_CODE). Exit 0: every check passed; 1: a
+check failed (the message says which); 2: a usage error.
+"""
+import argparse
+import difflib
+import json
+import os
+import queue
+import re
+import shutil
+import struct
+import subprocess
+import sys
+import threading
+import time
+import urllib.error
+import urllib.parse
+import urllib.request
+import zlib
+
+SKIP = 77
+
+
+class Failure(Exception):
+    pass
+
+
+def log(msg):
+    print('browser_test: ' + msg, flush=True)
+
+
+def import_selenium():
+    """Returns the selenium modules, re-running under Debian's python3 when the current
+    interpreter (e.g. a pyenv one first on PATH) has no selenium; exits 77 without one."""
+    try:
+        from selenium import webdriver  # noqa: F401
+        return
+    except ImportError:
+        pass
+    system = '/usr/bin/python3'
+    if (os.environ.get('INKPASS_BROWSER_TEST_REEXEC') != '1' and os.path.exists(system)
+            and os.path.realpath(sys.executable) != os.path.realpath(system)):
+        probe = subprocess.run([system, '-c', 'import selenium'], capture_output=True)
+        if probe.returncode == 0:
+            env = dict(os.environ, INKPASS_BROWSER_TEST_REEXEC='1')
+            os.execve(system, [system, os.path.abspath(__file__)] + sys.argv[1:], env)
+    print('SKIP: python selenium is not installed for %s (Debian: apt-get install python3-selenium)'
+          % sys.executable, flush=True)
+    sys.exit(SKIP)
+
+
+def find_browser():
+    chromium = next((p for p in [shutil.which('chromium'), '/usr/bin/chromium'] if p and os.path.exists(p)), None)
+    driver = next((p for p in [shutil.which('chromedriver'), '/usr/bin/chromedriver',
+                               '/usr/lib/chromium/chromedriver'] if p and os.path.exists(p)), None)
+    if not chromium:
+        print('SKIP: chromium is not installed (Debian: apt-get install chromium)', flush=True)
+        sys.exit(SKIP)
+    if not driver:
+        print('SKIP: chromedriver is not installed (Debian: apt-get install chromium-driver)', flush=True)
+        sys.exit(SKIP)
+    return chromium, driver
+
+
+# ------------------------------------------------------------------ a small PNG reader
+def read_png(path):
+    """Returns (width, height, channels, bytes) of an 8-bit non-interlaced grey/RGB/RGBA PNG."""
+    data = open(path, 'rb').read()
+    if data[:8] != b'\x89PNG\r\n\x1a\n':
+        raise Failure('%s is not a PNG' % path)
+    pos, idat, ihdr = 8, [], None
+    while pos < len(data):
+        length, ctype = struct.unpack('>I4s', data[pos:pos + 8])
+        chunk = data[pos + 8:pos + 8 + length]
+        crc = struct.unpack('>I', data[pos + 8 + length:pos + 12 + length])[0]
+        if zlib.crc32(ctype + chunk) & 0xffffffff != crc:
+            raise Failure('%s: bad CRC in chunk %r' % (path, ctype))
+        if ctype == b'IHDR':
+            ihdr = struct.unpack('>IIBBBBB', chunk)
+        elif ctype == b'IDAT':
+            idat.append(chunk)
+        elif ctype == b'IEND':
+            break
+        pos += 12 + length
+    if not ihdr:
+        raise Failure('%s: no IHDR' % path)
+    w, h, depth, color, _comp, _filt, interlace = ihdr
+    channels = {0: 1, 2: 3, 4: 2, 6: 4}.get(color)
+    if depth != 8 or channels is None or interlace != 0:
+        raise Failure('%s: only 8-bit non-interlaced grey/RGB/RGBA PNGs are read here (depth %d, colour type %d, '
+                      'interlace %d)' % (path, depth, color, interlace))
+    raw = zlib.decompress(b''.join(idat))
+    stride = w * channels
+    out = bytearray(h * stride)
+    prev = bytearray(stride)
+    bpp = channels
+    for y in range(h):
+        f = raw[y * (stride + 1)]
+        line = bytearray(raw[y * (stride + 1) + 1:(y + 1) * (stride + 1)])
+        if f == 1:
+            for i in range(bpp, stride):
+                line[i] = (line[i] + line[i - bpp]) & 255
+        elif f == 2:
+            for i in range(stride):
+                line[i] = (line[i] + prev[i]) & 255
+        elif f == 3:
+            for i in range(stride):
+                left = line[i - bpp] if i >= bpp else 0
+                line[i] = (line[i] + ((left + prev[i]) >> 1)) & 255
+        elif f == 4:
+            for i in range(stride):
+                a = line[i - bpp] if i >= bpp else 0
+                b = prev[i]
+                c = prev[i - bpp] if i >= bpp else 0
+                p = a + b - c
+                pa, pb, pc = abs(p - a), abs(p - b), abs(p - c)
+                pred = a if pa <= pb and pa <= pc else (b if pb <= pc else c)
+                line[i] = (line[i] + pred) & 255
+        elif f != 0:
+            raise Failure('%s: bad filter type %d in row %d' % (path, f, y))
+        out[y * stride:(y + 1) * stride] = line
+        prev = line
+    return w, h, channels, bytes(out)
+
+
+# ------------------------------------------------------------------ server
+class Server:
+    def __init__(self, inkpass, graph, workdir):
+        self.stderr_path = os.path.join(workdir, 'view.stderr.txt')
+        self.stdout_lines = []
+        self.lines = queue.Queue()
+        cmd = [inkpass, 'view', graph, '--port', '0', '--no-browser']
+        log('starting: ' + ' '.join(cmd))
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=open(self.stderr_path, 'wb'),
+                                     stdin=subprocess.DEVNULL)
+        threading.Thread(target=self._drain, daemon=True).start()
+
+    def _drain(self):
+        for raw in self.proc.stdout:
+            line = raw.decode('utf-8', 'replace').rstrip('\n')
+            self.stdout_lines.append(line)
+            self.lines.put(line)
+        self.lines.put(None)
+
+    def url(self, timeout=20):
+        end = time.time() + timeout
+        while time.time() < end:
+            try:
+                line = self.lines.get(timeout=max(0.05, end - time.time()))
+            except queue.Empty:
+                break
+            if line is None:
+                raise Failure('inkpass view exited (code %s) before printing its URL; stderr:\n%s'
+                              % (self.proc.wait(), self.stderr()))
+            m = re.search(r'inkpass: view: (http://\S+)', line)
+            if m:
+                return m.group(1)
+        raise Failure('inkpass view printed no "inkpass: view: http://..." line within %d s; stdout: %r; stderr:\n%s'
+                      % (timeout, self.stdout_lines, self.stderr()))
+
+    def stderr(self):
+        try:
+            return open(self.stderr_path, encoding='utf-8', errors='replace').read()[-4000:]
+        except OSError:
+            return ''
+
+    def stop(self):
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(5)
+            except subprocess.TimeoutExpired:
+                log('inkpass view did not stop within 5 s of SIGTERM: killing it')
+                self.proc.kill()
+                self.proc.wait()
+        return self.proc.returncode
+
+
+def http(url, token=None, headers=None, method='GET', body=None):
+    """Returns (status, headers, body bytes) without raising on HTTP errors."""
+    h = dict(headers or {})
+    if token:
+        h['X-Inkpass-Token'] = token
+    data = None
+    if body is not None:
+        data = json.dumps(body).encode()
+        h['Content-Type'] = 'application/json'
+    req = urllib.request.Request(url, data=data, headers=h, method=method)
+    try:
+        with urllib.request.urlopen(req, timeout=60) as r:
+            return r.status, r.headers, r.read()
+    except urllib.error.HTTPError as e:
+        return e.code, e.headers, e.read()
+
+
+# ------------------------------------------------------------------ the test
+def check(cond, msg):
+    if not cond:
+        raise Failure(msg)
+
+
+def wait_for(what, fn, timeout, interval=0.05):
+    end = time.time() + timeout
+    last = None
+    while time.time() < end:
+        try:
+            last = fn()
+        except Exception as e:  # a stale element while the page re-renders, etc.
+            last = e
+            last_ok = False
+        else:
+            last_ok = bool(last)
+        if last_ok:
+            return last
+        time.sleep(interval)
+    raise Failure('timed out after %.0f s waiting for %s (last: %r)' % (timeout, what, last))
+
+
+def prepare(args):
+    src, work, inkpass = args.source_dir, args.workdir, args.inkpass
+    os.makedirs(work, exist_ok=True)
+    exr_pattern = os.path.join(work, 'still_life.####.exr')
+    cmd = [inkpass, 'render', os.path.join(src, 'samples', 'scenes', 'still_life.gltf'), '-o', exr_pattern,
+           '--size', '320x240', '--spp', '1']
+    log('rendering: ' + ' '.join(cmd))
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    check(r.returncode == 0, 'inkpass render failed (exit %d):\n%s%s' % (r.returncode, r.stdout, r.stderr))
+    text = open(os.path.join(src, 'samples', 'graphs', 'toon.jsonc'), encoding='utf-8').read()
+    for old, new in [('"../../out/sample/still_life.####.exr"', json.dumps(exr_pattern)),
+                     ('"../../out/sample/toon.####.png"', json.dumps(os.path.join(work, 'toon.####.png')))]:
+        check(old in text, 'samples/graphs/toon.jsonc no longer has the path %s: update this test' % old)
+        text = text.replace(old, new)
+    graph = os.path.join(work, 'toon.jsonc')
+    with open(graph, 'w', encoding='utf-8') as f:
+        f.write(text)
+    return graph
+
+
+def start_browser(chromium, chromedriver):
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+    opts = webdriver.ChromeOptions()
+    opts.binary_location = chromium
+    for a in ['--headless=new', '--no-sandbox', '--disable-gpu', '--disable-dev-shm-usage',
+              '--window-size=1400,900', '--force-device-scale-factor=1', '--no-first-run']:
+        opts.add_argument(a)
+    opts.set_capability('goog:loggingPrefs', {'browser': 'ALL'})
+    return webdriver.Chrome(service=Service(chromedriver), options=opts)
+
+
+def click_id(d, element_id, timeout=10):
+    """Clicks #element_id, again if the page re-rendered it between the lookup and the click."""
+    from selenium.common.exceptions import StaleElementReferenceException, ElementClickInterceptedException
+    end = time.time() + timeout
+    while True:
+        try:
+            d.find_element('id', element_id).click()
+            return
+        except (StaleElementReferenceException, ElementClickInterceptedException):
+            if time.time() > end:
+                raise
+            time.sleep(0.1)
+
+
+def body_data(d, key):
+    return d.execute_script('return document.body.dataset[arguments[0]] || null', key)
+
+
+def image_version(d):
+    return int(body_data(d, 'imageVersion') or 0)
+
+
+def wait_new_image(d, after, what, timeout=60, must_contain=None):
+    def ok():
+        v = image_version(d)
+        if v <= after:
+            return None
+        params = body_data(d, 'imageParams') or ''
+        if must_contain and any(s not in params.split('&') for s in must_contain):
+            return None
+        return v
+    v = wait_for(what, ok, timeout)
+    return v
+
+
+# Reads the canvas where the image is shown (at 1:1: one canvas pixel per image pixel) into
+# window.__inkpassPixels[name] and returns [width, height, hash].
+READ_CANVAS_JS = r"""
+const name = arguments[0];
+const c = document.getElementById('viewer');
+const z = parseFloat(c.dataset.zoom), px = Math.round(parseFloat(c.dataset.panX)), py = Math.round(parseFloat(c.dataset.panY));
+const params = new URLSearchParams(document.body.dataset.imageParams || '');
+const rx = +params.get('x'), ry = +params.get('y'), rw = +params.get('w'), rh = +params.get('h');
+const x0 = Math.max(0, px + rx), y0 = Math.max(0, py + ry);
+const x1 = Math.min(c.width, px + rx + rw), y1 = Math.min(c.height, py + ry + rh);
+const data = c.getContext('2d').getImageData(x0, y0, x1 - x0, y1 - y0).data;
+window.__inkpassPixels = window.__inkpassPixels || {};
+window.__inkpassPixels[name] = data;
+let h = 2166136261;
+for (let i = 0; i < data.length; i++) { h ^= data[i]; h = Math.imul(h, 16777619) >>> 0; }
+return {zoom: z, x: x0 - px, y: y0 - py, w: x1 - x0, h: y1 - y0, hash: h};
+"""
+
+DIFF_CANVAS_JS = r"""
+const a = window.__inkpassPixels[arguments[0]], b = window.__inkpassPixels[arguments[1]];
+if (!a || !b || a.length !== b.length) return -1;
+let n = 0;
+for (let i = 0; i < a.length; i += 4) if (a[i] !== b[i] || a[i+1] !== b[i+1] || a[i+2] !== b[i+2]) n++;
+return n;
+"""
+
+# RGB of the stored canvas pixels, as base64 (for a comparison with /api/image in Python).
+CANVAS_RGB_JS = r"""
+const a = window.__inkpassPixels[arguments[0]];
+let s = '';
+for (let i = 0; i < a.length; i += 4) s += String.fromCharCode(a[i], a[i+1], a[i+2]);
+return btoa(s);
+"""
+
+
+def run(args, chromium, chromedriver):
+    import base64
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.common.keys import Keys
+    from selenium.webdriver.common.action_chains import ActionChains
+
+    graph = prepare(args)
+    server = Server(args.inkpass, graph, args.workdir)
+    driver = None
+    try:
+        url = server.url(20)
+        log('server: ' + url)
+        parsed = urllib.parse.urlparse(url)
+        token = urllib.parse.parse_qs(parsed.query)['token'][0]
+        base = '%s://%s' % (parsed.scheme, parsed.netloc)
+
+        # 4. the token and the Host header guard every request
+        st, _, _ = http(base + '/api/state', token)
+        check(st == 200, 'GET /api/state with the token: HTTP %d, expected 200' % st)
+        st, _, _ = http(base + '/api/state')
+        check(st == 403, 'GET /api/state without the token: HTTP %d, expected 403' % st)
+        st, _, _ = http(base + '/', None)
+        check(st == 403, 'GET / without the token: HTTP %d, expected 403' % st)
+        st, _, _ = http(base + '/api/state', 'not-the-token')
+        check(st == 403, 'GET /api/state with a wrong token: HTTP %d, expected 403' % st)
+        st, _, _ = http(base + '/api/state', token, headers={'Host': 'evil.example:%d' % parsed.port})
+        check(st == 403, 'GET /api/state with the token but Host evil.example: HTTP %d, expected 403' % st)
+        log('ok: 403 without the token, with a wrong token, with a wrong Host header')
+
+        state = json.loads(http(base + '/api/state', token)[2])
+        node_ids = [n['id'] for n in state['nodes']]
+        check('ink' in node_ids, 'the state has no node "ink": %r; diagnostics: %r' % (node_ids, state.get('diagnostics')))
+        sinks = [n['id'] for n in state['nodes'] if n.get('kind') == 'sink']
+        check(sinks, 'the state has no sink (Write) node: %r' % node_ids)
+        write_node = sinks[0]
+
+        # 3. the page, its first image
+        driver = start_browser(chromium, chromedriver)
+        driver.get(url)
+        wait_for('the first image (body[data-image-version] >= 1)', lambda: image_version(driver) >= 1, 90)
+        log('ok: first image painted: ' + (body_data(driver, 'imageParams') or ''))
+        if args.screenshot:
+            time.sleep(0.3)
+            driver.save_screenshot(args.screenshot)
+            log('screenshot: ' + args.screenshot)
+
+        # 5. view "ink", 1:1, read the canvas, set width_px to 4 as a user would, read again
+        v = image_version(driver)
+        click_id(driver, 'node-ink')
+        v = wait_new_image(driver, v, 'an image of node ink', 60, ['node=ink'])
+        click_id(driver, 'one-to-one')
+        try:
+            v = wait_new_image(driver, v, 'the 1:1 image', 5, ['node=ink', 'scale=1'])
+        except Failure:
+            pass  # already 1:1 and the whole image shown: the same request, nothing new to fetch
+        before = driver.execute_script(READ_CANVAS_JS, 'before')
+        check(abs(before['zoom'] - 1) < 1e-9, 'the 1:1 button left the zoom at %r' % before['zoom'])
+        check(before['w'] > 0 and before['h'] > 0, 'no image region is shown on the canvas: %r' % before)
+        # the canvas shows the server's pixels: /api/image is unassociated RGBA (like a PNG), the
+        # page draws it over black (as Nuke shows alpha): where A is 255 the canvas has the RGB
+        # bit for bit, elsewhere the premultiplied colour RGB*A/255 (to the rounding, 1 code value)
+        params = body_data(driver, 'imageParams')
+        st, hdr, img = http(base + '/api/image?' + params, token)
+        check(st == 200, 'GET /api/image?%s: HTTP %d %r' % (params, st, img[:300]))
+        iw, ih = int(hdr['X-Image-Width']), int(hdr['X-Image-Height'])
+        check('&scale=1' in '&' + params and (iw, ih) == (before['w'], before['h']),
+              'the 1:1 view shows %r, /api/image?%s is %dx%d: cannot compare the canvas pixels' % (before, params, iw, ih))
+        canvas_rgb = base64.b64decode(driver.execute_script(CANVAS_RGB_JS, 'before'))
+        opaque = bad_opaque = bad_other = 0
+        first_bad = None
+        for p in range(iw * ih):
+            r, g, b, a = img[4 * p:4 * p + 4]
+            c = canvas_rgb[3 * p:3 * p + 3]
+            if a == 255:
+                opaque += 1
+                if c != bytes((r, g, b)):
+                    bad_opaque += 1
+                    first_bad = first_bad or (p % iw, p // iw, (r, g, b, a), tuple(c))
+            elif any(abs(cv - sv * a / 255.0) > 1.0 for cv, sv in zip(c, (r, g, b))):
+                bad_other += 1
+                first_bad = first_bad or (p % iw, p // iw, (r, g, b, a), tuple(c))
+        check(opaque > 0, '/api/image?%s has no pixel with alpha 255' % params)
+        check(bad_opaque == 0 and bad_other == 0,
+              'the canvas at 1:1 differs from /api/image in %d of %d opaque pixels and %d of %d others (over black); '
+              'first (x, y, server RGBA, canvas RGB): %r' % (bad_opaque, opaque, bad_other, iw * ih - opaque, first_bad))
+        log('ok: the canvas at 1:1 shows /api/image (%dx%d): %d opaque pixels bit for bit, %d others as RGB*A over '
+            'black' % (iw, ih, opaque, iw * ih - opaque))
+        field = wait_for('#param-width_px', lambda: driver.find_element(By.ID, 'param-width_px'), 10)
+        old_value = field.get_attribute('value')
+        check(old_value and float(old_value) != 4, '#param-width_px shows %r before the edit' % old_value)
+        field.clear()
+        field.send_keys('4', Keys.ENTER)
+        v = wait_new_image(driver, v, 'a new image after width_px=4', 60, ['node=ink'])
+        # the panels are updated in place after an edit: the field is the same element, focused
+        time.sleep(0.3)
+        check(driver.execute_script('return arguments[0].isConnected && document.activeElement === arguments[0]', field),
+              '#param-width_px was replaced or lost the focus after the edit')
+        wait_for('the state to have the edit ink.width_px=4',
+                 lambda: any(e['node'] == 'ink' and e['param'] == 'width_px' and e['value'] == 4
+                             for e in json.loads(http(base + '/api/state', token)[2]).get('edits', [])), 10)
+        # the image shown is of the edited graph: wait until the page has the new version's image
+        time.sleep(0.4)
+        after = driver.execute_script(READ_CANVAS_JS, 'after')
+        changed = driver.execute_script(DIFF_CANVAS_JS, 'before', 'after')
+        check(changed > 0, 'the canvas did not change after width_px 2 -> 4 (before %r, after %r, %d pixels differ)'
+              % (before, after, changed))
+        log('ok: width_px %s -> 4 changed %d canvas pixels' % (old_value, changed))
+        row = driver.find_element(By.ID, 'row-width_px')
+        check('edited' in (row.get_attribute('class') or ''), 'the width_px row is not marked edited')
+        check(driver.find_element(By.ID, 'save').is_enabled(), '#save is not enabled with an unsaved edit')
+        cmd_text = driver.find_element(By.ID, 'command-text').get_attribute('value')
+        check('ink.width_px=4' in cmd_text, '#command-text does not show the edit: %r' % cmd_text)
+
+        # 6. the batch render of the same edit equals the viewer's image of the Write node
+        batch = os.path.join(args.workdir, 'batch.####.png')
+        cmd = [args.inkpass, 'comp', graph, '--set', 'ink.width_px=4', '--set', '%s.path=%s' % (write_node, batch)]
+        log('batch: ' + ' '.join(cmd))
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+        check(r.returncode == 0, 'inkpass comp failed (exit %d):\n%s%s' % (r.returncode, r.stdout, r.stderr))
+        png = os.path.join(args.workdir, 'batch.0001.png')
+        check(os.path.exists(png), 'inkpass comp wrote no %s; stdout:\n%s' % (png, r.stdout))
+        pw, ph, pc, pix = read_png(png)
+        st2 = json.loads(http(base + '/api/state', token)[2])
+        q = urllib.parse.urlencode({'node': write_node, 'port': '', 'frame': st2['frame'], 'channel': 'rgb',
+                                    'x': 0, 'y': 0, 'w': st2['width'], 'h': st2['height'], 'scale': 1})
+        st, hdr, img = http(base + '/api/image?' + q, token)
+        check(st == 200, 'GET /api/image?%s: HTTP %d %r' % (q, st, img[:300]))
+        iw, ih = int(hdr['X-Image-Width']), int(hdr['X-Image-Height'])
+        check((iw, ih) == (pw, ph), 'the viewer\'s image of %s is %dx%d, the batch PNG %dx%d' % (write_node, iw, ih, pw, ph))
+        check(len(img) == iw * ih * 4, '/api/image sent %d bytes for %dx%d RGBA8' % (len(img), iw, ih))
+        if pc == 4:
+            view_px, what = img, 'RGBA'
+        elif pc == 3:
+            view_px, what = bytes(b for i, b in enumerate(img) if i % 4 != 3), 'RGB'
+        else:
+            raise Failure('the batch PNG has %d channels; expected RGB or RGBA' % pc)
+        if view_px != pix:
+            diffs = [i for i in range(0, len(pix), pc) if pix[i:i + pc] != view_px[i:i + pc]]
+            i = diffs[0]
+            raise Failure('the batch PNG differs from /api/image of %s in %d of %d pixels; first at (%d,%d): png %r, '
+                          'viewer %r' % (write_node, len(diffs), pw * ph, (i // pc) % pw, (i // pc) // pw,
+                                         list(pix[i:i + pc]), list(view_px[i:i + pc])))
+        log('ok: the batch PNG (%dx%d %s) equals /api/image of %s bit for bit' % (pw, ph, what, write_node))
+
+        # 7. the pixel probe under the cursor
+        canvas = driver.find_element(By.ID, 'viewer')
+        ActionChains(driver).move_to_element(canvas).perform()   # the centre: the image at 1:1 is centred
+        ActionChains(driver).move_by_offset(3, 2).perform()
+        ink = next(n for n in st2['nodes'] if n['id'] == 'ink')
+        chans = (ink['outputs'][0]['channels'] if ink.get('outputs') else []) or ['R', 'G', 'B']
+
+        def probe_ok():
+            t = driver.find_element(By.ID, 'probe').text
+            if not re.search(r'x \d+\s+y \d+', t):
+                return None
+            if not all(re.search(r'(^|\s)%s -?[0-9.]' % re.escape(c), t) for c in chans):
+                return None
+            return t
+        t = wait_for('#probe to show x, y and the channels %r' % chans, probe_ok, 10)
+        log('ok: probe: ' + t)
+
+        # 8. Save writes only the edited value into the file
+        old_text = open(graph, encoding='utf-8').read()
+        click_id(driver, 'save')
+        wait_for('#save-result to say Saved', lambda: driver.find_element(By.ID, 'save-result').text.startswith('Saved'), 20)
+        new_text = open(graph, encoding='utf-8').read()
+        check(new_text != old_text, 'Save did not change %s' % graph)
+        a, b = 0, 0
+        while a < len(old_text) and a < len(new_text) and old_text[a] == new_text[a]:
+            a += 1
+        e_old, e_new = len(old_text), len(new_text)
+        while e_old > a and e_new > a and old_text[e_old - 1] == new_text[e_new - 1]:
+            e_old -= 1
+            e_new -= 1
+        num = re.compile(r'[-+0-9.eE]')
+        while a > 0 and num.match(old_text[a - 1]):
+            a -= 1
+        while e_old < len(old_text) and num.match(old_text[e_old]):
+            e_old += 1
+            e_new += 1
+        old_mid, new_mid = old_text[a:e_old], new_text[a:e_new]
+        ok = (re.fullmatch(r'-?[0-9.]+(e[-+]?\d+)?', old_mid or 'x') and re.fullmatch(r'-?[0-9.]+(e[-+]?\d+)?', new_mid or 'x')
+              and float(new_mid) == 4 and float(old_mid) == float(old_value)
+              and re.search(r'"width_px"\s*:\s*$', old_text[:a]))
+        if not ok:
+            diff = ''.join(difflib.unified_diff(old_text.splitlines(True), new_text.splitlines(True), 'before', 'after'))
+            raise Failure('Save changed more than the number of width_px (%r -> %r):\n%s' % (old_mid, new_mid, diff))
+        log('ok: Save changed only width_px: %s -> %s' % (old_mid, new_mid))
+        wait_for('#save to be disabled after the save', lambda: not driver.find_element(By.ID, 'save').is_enabled(), 5)
+
+        # 9. an edit on disk reloads the page
+        edited = re.sub(r'("width_px"\s*:\s*)4(\.0*)?\b', r'\g<1>1', new_text, count=1)
+        check(edited != new_text, 'could not find "width_px": 4 in the saved file')
+        with open(graph, 'w', encoding='utf-8') as f:
+            f.write(edited)
+        t0 = time.time()
+
+        def reloaded():
+            val = driver.find_element(By.ID, 'param-width_px').get_attribute('value')
+            return val if val and float(val) == 1 else None
+        wait_for('#param-width_px to show 1 after the file was edited on disk', reloaded, 3)
+        log('ok: the page reloaded the edited file in %.2f s' % (time.time() - t0))
+
+        # 10. Shift+click on a node selects it for editing and keeps the viewed node
+        viewed = driver.find_element(By.ID, 'view-node').get_attribute('value')
+        other = next(i for i in node_ids if i != viewed)
+        v, t_v = image_version(driver), time.time()
+        while time.time() - t_v < 0.8:   # the images of the reload above have arrived
+            time.sleep(0.1)
+            if image_version(driver) != v:
+                v, t_v = image_version(driver), time.time()
+        ActionChains(driver).key_down(Keys.SHIFT).click(driver.find_element(By.ID, 'node-' + other)).key_up(Keys.SHIFT).perform()
+        wait_for('the parameters of %s after Shift+click' % other,
+                 lambda: driver.find_element(By.CSS_SELECTOR, '#params .node-head .title').text.startswith(other), 5)
+        time.sleep(0.4)
+        now_viewed = driver.find_element(By.ID, 'view-node').get_attribute('value')
+        check(now_viewed == viewed, 'Shift+click on %s changed the viewed node %s -> %s' % (other, viewed, now_viewed))
+        check(image_version(driver) == v, 'Shift+click on %s requested a new image' % other)
+        check('selected' in (driver.find_element(By.ID, 'node-' + other).get_attribute('class') or ''),
+              'node %s is not marked selected after Shift+click' % other)
+        hint = driver.find_element(By.ID, 'graph-hint').text
+        check('Shift' in hint, 'the graph header does not mention Shift+click: %r' % hint)
+        click_id(driver, 'node-' + other)
+        wait_new_image(driver, v, 'an image of %s after a plain click' % other, 60, ['node=' + other])
+        log('ok: Shift+click selected %s and kept viewing %s; a click views it' % (other, viewed))
+
+        errors = [e for e in driver.get_log('browser') if e.get('level') == 'SEVERE' and e.get('source') == 'javascript']
+        check(not errors, 'JavaScript errors in the page: %r' % errors)
+    finally:
+        if driver is not None:
+            try:
+                driver.quit()
+            except Exception:
+                pass
+        code = server.stop()
+        log('inkpass view stopped (exit %s)' % code)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument('--inkpass', required=True)
+    ap.add_argument('--source-dir', required=True)
+    ap.add_argument('--workdir', required=True)
+    ap.add_argument('--screenshot')
+    args = ap.parse_args()
+    args.inkpass = os.path.abspath(args.inkpass)
+    args.source_dir = os.path.abspath(args.source_dir)
+    args.workdir = os.path.abspath(args.workdir)
+    if args.screenshot:
+        args.screenshot = os.path.abspath(args.screenshot)
+    import_selenium()
+    chromium, chromedriver = find_browser()
+    if not os.access(args.inkpass, os.X_OK):
+        print('browser_test: FAIL: %s is not an executable' % args.inkpass, flush=True)
+        return 2
+    try:
+        run(args, chromium, chromedriver)
+    except Failure as e:
+        print('browser_test: FAIL: %s' % e, flush=True)
+        return 1
+    except Exception as e:  # selenium, the network, files: a failure too, with its message
+        import traceback
+        traceback.print_exc()
+        print('browser_test: FAIL: %s: %s' % (type(e).__name__, str(e).splitlines()[0] if str(e) else ''), flush=True)
+        return 1
+    print('browser_test: PASS', flush=True)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,287 @@
+// inkpass view's server, through a real HTTP client (issue 12): the safety rules, the same
+// diagnostics as `inkpass validate`, recomputing only below an edit, pixels equal to the
+// batch `comp` output, save that changes one value, and live reload.
+
+#include <OpenImageIO/imageio.h>
+#include <gtest/gtest.h>
+#include <httplib.h>
+
+#include <fstream>
+#include <regex>
+#include <thread>
+
+#include "io/image_io.h"
+#include "support/test_support.h"
+#include "view/server.h"
+#include "view/session.h"
+
+namespace inkpass::view {
+namespace {
+
+using test::run_inkpass;
+
+const std::string kSource = INKPASS_SOURCE_DIR;
+const std::string kAovs = kSource + "/tests/data/comp/still_life_128x96.exr";
+
+class View : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    // The bundled toon graph on the 128x96 test AOVs, writing into the scratch folder.
+    std::string text = test::read_bytes(kSource + "/samples/graphs/toon.jsonc");
+    text = std::regex_replace(text, std::regex("../../out/sample/still_life.####.exr"), kAovs);
+    text = std::regex_replace(text, std::regex("../../out/sample/toon.####.png"),
+                              dir.file("toon.####.png"));
+    original = text;
+    test::write_bytes(graph_path(), text);
+  }
+  void TearDown() override {
+    if (server) server->stop();
+    if (thread.joinable()) thread.join();
+  }
+  std::string graph_path() const { return dir.file("toon.jsonc"); }
+
+  void start(int watch_ms = 0) {
+    session = std::make_unique<Session>(SessionOptions{graph_path(), "", {}});
+    ServerOptions options;
+    options.watch_interval_ms = watch_ms;
+    server = std::make_unique<Server>(*session, options);
+    port = server->bind();
+    thread = std::thread([this] { server->run(); });
+    client = std::make_unique<httplib::Client>("127.0.0.1", port);
+    headers = {{"X-Inkpass-Token", server->token()}};
+  }
+  httplib::Result get(const std::string& path) { return client->Get(path.c_str(), headers); }
+  httplib::Result post(const std::string& path, const Json& body) {
+    return client->Post(path.c_str(), headers, body.dump(), "application/json");
+  }
+  Json state() { return Json::parse(get("/api/state")->body); }
+  Json node_stats() {
+    Json stats;
+    const Json s = state();
+    for (const auto& n : s["nodes"]) stats[n["id"].get<std::string>()] = n["stats"]["state"];
+    return stats;
+  }
+
+  test::ScratchDir dir;
+  std::string original;
+  std::unique_ptr<Session> session;
+  std::unique_ptr<Server> server;
+  std::thread thread;
+  int port = 0;
+  std::unique_ptr<httplib::Client> client;
+  httplib::Headers headers;
+};
+
+TEST_F(View, RefusesRequestsWithoutTheTokenFromAnotherHostOrOrigin) {
+  start();
+  auto status = [&](const std::string& path, const httplib::Headers& h) {
+    auto r = client->Get(path.c_str(), h);
+    return r ? r->status : -1;
+  };
+  EXPECT_EQ(status("/api/state", {}), 403);
+  EXPECT_EQ(status("/", {}), 403);
+  EXPECT_EQ(status("/api/state", {{"X-Inkpass-Token", "0123"}}), 403);
+  EXPECT_EQ(status("/api/state?token=" + server->token(), {}), 200);
+  EXPECT_EQ(status("/api/state", headers), 200);
+  // A DNS-rebinding page reaches 127.0.0.1 under its own host name.
+  httplib::Headers rebinding = headers;
+  rebinding.emplace("Host", "evil.example:" + std::to_string(port));
+  EXPECT_EQ(status("/api/state", rebinding), 403);
+  httplib::Headers other_site = headers;
+  other_site.emplace("Origin", "http://evil.example");
+  auto refused = client->Post("/api/param", other_site,
+                              R"({"node":"ink","param":"width_px","value":3})", "application/json");
+  ASSERT_TRUE(refused);
+  EXPECT_EQ(refused->status, 403);
+  EXPECT_NE(refused->body.find("view-forbidden"), std::string::npos);
+  EXPECT_TRUE(state()["edits"].empty());
+  // Only its own page: never a file from disk, whatever the path.
+  EXPECT_EQ(status("/toon.jsonc", headers), 404);
+  EXPECT_EQ(status("/../../etc/passwd", headers), 404);
+  auto page = get("/");
+  ASSERT_TRUE(page);
+  EXPECT_EQ(page->status, 200);
+  EXPECT_NE(page->body.find("viewer.js?token=" + server->token()), std::string::npos);
+}
+
+TEST_F(View, AnOutOfRangeValueGetsTheDiagnosticValidatePrints) {
+  start();
+  auto r = post("/api/param", {{"node", "ink"}, {"param", "width_px"}, {"value", 100}});
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 422);
+  const Json d = Json::parse(r->body)["diagnostics"].at(0);
+  auto validated = run_inkpass({"validate", graph_path(), "--set", "ink.width_px=100"});
+  EXPECT_EQ(validated.exit_code, 2);
+  EXPECT_EQ(validated.err, "inkpass: " + d["text"].get<std::string>() + "\n");
+  EXPECT_EQ(d["code"], "param-range");
+  EXPECT_EQ(d["node"], "ink");
+  EXPECT_EQ(d["param"], "width_px");
+  EXPECT_TRUE(state()["edits"].empty());  // refused, not applied
+  auto wrong_type = post("/api/param", {{"node", "cel"}, {"param", "shades_l"}, {"value", "four"}});
+  EXPECT_EQ(wrong_type->status, 422);
+  EXPECT_NE(wrong_type->body.find("param-type"), std::string::npos);
+  auto no_node = post("/api/param", {{"node", "inc"}, {"param", "width_px"}, {"value", 3}});
+  EXPECT_EQ(no_node->status, 422);
+  EXPECT_NE(no_node->body.find("did you mean 'ink'?"), std::string::npos);
+  auto not_json = client->Post("/api/param", headers, "{node", "application/json");
+  EXPECT_EQ(not_json->status, 422);
+  EXPECT_NE(not_json->body.find("view-request"), std::string::npos);
+}
+
+TEST_F(View, AnEditRecomputesOnlyTheNodesBelowIt) {
+  start();
+  ASSERT_EQ(get("/api/image?node=out")->status, 200);
+  Json first = node_stats();
+  for (const char* id : {"aovs", "cel", "hatch", "shade", "ink", "comp"})
+    EXPECT_EQ(first[id], "computed") << id;
+  ASSERT_EQ(post("/api/param", {{"node", "ink"}, {"param", "width_px"}, {"value", 3}})->status,
+            200);
+  ASSERT_EQ(get("/api/image?node=out")->status, 200);
+  Json after = node_stats();
+  // What the edited node and the merge below it read comes from the cache; what only feeds
+  // the cached Multiply is not even looked at.
+  for (const char* id : {"aovs", "shade"}) EXPECT_EQ(after[id], "cached") << id;
+  for (const char* id : {"cel", "hatch"}) EXPECT_EQ(after[id], "idle") << id;
+  for (const char* id : {"ink", "comp"}) EXPECT_EQ(after[id], "computed") << id;
+  // Viewing a node above the edit computes nothing.
+  ASSERT_EQ(get("/api/image?node=shade")->status, 200);
+  EXPECT_EQ(node_stats()["shade"], "cached");
+  EXPECT_EQ(node_stats()["ink"], "idle");
+}
+
+// The viewed Write node and the PNG `inkpass comp` writes with the same --set: same bytes.
+TEST_F(View, ViewedPixelsEqualTheBatchOutputBitForBit) {
+  start();
+  ASSERT_EQ(post("/api/param", {{"node", "ink"}, {"param", "width_px"}, {"value", 3}})->status,
+            200);
+  auto r = get("/api/image?node=out");
+  ASSERT_EQ(r->status, 200);
+  EXPECT_EQ(r->get_header_value("X-Image-Width"), "128");
+  EXPECT_EQ(r->get_header_value("X-Image-Height"), "96");
+  ASSERT_EQ(r->body.size(), size_t(128 * 96 * 4));
+  const std::string command = state()["command"];
+  EXPECT_EQ(command, "inkpass comp " + graph_path() + " --set ink.width_px=3");
+  auto comp = run_inkpass({"comp", graph_path(), "--set", "ink.width_px=3"});
+  ASSERT_EQ(comp.exit_code, 0) << comp.err;
+  auto in = OIIO::ImageInput::open(dir.file("toon.0001.png"));
+  ASSERT_TRUE(in);
+  ASSERT_EQ(in->spec().nchannels, 4);
+  std::vector<uint8_t> png(size_t(128 * 96 * 4));
+  ASSERT_TRUE(in->read_image(0, 0, 0, 4, OIIO::TypeDesc::UINT8, png.data()));
+  EXPECT_EQ(std::memcmp(png.data(), r->body.data(), png.size()), 0);
+}
+
+TEST_F(View, RegionsProxiesAndDataChannels) {
+  start();
+  auto full = get("/api/image?node=comp");
+  ASSERT_EQ(full->status, 200);
+  auto crop = get("/api/image?node=comp&x=20&y=10&w=40&h=30");
+  ASSERT_EQ(crop->status, 200);
+  EXPECT_EQ(crop->get_header_value("X-Region"), "20,10,40,30");
+  ASSERT_EQ(crop->body.size(), size_t(40 * 30 * 4));
+  for (int y = 0; y < 30; ++y)
+    ASSERT_EQ(crop->body.substr(size_t(y) * 160, 160),
+              full->body.substr((size_t(y + 10) * 128 + 20) * 4, 160))
+        << "row " << y;
+  auto proxy = get("/api/image?node=comp&scale=4");
+  EXPECT_EQ(proxy->get_header_value("X-Image-Width"), "32");
+  EXPECT_EQ(proxy->get_header_value("X-Image-Height"), "24");
+  EXPECT_EQ(proxy->body.size(), size_t(32 * 24 * 4));
+
+  // Depth as grey over its finite extent, the no-hit 1e10 left out.
+  const Image aovs = io::read_image(kAovs);
+  float lo = 1e30f, hi = -1e30f;
+  const Plane& z = aovs.plane("Z");
+  for (int y = 0; y < 96; ++y)
+    for (int x = 0; x < 128; ++x)
+      if (z.at(x, y) < 1e9f) lo = std::min(lo, z.at(x, y)), hi = std::max(hi, z.at(x, y));
+  auto depth = get("/api/image?node=aovs&port=depth&channel=Z");
+  ASSERT_EQ(depth->status, 200) << depth->body;
+  std::ostringstream range;
+  range << lo << "," << hi;
+  EXPECT_EQ(depth->get_header_value("X-Range"), range.str());
+  auto fixed = get("/api/image?node=aovs&port=depth&channel=Z&lo=0&hi=1e3");
+  EXPECT_EQ(fixed->get_header_value("X-Range"), "0,1000");
+
+  auto probe = get("/api/probe?node=aovs&port=depth&x=64&y=50");
+  ASSERT_EQ(probe->status, 200);
+  EXPECT_FLOAT_EQ(Json::parse(probe->body)["channels"]["Z"].get<float>(), z.at(64, 50));
+
+  for (const auto& [query, code] : std::vector<std::pair<std::string, std::string>>{
+           {"/api/image?node=comp&scale=3", "view-scale"},
+           {"/api/image?node=comp&scale=16", "view-request"},
+           {"/api/image?node=nope", "view-node"},
+           {"/api/image?node=comp&channel=Q", "view-channel"},
+           {"/api/image?node=comp&x=abc", "view-request"},
+           {"/api/image?node=aovs&port=colour", "view-port"},
+           {"/api/probe?node=comp&x=500&y=5", "view-probe"}}) {
+    auto bad = get(query);
+    ASSERT_TRUE(bad) << query;
+    EXPECT_EQ(bad->status, 422) << query;
+    EXPECT_NE(bad->body.find("\"" + code + "\""), std::string::npos) << query << ": " << bad->body;
+  }
+}
+
+TEST_F(View, SaveChangesOnlyTheEditedValueAndReloadFollowsTheFile) {
+  start();
+  ASSERT_EQ(post("/api/param", {{"node", "ink"}, {"param", "width_px"}, {"value", 3.5}})->status,
+            200);
+  EXPECT_TRUE(state()["dirty"]);
+  auto saved = post("/api/save", Json::object());
+  ASSERT_EQ(saved->status, 200) << saved->body;
+  EXPECT_EQ(Json::parse(saved->body)["changed"], Json::array({"ink.width_px"}));
+  std::string expected = original;
+  const std::string before = R"("params": { "width_px": 2 })";
+  ASSERT_NE(expected.find(before), std::string::npos);
+  expected.replace(expected.find(before), before.size(), R"("params": { "width_px": 3.5 })");
+  EXPECT_EQ(test::read_bytes(graph_path()), expected);
+  EXPECT_FALSE(state()["dirty"]);
+  EXPECT_EQ(dir.entries(), (std::vector<std::string>{"toon.jsonc"}));  // no temporary left
+
+  // An editor changes the file: the session loads it again, keeping an unsaved edit.
+  ASSERT_EQ(post("/api/param", {{"node", "cel"}, {"param", "shades_l"}, {"value", 6}})->status,
+            200);
+  const uint64_t version = session->version();
+  std::string edited = expected;
+  edited.replace(edited.find("3.5"), 3, "1.25");
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));  // a new modification time
+  test::write_bytes(graph_path(), edited);
+  EXPECT_TRUE(session->reload_if_changed());
+  EXPECT_GT(session->version(), version);
+  const Json s = state();
+  for (const auto& n : s["nodes"])
+    for (const auto& p : n["params"]) {
+      if (n["id"] == "ink" && p["name"] == "width_px") {
+        EXPECT_EQ(p["value"], 1.25);
+      }
+      if (n["id"] == "cel" && p["name"] == "shades_l") {
+        EXPECT_EQ(p["edited"], true);
+      }
+    }
+  EXPECT_FALSE(session->reload_if_changed());
+
+  // A file broken in the editor: the state says why, the page stays alive.
+  test::write_bytes(graph_path(), edited.substr(0, edited.size() / 2));
+  EXPECT_TRUE(session->reload_if_changed());
+  const Json broken = state();
+  ASSERT_FALSE(broken["diagnostics"].empty());
+  EXPECT_EQ(broken["diagnostics"][0]["code"], "syntax");
+  EXPECT_EQ(get("/api/image?node=out")->status, 422);
+}
+
+TEST(ViewCli, RefusesABadCommandLine) {
+  auto missing = run_inkpass({"view", "/nonexistent/graph.jsonc", "--no-browser"});
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_NE(missing.err.find("error[graph-unreadable]"), std::string::npos) << missing.err;
+  auto port = run_inkpass({"view", kSource + "/samples/graphs/toon.jsonc", "--port", "70000"});
+  EXPECT_EQ(port.exit_code, 2);
+  auto set = run_inkpass({"view", kSource + "/samples/graphs/toon.jsonc", "--set", "inkwidth"});
+  EXPECT_EQ(set.exit_code, 2);
+  EXPECT_NE(set.err.find("set-syntax"), std::string::npos) << set.err;
+  EXPECT_EQ(shell_quote("ink.width_px=3"), "ink.width_px=3");
+  EXPECT_EQ(shell_quote("paper_color=[1, 0.5, 0]"), "'paper_color=[1, 0.5, 0]'");
+  EXPECT_EQ(shell_quote("it's"), "'it'\\''s'");
+}
+
+}  // namespace
+}  // namespace inkpass::view
