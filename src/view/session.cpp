@@ -447,7 +447,12 @@ bool Session::reload_if_changed() {
   const auto mtime = std::filesystem::last_write_time(options_.graph_path, ec);
   const auto size = std::filesystem::file_size(options_.graph_path, ec);
   std::lock_guard lock(mutex_);
-  if (mtime == mtime_ && size == size_) return false;
+  if (mtime == mtime_ && size == size_) {
+    // A file rewritten within the file system's timestamp tick (a few ms on ext4) to the same
+    // size keeps both: compare the text too (graph files are small).
+    auto text = size < (uintmax_t(1) << 20) ? read_text(options_.graph_path) : std::nullopt;
+    if (!text || *text == text_) return false;
+  }
   load_locked();
   return true;
 }

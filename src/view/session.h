@@ -79,7 +79,8 @@ class Session {
   // The linear values of every channel of the viewed port at (x, y) and its display codes.
   Json probe(const ImageQuery& query, int x, int y);
 
-  // Reloads the graph when its file's modification time or size changed; true when it did.
+  // Reloads the graph when its file's modification time, size or text changed; true when it
+  // did.
   bool reload_if_changed();
 
   // Diagnostics as the page gets them: with the node and parameter each belongs to.

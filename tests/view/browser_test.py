@@ -525,7 +525,7 @@ def run(args, chromium, chromedriver):
         def reloaded():
             val = driver.find_element(By.ID, 'param-width_px').get_attribute('value')
             return val if val and float(val) == 1 else None
-        wait_for('#param-width_px to show 1 after the file was edited on disk', reloaded, 3)
+        wait_for('#param-width_px to show 1 after the file was edited on disk', reloaded, 10)
         log('ok: the page reloaded the edited file in %.2f s' % (time.time() - t0))
 
         # 10. Shift+click on a node selects it for editing and keeps the viewed node

@@ -48,11 +48,23 @@ class View : public ::testing::Test {
     port = server->bind();
     thread = std::thread([this] { server->run(); });
     client = std::make_unique<httplib::Client>("127.0.0.1", port);
+    // A first image generates Hatch's TAM: seconds in a sanitizer build.
+    client->set_read_timeout(std::chrono::seconds(300));
     headers = {{"X-Inkpass-Token", server->token()}};
   }
-  httplib::Result get(const std::string& path) { return client->Get(path.c_str(), headers); }
-  httplib::Result post(const std::string& path, const Json& body) {
-    return client->Post(path.c_str(), headers, body.dump(), "application/json");
+  // The response, or one with status -1 (and a test failure) when none came.
+  static std::shared_ptr<httplib::Response> answer(httplib::Result r, const std::string& path) {
+    if (r) return std::make_shared<httplib::Response>(r.value());
+    ADD_FAILURE() << path << ": no response (" << httplib::to_string(r.error()) << ")";
+    auto none = std::make_shared<httplib::Response>();
+    none->status = -1;
+    return none;
+  }
+  std::shared_ptr<httplib::Response> get(const std::string& path) {
+    return answer(client->Get(path.c_str(), headers), path);
+  }
+  std::shared_ptr<httplib::Response> post(const std::string& path, const Json& body) {
+    return answer(client->Post(path.c_str(), headers, body.dump(), "application/json"), path);
   }
   Json state() { return Json::parse(get("/api/state")->body); }
   Json node_stats() {
@@ -89,9 +101,10 @@ TEST_F(View, RefusesRequestsWithoutTheTokenFromAnotherHostOrOrigin) {
   EXPECT_EQ(status("/api/state", rebinding), 403);
   httplib::Headers other_site = headers;
   other_site.emplace("Origin", "http://evil.example");
-  auto refused = client->Post("/api/param", other_site,
-                              R"({"node":"ink","param":"width_px","value":3})", "application/json");
-  ASSERT_TRUE(refused);
+  auto refused =
+      answer(client->Post("/api/param", other_site,
+                          R"({"node":"ink","param":"width_px","value":3})", "application/json"),
+             "/api/param from another origin");
   EXPECT_EQ(refused->status, 403);
   EXPECT_NE(refused->body.find("view-forbidden"), std::string::npos);
   EXPECT_TRUE(state()["edits"].empty());
@@ -99,7 +112,6 @@ TEST_F(View, RefusesRequestsWithoutTheTokenFromAnotherHostOrOrigin) {
   EXPECT_EQ(status("/toon.jsonc", headers), 404);
   EXPECT_EQ(status("/../../etc/passwd", headers), 404);
   auto page = get("/");
-  ASSERT_TRUE(page);
   EXPECT_EQ(page->status, 200);
   EXPECT_NE(page->body.find("viewer.js?token=" + server->token()), std::string::npos);
 }
@@ -107,8 +119,7 @@ TEST_F(View, RefusesRequestsWithoutTheTokenFromAnotherHostOrOrigin) {
 TEST_F(View, AnOutOfRangeValueGetsTheDiagnosticValidatePrints) {
   start();
   auto r = post("/api/param", {{"node", "ink"}, {"param", "width_px"}, {"value", 100}});
-  ASSERT_TRUE(r);
-  EXPECT_EQ(r->status, 422);
+  ASSERT_EQ(r->status, 422);
   const Json d = Json::parse(r->body)["diagnostics"].at(0);
   auto validated = run_inkpass({"validate", graph_path(), "--set", "ink.width_px=100"});
   EXPECT_EQ(validated.exit_code, 2);
@@ -123,7 +134,7 @@ TEST_F(View, AnOutOfRangeValueGetsTheDiagnosticValidatePrints) {
   auto no_node = post("/api/param", {{"node", "inc"}, {"param", "width_px"}, {"value", 3}});
   EXPECT_EQ(no_node->status, 422);
   EXPECT_NE(no_node->body.find("did you mean 'ink'?"), std::string::npos);
-  auto not_json = client->Post("/api/param", headers, "{node", "application/json");
+  auto not_json = answer(client->Post("/api/param", headers, "{node", "application/json"), "{node");
   EXPECT_EQ(not_json->status, 422);
   EXPECT_NE(not_json->body.find("view-request"), std::string::npos);
 }
@@ -204,7 +215,7 @@ TEST_F(View, RegionsProxiesAndDataChannels) {
   EXPECT_EQ(fixed->get_header_value("X-Range"), "0,1000");
 
   auto probe = get("/api/probe?node=aovs&port=depth&x=64&y=50");
-  ASSERT_EQ(probe->status, 200);
+  ASSERT_EQ(probe->status, 200) << probe->body;
   EXPECT_FLOAT_EQ(Json::parse(probe->body)["channels"]["Z"].get<float>(), z.at(64, 50));
 
   for (const auto& [query, code] : std::vector<std::pair<std::string, std::string>>{
@@ -216,7 +227,6 @@ TEST_F(View, RegionsProxiesAndDataChannels) {
            {"/api/image?node=aovs&port=colour", "view-port"},
            {"/api/probe?node=comp&x=500&y=5", "view-probe"}}) {
     auto bad = get(query);
-    ASSERT_TRUE(bad) << query;
     EXPECT_EQ(bad->status, 422) << query;
     EXPECT_NE(bad->body.find("\"" + code + "\""), std::string::npos) << query << ": " << bad->body;
   }
