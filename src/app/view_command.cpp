@@ -1,5 +1,5 @@
-// inkpass view: look development in the browser (docs/viewer.md). Loads the graph, serves
-// the page on 127.0.0.1 and prints its URL (with the session's token) on stdout as
+// inkpass view: look development in the browser (README, docs/viewer-api.md). Loads the graph,
+// serves the page on 127.0.0.1 and prints its URL (with the session's token) on stdout as
 //   inkpass: view: http://127.0.0.1:PORT/?token=TOKEN
 // then serves until interrupted (SIGINT: exit 130, as every command). Exit code 2 for a bad
 // command line, a bad --set or a port that cannot be bound.

@@ -62,9 +62,7 @@ Session::Session(SessionOptions options)
   }
   if (!options_.frames.empty()) io::parse_frame_spec(options_.frames);  // throws when bad
   std::lock_guard lock(mutex_);
-  load_locked();
-  if (!frames_.empty()) frame_ = frames_.front();
-  compile_locked();
+  load_locked();  // compiles the first frame
 }
 
 bool Session::load_text_with(const std::vector<ParamEdit>& edits, graph::Graph& graph,

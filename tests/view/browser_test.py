@@ -12,61 +12,20 @@ import argparse
 import difflib
 import json
 import os
-import queue
 import re
-import shutil
 import struct
 import subprocess
 import sys
-import threading
 import time
 import urllib.error
 import urllib.parse
 import urllib.request
 import zlib
 
-SKIP = 77
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from view_harness import Failure, Server, click_id, find_browser, import_selenium, log, set_log_prefix  # noqa: E402
 
-
-class Failure(Exception):
-    pass
-
-
-def log(msg):
-    print('browser_test: ' + msg, flush=True)
-
-
-def import_selenium():
-    """Returns the selenium modules, re-running under Debian's python3 when the current
-    interpreter (e.g. a pyenv one first on PATH) has no selenium; exits 77 without one."""
-    try:
-        from selenium import webdriver  # noqa: F401
-        return
-    except ImportError:
-        pass
-    system = '/usr/bin/python3'
-    if (os.environ.get('INKPASS_BROWSER_TEST_REEXEC') != '1' and os.path.exists(system)
-            and os.path.realpath(sys.executable) != os.path.realpath(system)):
-        probe = subprocess.run([system, '-c', 'import selenium'], capture_output=True)
-        if probe.returncode == 0:
-            env = dict(os.environ, INKPASS_BROWSER_TEST_REEXEC='1')
-            os.execve(system, [system, os.path.abspath(__file__)] + sys.argv[1:], env)
-    print('SKIP: python selenium is not installed for %s (Debian: apt-get install python3-selenium)'
-          % sys.executable, flush=True)
-    sys.exit(SKIP)
-
-
-def find_browser():
-    chromium = next((p for p in [shutil.which('chromium'), '/usr/bin/chromium'] if p and os.path.exists(p)), None)
-    driver = next((p for p in [shutil.which('chromedriver'), '/usr/bin/chromedriver',
-                               '/usr/lib/chromium/chromedriver'] if p and os.path.exists(p)), None)
-    if not chromium:
-        print('SKIP: chromium is not installed (Debian: apt-get install chromium)', flush=True)
-        sys.exit(SKIP)
-    if not driver:
-        print('SKIP: chromedriver is not installed (Debian: apt-get install chromium-driver)', flush=True)
-        sys.exit(SKIP)
-    return chromium, driver
+set_log_prefix('browser_test: ')
 
 
 # ------------------------------------------------------------------ a small PNG reader
@@ -128,59 +87,6 @@ def read_png(path):
         out[y * stride:(y + 1) * stride] = line
         prev = line
     return w, h, channels, bytes(out)
-
-
-# ------------------------------------------------------------------ server
-class Server:
-    def __init__(self, inkpass, graph, workdir):
-        self.stderr_path = os.path.join(workdir, 'view.stderr.txt')
-        self.stdout_lines = []
-        self.lines = queue.Queue()
-        cmd = [inkpass, 'view', graph, '--port', '0', '--no-browser']
-        log('starting: ' + ' '.join(cmd))
-        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=open(self.stderr_path, 'wb'),
-                                     stdin=subprocess.DEVNULL)
-        threading.Thread(target=self._drain, daemon=True).start()
-
-    def _drain(self):
-        for raw in self.proc.stdout:
-            line = raw.decode('utf-8', 'replace').rstrip('\n')
-            self.stdout_lines.append(line)
-            self.lines.put(line)
-        self.lines.put(None)
-
-    def url(self, timeout=20):
-        end = time.time() + timeout
-        while time.time() < end:
-            try:
-                line = self.lines.get(timeout=max(0.05, end - time.time()))
-            except queue.Empty:
-                break
-            if line is None:
-                raise Failure('inkpass view exited (code %s) before printing its URL; stderr:\n%s'
-                              % (self.proc.wait(), self.stderr()))
-            m = re.search(r'inkpass: view: (http://\S+)', line)
-            if m:
-                return m.group(1)
-        raise Failure('inkpass view printed no "inkpass: view: http://..." line within %d s; stdout: %r; stderr:\n%s'
-                      % (timeout, self.stdout_lines, self.stderr()))
-
-    def stderr(self):
-        try:
-            return open(self.stderr_path, encoding='utf-8', errors='replace').read()[-4000:]
-        except OSError:
-            return ''
-
-    def stop(self):
-        if self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(5)
-            except subprocess.TimeoutExpired:
-                log('inkpass view did not stop within 5 s of SIGTERM: killing it')
-                self.proc.kill()
-                self.proc.wait()
-        return self.proc.returncode
 
 
 def http(url, token=None, headers=None, method='GET', body=None):
@@ -253,20 +159,6 @@ def start_browser(chromium, chromedriver):
         opts.add_argument(a)
     opts.set_capability('goog:loggingPrefs', {'browser': 'ALL'})
     return webdriver.Chrome(service=Service(chromedriver), options=opts)
-
-
-def click_id(d, element_id, timeout=10):
-    """Clicks #element_id, again if the page re-rendered it between the lookup and the click."""
-    from selenium.common.exceptions import StaleElementReferenceException, ElementClickInterceptedException
-    end = time.time() + timeout
-    while True:
-        try:
-            d.find_element('id', element_id).click()
-            return
-        except (StaleElementReferenceException, ElementClickInterceptedException):
-            if time.time() > end:
-                raise
-            time.sleep(0.1)
 
 
 def body_data(d, key):
@@ -575,7 +467,7 @@ def main():
     args.workdir = os.path.abspath(args.workdir)
     if args.screenshot:
         args.screenshot = os.path.abspath(args.screenshot)
-    import_selenium()
+    import_selenium('INKPASS_BROWSER_TEST_REEXEC')
     chromium, chromedriver = find_browser()
     if not os.access(args.inkpass, os.X_OK):
         print('browser_test: FAIL: %s is not an executable' % args.inkpass, flush=True)

@@ -35,57 +35,16 @@ import datetime
 import json
 import os
 import platform
-import queue
 import re
-import shutil
 import subprocess
 import sys
-import threading
 import time
 import urllib.parse
 
-SKIP = 77
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from view_harness import Failure, Server, click_id, find_browser, import_selenium, log, set_log_prefix  # noqa: E402
 
-
-class Failure(Exception):
-    pass
-
-
-def log(msg):
-    print('latency_bench: ' + msg, flush=True)
-
-
-def import_selenium():
-    """Re-runs under Debian's python3 when the current interpreter has no selenium; exits 77
-    without one."""
-    try:
-        from selenium import webdriver  # noqa: F401
-        return
-    except ImportError:
-        pass
-    system = '/usr/bin/python3'
-    if (os.environ.get('INKPASS_LATENCY_BENCH_REEXEC') != '1' and os.path.exists(system)
-            and os.path.realpath(sys.executable) != os.path.realpath(system)):
-        probe = subprocess.run([system, '-c', 'import selenium'], capture_output=True)
-        if probe.returncode == 0:
-            env = dict(os.environ, INKPASS_LATENCY_BENCH_REEXEC='1')
-            os.execve(system, [system, os.path.abspath(__file__)] + sys.argv[1:], env)
-    print('SKIP: python selenium is not installed for %s (Debian: apt-get install python3-selenium)'
-          % sys.executable, flush=True)
-    sys.exit(SKIP)
-
-
-def find_browser():
-    chromium = next((p for p in [shutil.which('chromium'), '/usr/bin/chromium'] if p and os.path.exists(p)), None)
-    driver = next((p for p in [shutil.which('chromedriver'), '/usr/bin/chromedriver',
-                               '/usr/lib/chromium/chromedriver'] if p and os.path.exists(p)), None)
-    if not chromium:
-        print('SKIP: chromium is not installed (Debian: apt-get install chromium)', flush=True)
-        sys.exit(SKIP)
-    if not driver:
-        print('SKIP: chromedriver is not installed (Debian: apt-get install chromium-driver)', flush=True)
-        sys.exit(SKIP)
-    return chromium, driver
+set_log_prefix('latency_bench: ')
 
 
 # ------------------------------------------------------------------ statistics
@@ -108,63 +67,6 @@ def fmt_ms(x):
     if x != x:  # NaN
         return '–'
     return '%.0f' % x if abs(x) >= 100 else '%.1f' % x
-
-
-# ------------------------------------------------------------------ server
-class Server:
-    def __init__(self, inkpass, graph, workdir, threads):
-        self.stderr_path = os.path.join(workdir, 'view.stderr.txt')
-        self.stdout_lines = []
-        self.lines = queue.Queue()
-        self.cmd = [inkpass, 'view', graph, '--port', '0', '--no-browser']
-        env = dict(os.environ, INKPASS_THREADS=str(threads))
-        log('starting: INKPASS_THREADS=%d %s' % (threads, ' '.join(self.cmd)))
-        self.t_start = time.time()
-        self.proc = subprocess.Popen(self.cmd, stdout=subprocess.PIPE, stderr=open(self.stderr_path, 'wb'),
-                                     stdin=subprocess.DEVNULL, env=env)
-        threading.Thread(target=self._drain, daemon=True).start()
-
-    def _drain(self):
-        for raw in self.proc.stdout:
-            t = time.time()
-            line = raw.decode('utf-8', 'replace').rstrip('\n')
-            self.stdout_lines.append(line)
-            self.lines.put((t, line))
-        self.lines.put((time.time(), None))
-
-    def url(self, timeout=30):
-        """Returns (url, epoch seconds when the line was read)."""
-        end = time.time() + timeout
-        while time.time() < end:
-            try:
-                t, line = self.lines.get(timeout=max(0.05, end - time.time()))
-            except queue.Empty:
-                break
-            if line is None:
-                raise Failure('inkpass view exited (code %s) before printing its URL; stderr:\n%s'
-                              % (self.proc.wait(), self.stderr()))
-            m = re.search(r'inkpass: view: (http://\S+)', line)
-            if m:
-                return m.group(1), t
-        raise Failure('inkpass view printed no URL line within %d s; stdout: %r; stderr:\n%s'
-                      % (timeout, self.stdout_lines, self.stderr()))
-
-    def stderr(self):
-        try:
-            return open(self.stderr_path, encoding='utf-8', errors='replace').read()[-4000:]
-        except OSError:
-            return ''
-
-    def stop(self):
-        if self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(5)
-            except subprocess.TimeoutExpired:
-                log('inkpass view did not stop within 5 s of SIGTERM: killing it')
-                self.proc.kill()
-                self.proc.wait()
-        return self.proc.returncode
 
 
 # ------------------------------------------------------------------ preparation
@@ -330,19 +232,6 @@ def start_browser(chromium, chromedriver, window):
     d = webdriver.Chrome(service=Service(chromedriver), options=opts)
     d.set_script_timeout(300)
     return d
-
-
-def click_id(d, element_id, timeout=10):
-    from selenium.common.exceptions import StaleElementReferenceException, ElementClickInterceptedException
-    end = time.time() + timeout
-    while True:
-        try:
-            d.find_element('id', element_id).click()
-            return
-        except (StaleElementReferenceException, ElementClickInterceptedException):
-            if time.time() > end:
-                raise
-            time.sleep(0.1)
 
 
 def marks(d):
@@ -564,7 +453,7 @@ def run(args, chromium, chromedriver):
         d.execute_cdp_cmd('Page.addScriptToEvaluateOnNewDocument', {'source': OBSERVER_JS})
         wait_for_binary(args.inkpass)
         server = Server(args.inkpass, graph, args.workdir, args.threads)
-        url, t_url = server.url(60)
+        url, t_url = server.url_and_time(60)
         log('server: %s (%.0f ms after the process start)' % (url, (t_url - server.t_start) * 1000))
         t_get = time.time()
         d.get(url)
@@ -715,7 +604,7 @@ def main():
     args.inkpass = os.path.abspath(args.inkpass)
     args.source_dir = os.path.abspath(args.source_dir)
     args.workdir = os.path.abspath(args.workdir)
-    import_selenium()
+    import_selenium('INKPASS_LATENCY_BENCH_REEXEC')
     chromium, chromedriver = find_browser()
     try:
         report = run(args, chromium, chromedriver)
