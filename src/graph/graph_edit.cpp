@@ -253,15 +253,15 @@ class Editor {
       add_op(end, end, ", " + list);
       return;
     }
+    // The object's span runs from its '{' to one past its '}'.
     auto [open, end] = span(pointer);
-    auto close = doc_.object_end.find(pointer);
-    if (close == doc_.object_end.end() || close->second <= open || close->second + 1 != end ||
-        text_[open] != '{')
+    if (end < open + 2 || text_[open] != '{' || text_[end - 1] != '}')
       fail_edit(doc_.where(pointer), "the parsed document does not match the graph file's text");
-    std::string_view inside = text_.substr(open + 1, close->second - open - 1);
+    const size_t close = end - 1;
+    std::string_view inside = text_.substr(open + 1, close - open - 1);
     if (inside.find_first_not_of(" \t") == std::string_view::npos) {
       // "{}" or "{ }": written as the sample files write a short object.
-      add_op(open + 1, close->second, " " + list + " ");
+      add_op(open + 1, close, " " + list + " ");
     } else {
       // A line break or a comment inside: keep them, the member goes first.
       add_op(open + 1, open + 1, " " + list);

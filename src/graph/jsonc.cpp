@@ -166,7 +166,6 @@ class Parser {
     advance();  // {
     skip_space();
     if (peek() == '}') {
-      if (recording_) doc_.object_end[pointer] = pos_;
       advance();
       return;
     }
@@ -211,7 +210,6 @@ class Parser {
         continue;
       }
       if (peek() == '}') {
-        if (recording_) doc_.object_end[pointer] = pos_;
         advance();
         return;
       }

@@ -31,8 +31,6 @@ struct JsonDocument {
   // pointer -> the value's bytes in the text: [first, second), second one past its last
   // character (an object's or array's closing bracket, a string's closing quote).
   std::map<std::string, std::pair<size_t, size_t>, std::less<>> value_span;
-  // pointer of an object -> the byte offset of its closing '}'.
-  std::map<std::string, size_t, std::less<>> object_end;
 
   // Where a value (or, with key = true, its key) starts; falls back to the nearest
   // enclosing value that has a position, then to the file alone.

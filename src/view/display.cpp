@@ -6,6 +6,7 @@
 
 #include "core/diagnostics.h"
 #include "core/parallel.h"
+#include "graph/node.h"
 #include "io/color.h"
 
 namespace inkpass::view {
@@ -18,12 +19,6 @@ constexpr float kNoHitMagnitude = 1e9f;
 
 bool is_colour_channel(const std::string& c) {
   return c == "R" || c == "G" || c == "B";
-}
-
-std::string describe(const std::vector<std::string>& names) {
-  std::string s;
-  for (const auto& n : names) s += (s.empty() ? "" : ",") + n;
-  return s.empty() ? "none" : s;
 }
 
 // The planes a request reads, in the order the output uses them.
@@ -60,7 +55,7 @@ Source pick(const Image& image, const std::string& channel) {
   if (channel == "luminance") {
     if (!(r && g && b))
       fail_usage("view-channel", "luminance needs channels R, G and B; this image has " +
-                                     describe(image.channel_names()));
+                                     graph::describe_channels(image.channel_names()));
     s.planes = {r, g, b};
     s.mode = Source::Mode::luminance;
     return s;
@@ -68,7 +63,7 @@ Source pick(const Image& image, const std::string& channel) {
   const Plane* p = image.find(channel);
   if (p == nullptr)
     fail_usage("view-channel", "the viewed image has no channel '" + channel + "'",
-               "its channels: " + describe(image.channel_names()));
+               "its channels: " + graph::describe_channels(image.channel_names()));
   s.planes = {p};
   s.mode = is_colour_channel(channel) ? Source::Mode::grey_display : Source::Mode::raw;
   return s;

@@ -262,7 +262,7 @@ void Server::install_routes() {
   });
   http_->Post("/api/save", [this](const httplib::Request&, httplib::Response& res) {
     const std::vector<std::string> changed = session_.save();
-    send_json(res, {{"saved", session_.state()["file"]}, {"changed", changed}});
+    send_json(res, {{"saved", session_.file()}, {"changed", changed}});
   });
 }
 

@@ -26,6 +26,10 @@ std::optional<std::string> read_text(const std::string& path) {
   return s.str();
 }
 
+// Longer than any file system's modification-time granularity that matters here (ext4's
+// coarse clock: a few ms; FAT: 2 s).
+constexpr std::chrono::seconds kTimestampTick{3};
+
 Json finite_or_null(double v) {
   return std::isfinite(v) ? Json(v) : Json(nullptr);
 }
@@ -42,6 +46,10 @@ Diagnostic error(std::string code, std::string message, std::string hint = {}) {
 }
 
 }  // namespace
+
+std::string Session::ParamEdit::text() const {
+  return node + "." + param + "=" + value.dump();
+}
 
 std::string shell_quote(const std::string& word) {
   const bool plain = !word.empty() && std::all_of(word.begin(), word.end(), [](char c) {
@@ -68,8 +76,7 @@ Session::Session(SessionOptions options)
 bool Session::load_text_with(const std::vector<ParamEdit>& edits, graph::Graph& graph,
                              std::vector<Diagnostic>& diagnostics) const {
   std::vector<graph::ParamOverride> overrides;
-  for (const auto& e : edits)
-    overrides.push_back({e.node, e.param, e.value, e.node + "." + e.param + "=" + e.value.dump()});
+  for (const auto& e : edits) overrides.push_back({e.node, e.param, e.value, e.text()});
   return graph::load_graph_text(text_, options_.graph_path, nodes::registry(), overrides, graph,
                                 diagnostics);
 }
@@ -110,9 +117,8 @@ void Session::load_locked() {
         Diagnostic w = errors_of(d).front();
         w.severity = Severity::warning;
         w.code = "view-edit-dropped";
-        w.message =
-            "the edit " + e.node + "." + e.param + "=" + e.value.dump() +
-            " no longer applies to the file and was dropped: " + errors_of(d).front().message;
+        w.message = "the edit " + e.text() + " no longer applies to the file and was dropped: " +
+                    errors_of(d).front().message;
         dropped.push_back(w);
       }
     }
@@ -150,6 +156,9 @@ void Session::compile_locked() {
   options.fuse = options_.fuse;
   ExitCode code = ExitCode::ok;
   plan_ok_ = graph::compile(*graph_, frame_, options, *plan_, compile_diagnostics_, code);
+  plan_index_.clear();
+  for (size_t p = 0; plan_ok_ && p < plan_->nodes.size(); ++p)
+    plan_index_[plan_->nodes[p].source->id] = int(p);
 }
 
 uint64_t Session::version() const {
@@ -158,9 +167,8 @@ uint64_t Session::version() const {
 }
 
 int Session::plan_index_locked(const std::string& node) const {
-  for (size_t p = 0; p < plan_->nodes.size(); ++p)
-    if (plan_->nodes[p].source->id == node) return int(p);
-  return -1;
+  auto it = plan_index_.find(node);
+  return it == plan_index_.end() ? -1 : it->second;
 }
 
 Json Session::diagnostic_json(const Diagnostic& d) const {
@@ -324,8 +332,7 @@ std::string Session::command() const {
 std::string Session::command_locked() const {
   std::string command = "inkpass comp " + shell_quote(options_.graph_path);
   if (!options_.frames.empty()) command += " --frames " + shell_quote(options_.frames);
-  for (const auto& e : edits_)
-    command += " --set " + shell_quote(e.node + "." + e.param + "=" + e.value.dump());
+  for (const auto& e : edits_) command += " --set " + shell_quote(e.text());
   return command;
 }
 
@@ -446,9 +453,11 @@ bool Session::reload_if_changed() {
   const auto size = std::filesystem::file_size(options_.graph_path, ec);
   std::lock_guard lock(mutex_);
   if (mtime == mtime_ && size == size_) {
-    // A file rewritten within the file system's timestamp tick (a few ms on ext4) to the same
-    // size keeps both: compare the text too (graph files are small).
-    auto text = size < (uintmax_t(1) << 20) ? read_text(options_.graph_path) : std::nullopt;
+    // A file rewritten to the same size within the file system's timestamp tick (a few ms on
+    // ext4) keeps both. Only a file changed in the last seconds can be one: compare its text
+    // then, and not on every poll of a file nobody touches.
+    const bool recent = std::filesystem::file_time_type::clock::now() - mtime < kTimestampTick;
+    auto text = recent ? read_text(options_.graph_path) : std::nullopt;
     if (!text || *text == text_) return false;
   }
   load_locked();
@@ -465,7 +474,7 @@ void Session::ensure_frame_locked(std::optional<int> frame) {
   compile_locked();
 }
 
-std::shared_ptr<const Image> Session::evaluate_locked(const ImageQuery& query, Region region,
+std::shared_ptr<const Image> Session::evaluate_locked(const ImageQuery& query, Region& region,
                                                       double& compute_ms) {
   ensure_frame_locked(query.frame);
   if (!graph_ok_ || !plan_ok_) {
@@ -515,10 +524,8 @@ std::shared_ptr<const Image> Session::evaluate_locked(const ImageQuery& query, R
 ViewedImage Session::image(const ImageQuery& query) {
   std::lock_guard lock(mutex_);
   ViewedImage viewed;
-  auto image = evaluate_locked(query, query.display.region, viewed.compute_ms);
   DisplayRequest request = query.display;
-  const Region frame = Region::of_size(plan_->width, plan_->height);
-  request.region = request.region.empty() ? frame : request.region.intersect(frame);
+  auto image = evaluate_locked(query, request.region, viewed.compute_ms);
   if (request.display.empty() && request.view.empty())
     std::tie(request.display, request.view) = display_view_locked();
   const auto start = std::chrono::steady_clock::now();
@@ -534,7 +541,7 @@ Json Session::probe(const ImageQuery& query, int x, int y) {
   if (plan_ok_ && !Region::of_size(plan_->width, plan_->height).contains(x, y))
     fail_usage("view-probe",
                "pixel " + std::to_string(x) + "," + std::to_string(y) + " lies outside the image");
-  const Region pixel{x, y, x + 1, y + 1};
+  Region pixel{x, y, x + 1, y + 1};
   auto image = evaluate_locked(query, pixel, ms);
   Json channels = Json::object();
   const Region& window = image->data_window();

@@ -17,6 +17,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "graph/engine.h"
@@ -88,11 +89,13 @@ class Session {
 
   // `inkpass comp FILE --set node.param=value ...` for the current edits.
   std::string command() const;
+  const std::string& file() const { return options_.graph_path; }  // as given
 
  private:
   struct ParamEdit {
     std::string node, param;
     Json value;
+    std::string text() const;  // "node.param=value", as --set takes it
   };
   struct NodeRun {
     double ms = 0;
@@ -105,7 +108,8 @@ class Session {
   void compile_locked();
   void drop_superseded_locked(const std::vector<std::vector<uint64_t>>& before);
   int plan_index_locked(const std::string& node) const;
-  std::shared_ptr<const Image> evaluate_locked(const ImageQuery& query, Region region,
+  // `region` (empty: the whole frame) comes back clipped to the frame.
+  std::shared_ptr<const Image> evaluate_locked(const ImageQuery& query, Region& region,
                                                double& compute_ms);
   void ensure_frame_locked(std::optional<int> frame);
   std::pair<std::string, std::string> display_view_locked() const;
@@ -127,6 +131,7 @@ class Session {
   int frame_ = 1;
   std::unique_ptr<graph::Plan> plan_;
   bool plan_ok_ = false;
+  std::unordered_map<std::string, int> plan_index_;  // node id -> plan index, per compile
   std::vector<Diagnostic> compile_diagnostics_;
   std::vector<Diagnostic> run_diagnostics_;
   graph::Cache cache_;

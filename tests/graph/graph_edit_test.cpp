@@ -96,10 +96,10 @@ TEST(GraphEdit, ParseRecordsTheByteSpanOfEveryValue) {
   EXPECT_EQ(span_text("/b/c"), "true");
   EXPECT_EQ(span_text("/e"), "{}");
   EXPECT_EQ(span_text("/d"), "-2.5e1");
-  EXPECT_EQ(doc.object_end.at(""), text.size() - 1);
-  EXPECT_EQ(text[doc.object_end.at("/b")], '}');
-  EXPECT_EQ(doc.object_end.at("/b") + 1, doc.value_span.at("/b").second);
-  EXPECT_EQ(doc.object_end.at("/e"), text.find("{}") + 1);
+  // An object's span ends one past its closing '}'.
+  EXPECT_EQ(doc.value_span.at("").second, text.size());
+  EXPECT_EQ(text[doc.value_span.at("/b").second - 1], '}');
+  EXPECT_EQ(doc.value_span.at("/e").second - 1, text.find("{}") + 1);
 }
 
 TEST(GraphEdit, EverySpanOfTheSampleGraphsReadsBackToItsValue) {
