@@ -51,6 +51,7 @@ find_package(nlohmann_json 3 CONFIG REQUIRED)
 find_package(embree 3 CONFIG REQUIRED)
 # OpenColorIO's CMake package is broken on Debian 12 (its include dir resolves to /include).
 pkg_check_modules(OCIO REQUIRED IMPORTED_TARGET OpenColorIO)
+pkg_check_modules(DEFLATE REQUIRED IMPORTED_TARGET libdeflate)
 
 configure_file(cmake/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/inkpass/version.h @ONLY)
 

@@ -5,7 +5,7 @@ set -euo pipefail
 
 packages=(
   build-essential cmake ninja-build pkg-config ccache git
-  libopenimageio-dev openimageio-tools libopenexr-dev
+  libopenimageio-dev openimageio-tools libopenexr-dev libdeflate-dev
   libopencolorio-dev opencolorio-tools
   libopencv-dev libembree-dev libtbb-dev libhwy-dev
   libassimp-dev assimp-testmodels

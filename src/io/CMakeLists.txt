@@ -2,7 +2,9 @@ add_library(inkpass_io STATIC
   atomic_file.cpp
   checked_file.cpp
   color.cpp
+  exr_chunks.cpp
   exr_io.cpp
+  exr_zip.cpp
   frames.cpp
   image_io.cpp
   oiio_io.cpp
@@ -12,4 +14,4 @@ target_compile_definitions(inkpass_io PRIVATE
   INKPASS_BUNDLED_OCIO_CONFIG="${PROJECT_SOURCE_DIR}/samples/ocio/config.ocio")
 target_link_libraries(inkpass_io
   PUBLIC inkpass_core
-  PRIVATE OpenEXR::OpenEXR Imath::Imath OpenImageIO::OpenImageIO PkgConfig::OCIO inkpass_warnings)
+  PRIVATE OpenEXR::OpenEXR OpenEXR::OpenEXRCore PkgConfig::DEFLATE Imath::Imath OpenImageIO::OpenImageIO PkgConfig::OCIO inkpass_warnings)

@@ -1,5 +1,6 @@
 // OpenEXR reading and writing through OpenEXR's own FrameBuffer API, straight into (and out
-// of) planar float slices: design.md measured it 2-3x faster than OIIO's read_image.
+// of) planar float slices: design.md measured it 2-3x faster than OIIO's read_image. ZIP
+// and ZIPS parts go through the C core and libdeflate instead (exr_chunks.h).
 
 #include <Imath/half.h>
 #include <OpenEXR/ImfChannelList.h>
@@ -30,6 +31,7 @@
 
 #include "core/diagnostics.h"
 #include "core/parallel.h"
+#include "io/exr_chunks.h"
 #include "io/formats.h"
 
 namespace inkpass::io::detail {
@@ -517,7 +519,20 @@ Image read_exr(const std::string& path, const ReadOptions& options) {
   for (const auto& w : wanted) image.add_channel(w);
 
   const Imath::Box2i display = file->header(0).displayWindow();
+  // ZIP and ZIPS parts are decoded through the C core and libdeflate (exr_chunks.h).
+  std::unique_ptr<ExrChunkReader> chunk_reader;
   for (const PartInfo& part_plan : plan) {
+    if (!options.exr_zip_through_openexr) {
+      const Imf::Compression c = file->header(part_plan.index).compression();
+      if (c == Imf::ZIP_COMPRESSION || c == Imf::ZIPS_COMPRESSION) {
+        if (!chunk_reader) chunk_reader = std::make_unique<ExrChunkReader>(path, options.limits);
+        if (chunk_reader->decodes(part_plan.index)) {
+          chunk_reader->read_part(part_plan.index, part_plan.channels, display.min.x, display.min.y,
+                                  image);
+          continue;
+        }
+      }
+    }
     Imf::InputPart part(*file, part_plan.index);
     const Imath::Box2i dw = part.header().dataWindow();
     const Region data = to_region(dw, display);
@@ -659,6 +674,15 @@ void write_exr(const Image& image, CheckedFile& file, const std::string& final_p
     if (type == PixelType::half) src.halves.resize(block_values);
     if (type == PixelType::uint32) src.uints.resize(block_values);
     sources.push_back(std::move(src));
+  }
+
+  // The header above has checked the metadata for both paths.
+  if ((options.compression == Compression::zip || options.compression == Compression::zips) &&
+      !options.exr_zip_through_openexr) {
+    std::vector<ExrOutputChannel> channels;
+    for (const Source& src : sources) channels.push_back({src.channel, src.type});
+    write_exr_zip(image, channels, file, final_path, options);
+    return;
   }
 
   bool in_callback = false;  // exceptions from on_progress pass through unchanged

@@ -2,9 +2,10 @@
 // Reading and writing image files. The only code that includes OpenEXR and OIIO.
 //
 // EXR goes through OpenEXR's own FrameBuffer API straight into planar float slices
-// (design.md measured it 2-3x faster than OIIO's read_image); PNG, JPEG and TIFF go
-// through OIIO. Every read caps sizes before decoding and turns every decoder error into
-// a Failure (ExitCode::malformed_input) naming the file. Every write is atomic.
+// (design.md measured it 2-3x faster than OIIO's read_image), ZIP and ZIPS parts through
+// OpenEXR's C core with libdeflate (exr_chunks.h); PNG, JPEG and TIFF go through OIIO. Every read
+// caps sizes before decoding and turns every decoder error into a Failure
+// (ExitCode::malformed_input) naming the file. Every write is atomic.
 
 #include <functional>
 #include <map>
@@ -59,6 +60,9 @@ struct ReadOptions {
   // Colour files (PNG/JPEG/TIFF) are linearised from this OCIO colour space (empty: the
   // file's own "oiio:ColorSpace", else sRGB for 8/16-bit); ignored for EXR, always linear.
   std::string input_colorspace;
+  // EXR ZIP/ZIPS: decode through OpenEXR's own zlib path instead of libdeflate (the two
+  // give the same pixels; for benchmarks and the tests that prove it).
+  bool exr_zip_through_openexr = false;
 };
 
 // Applies the process thread limit (core's thread_count()) to the codecs: OpenEXR's decode
@@ -107,6 +111,10 @@ struct WriteOptions {
   // Called between blocks of rows with the rows written so far; may throw to abandon the
   // write (interrupts; fault injection in tests). The partial file is then removed.
   std::function<void(int rows_done, int rows_total)> on_progress;
+
+  // EXR ZIP/ZIPS: encode through OpenEXR's own zlib path instead of libdeflate (for
+  // benchmarks and tests).
+  bool exr_zip_through_openexr = false;
 };
 
 // Writes by extension (.exr, .png, .jpg/.jpeg, .tif/.tiff) to a temporary file beside

@@ -1,11 +1,14 @@
 // EXR decode and encode paths at 1920x1080 with the 13 channels of a typical AOV file
 // (beauty RGBA, light RGB, Z, N XYZ, UV), zip: inkpass's OpenEXR FrameBuffer path against
 // OIIO's read_image doing the same work, and a plain memory copy of the decoded bytes as
-// the bandwidth floor. Run: build/release/tests/bench/inkpass_io_bench
+// the bandwidth floor; and the renderer's 36-channel AOV file through libdeflate and through
+// OpenEXR's zlib (below). Run: build/release/tests/bench/inkpass_io_bench
 
 #include <OpenImageIO/imageio.h>
 #include <benchmark/benchmark.h>
 
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <vector>
@@ -91,6 +94,66 @@ void BM_WriteExr_Inkpass(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * kWidth * kHeight);
 }
 
+// The renderer's own AOV file (36 channels, zip): `inkpass render samples/scenes/
+// still_life.gltf -o F --size 1920x1080 --spp 1 --frames 1`, named by INKPASS_BENCH_AOV_EXR.
+// Decoded and encoded by libdeflate through the C core (arg 1 = 0) or by OpenEXR's zlib
+// path (1), on 1 or 2 threads (arg 0).
+const char* aov_path(benchmark::State& state) {
+  const char* path = std::getenv("INKPASS_BENCH_AOV_EXR");
+  if (path == nullptr || !std::filesystem::exists(path))
+    state.SkipWithError("set INKPASS_BENCH_AOV_EXR to a 1080p file from inkpass render");
+  return path;
+}
+
+const char* codec_label(benchmark::State& state) {
+  return state.range(1) ? "OpenEXR zlib" : "libdeflate";
+}
+
+void BM_ReadAovExr(benchmark::State& state) {
+  const char* path = aov_path(state);
+  if (path == nullptr) return;
+  set_threads(state);
+  inkpass::io::ReadOptions options;
+  options.exr_zip_through_openexr = state.range(1) != 0;
+  for (auto _ : state) benchmark::DoNotOptimize(inkpass::io::read_image(path, options));
+  state.SetLabel(codec_label(state));
+  state.SetBytesProcessed(state.iterations() * int64_t(std::filesystem::file_size(path)));
+}
+
+void BM_WriteAovExr(benchmark::State& state) {
+  const char* path = aov_path(state);
+  if (path == nullptr) return;
+  set_threads(state);
+  const inkpass::Image image = inkpass::io::read_image(path);
+  inkpass::io::WriteOptions options;
+  for (const auto& c : inkpass::io::read_header(path).channels)
+    options.channel_types[c.name] = c.type;  // the renderer's half and float channels
+  options.exr_zip_through_openexr = state.range(1) != 0;
+  const std::string out =
+      (std::filesystem::temp_directory_path() / "inkpass-bench-aov-out.exr").string();
+  for (auto _ : state) inkpass::io::write_image(image, out, options);
+  state.SetLabel(std::string(codec_label(state)) + ", " +
+                 std::to_string(std::filesystem::file_size(out) >> 10) + " KiB");
+  state.SetItemsProcessed(state.iterations() * image.width() * image.height());
+}
+
+// The floor of a read: the file's bytes from the page cache, then one pass over the decoded
+// float planes (the copy out of the decoder's buffers every path makes).
+void BM_AovFloor(benchmark::State& state) {
+  const char* path = aov_path(state);
+  if (path == nullptr) return;
+  const auto header = inkpass::io::read_header(path);
+  const size_t decoded = size_t(header.width) * size_t(header.height) * header.channels.size() * 4;
+  std::vector<char> file(std::filesystem::file_size(path)), a(decoded, 1), b(decoded);
+  for (auto _ : state) {
+    std::FILE* f = std::fopen(path, "rb");
+    benchmark::DoNotOptimize(std::fread(file.data(), 1, file.size(), f));
+    std::fclose(f);
+    std::memcpy(b.data(), a.data(), decoded);
+    benchmark::DoNotOptimize(b.data());
+  }
+}
+
 // The floor: copying the decoded float planes once (read + write of every byte).
 void BM_MemcpyDecodedSize(benchmark::State& state) {
   const size_t bytes = size_t(kWidth) * kHeight * kChannels.size() * sizeof(float);
@@ -117,6 +180,15 @@ BENCHMARK(BM_WriteExr_Inkpass)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 BENCHMARK(BM_MemcpyDecodedSize)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ReadAovExr)
+    ->ArgsProduct({{1, 2}, {0, 1}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_WriteAovExr)
+    ->ArgsProduct({{1, 2}, {0, 1}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_AovFloor)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 

@@ -95,7 +95,7 @@ TEST(BadInput, ExrCutInsideTheHeader) {
   test::ScratchDir dir;
   const std::string path = write_valid_exr(dir, "h.exr");
   test::write_bytes(path, test::read_bytes(path).substr(0, 60));
-  expect_malformed(path, "exr-malformed");
+  expect_malformed(path, "exr-truncated");
 }
 
 TEST(BadInput, RandomBytesNamedExr) {
