@@ -27,6 +27,7 @@ add_executable(inkpass_tests
   io/color_test.cpp
   io/exr_roundtrip_test.cpp
   io/exr_zip_test.cpp
+  io/png_encoder_test.cpp
   io/frames_test.cpp
   render/cryptomatte_test.cpp
   render/isolated_import_test.cpp

@@ -382,7 +382,8 @@ void write_exr_zip(const Image& image, const std::vector<ExrOutputChannel>& unso
     row_bytes += size_t(width) * (c.type == PixelType::half ? 2 : 4);
   const int chunk_count = (height + lines - 1) / lines;
   // Blocks of kWriteRowsPerBlock rows per thread: deflated in parallel, then written in
-  // order (the C core takes a scanline part's chunks in order), then the progress call.
+  // order (the C core takes a scanline part's chunks in order), with a progress call after
+  // every kWriteRowsPerBlock rows written.
   const int chunks_per_task = std::max(1, kWriteRowsPerBlock / lines);
   const int chunks_per_block = chunks_per_task * std::max(1, thread_count());
   struct Encoded {
@@ -407,8 +408,10 @@ void write_exr_zip(const Image& image, const std::vector<ExrOutputChannel>& unso
     for (int c = block; c < block_end; ++c) {
       Encoded& e = encoded[size_t(c - block)];
       check(exr_write_scanline_chunk(ctx, part, c * lines, e.bytes.data(), e.size));
+      const int rows_done = std::min(height, (c + 1) * lines);
+      if (options.on_progress && (rows_done % kWriteRowsPerBlock == 0 || rows_done == height))
+        options.on_progress(rows_done, height);
     }
-    if (options.on_progress) options.on_progress(std::min(height, block_end * lines), height);
   }
   exr_context_t done = ctx;
   ctx = nullptr;

@@ -46,7 +46,7 @@ struct ExrOutputChannel {
 
 // Writes a single-part scanline EXR with ZIP or ZIPS compression into `file`: the header
 // (the image's metadata, then `options.metadata`), then the chunks, deflated in parallel
-// and written in order. Calls options.on_progress between blocks of rows.
+// and written in order. Calls options.on_progress after every kWriteRowsPerBlock rows.
 void write_exr_zip(const Image& image, const std::vector<ExrOutputChannel>& channels,
                    CheckedFile& file, const std::string& final_path, const WriteOptions& options);
 

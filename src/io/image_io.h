@@ -3,8 +3,9 @@
 //
 // EXR goes through OpenEXR's own FrameBuffer API straight into planar float slices
 // (design.md measured it 2-3x faster than OIIO's read_image), ZIP and ZIPS parts through
-// OpenEXR's C core with libdeflate (exr_chunks.h); PNG, JPEG and TIFF go through OIIO. Every read
-// caps sizes before decoding and turns every decoder error into a Failure
+// OpenEXR's C core with libdeflate (exr_chunks.h); PNG, JPEG and TIFF are read through OIIO,
+// and written through it too, but PNG, which has its own parallel encoder (png_encoder.h).
+// Every read caps sizes before decoding and turns every decoder error into a Failure
 // (ExitCode::malformed_input) naming the file. Every write is atomic.
 
 #include <functional>
@@ -115,6 +116,9 @@ struct WriteOptions {
   // EXR ZIP/ZIPS: encode through OpenEXR's own zlib path instead of libdeflate (for
   // benchmarks and tests).
   bool exr_zip_through_openexr = false;
+  // PNG: encode through OIIO and libpng (serial) instead of inkpass's parallel encoder
+  // (png_encoder.h); the same pixels, for benchmarks and tests.
+  bool png_through_oiio = false;
 };
 
 // Writes by extension (.exr, .png, .jpg/.jpeg, .tif/.tiff) to a temporary file beside

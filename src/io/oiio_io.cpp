@@ -11,12 +11,14 @@
 #include <cstdint>
 #include <cstring>
 #include <fstream>
+#include <map>
 #include <vector>
 
 #include "core/diagnostics.h"
 #include "core/parallel.h"
 #include "io/color.h"
 #include "io/formats.h"
+#include "io/png_encoder.h"
 
 namespace inkpass::io::detail {
 namespace {
@@ -308,6 +310,95 @@ void write_oiio(const Image& image, CheckedFile& file, const std::string& final_
   const bool colour_rgb = !options.data && names[0] == "R";
   const float max_code = bits == 16 ? 65535.0f : 255.0f;
 
+  std::atomic<size_t> non_finite{0};
+  // Copy, unpremultiply, display transform and quantise rows [y0, y1) into `samples`,
+  // interleaved; thread-safe for disjoint rows (the OCIO processor is). `again`: rows given
+  // a second time (to the PNG filters), not counted twice.
+  auto quantize_rows = [&](int y0, int y1, void* samples, bool again) {
+    const int rows = y1 - y0;
+    // Scratch planes: the colour path modifies values. A grey image goes through the
+    // display transform as R = G = B (two more planes).
+    Image scratch(w, rows);
+    std::vector<Plane*> work;
+    for (int c = 0; c < nch; ++c) work.push_back(&scratch.add_uninitialized_channel(names[c]));
+    for (int c = 0; c < nch; ++c)
+      for (int r = 0; r < rows; ++r)
+        std::copy_n(planes[size_t(c)]->row(y0 + r), w, work[size_t(c)]->row(r));
+    if (options.non_finite_pixels && !again) {
+      size_t count = 0;
+      for (int r = 0; r < rows; ++r)
+        for (int x = 0; x < w; ++x) {
+          bool finite = true;
+          for (int c = 0; c < nch; ++c) finite = finite && std::isfinite(work[size_t(c)]->at(x, r));
+          count += !finite;
+        }
+      non_finite += count;
+    }
+    if (!options.data) {
+      const int colour_channels = colour_rgb ? 3 : 1;
+      // Only a file that keeps alpha stores unassociated colour; without it (JPEG) the
+      // premultiplied colour is the picture over black, as Nuke writes it.
+      if (keep_alpha) {
+        const Plane& a = *alpha;
+        for (int c = 0; c < colour_channels; ++c)
+          for (int r = 0; r < rows; ++r) {
+            float* v = work[size_t(c)]->row(r);
+            const float* av = a.row(y0 + r);
+            for (int x = 0; x < w; ++x)
+              if (av[x] > 0.0f) v[x] /= av[x];
+          }
+      }
+      if (colour_rgb) {
+        display.apply_rows(work[0]->row(0), work[1]->row(0), work[2]->row(0), nullptr, w, rows,
+                           work[0]->stride());
+      } else {
+        Plane& grey_g = scratch.add_uninitialized_channel("grey.G");
+        Plane& grey_b = scratch.add_uninitialized_channel("grey.B");
+        for (int r = 0; r < rows; ++r) {
+          std::copy_n(work[0]->row(r), w, grey_g.row(r));
+          std::copy_n(work[0]->row(r), w, grey_b.row(r));
+        }
+        display.apply_rows(work[0]->row(0), grey_g.row(0), grey_b.row(0), nullptr, w, rows,
+                           work[0]->stride());
+      }
+    }
+    for (int r = 0; r < rows; ++r)
+      for (int c = 0; c < nch; ++c) {
+        const float* v = work[size_t(c)]->row(r);
+        for (int x = 0; x < w; ++x) {
+          float f = v[x];
+          f = std::isnan(f) ? 0.0f : std::clamp(f, 0.0f, 1.0f);
+          const float code = std::nearbyint(f * max_code);
+          const size_t i = (size_t(r) * size_t(w) + size_t(x)) * size_t(nch) + size_t(c);
+          if (bits == 16)
+            static_cast<uint16_t*>(samples)[i] = uint16_t(code);
+          else
+            static_cast<uint8_t*>(samples)[i] = uint8_t(code);
+        }
+      }
+  };
+
+  if (is_png && !options.png_through_oiio) {
+    // inkpass's own encoder (png_encoder.h): filters and deflate in parallel strips. The
+    // same chunks OIIO writes, but its zero oFFs.
+    PngLayout layout;
+    layout.width = w;
+    layout.height = h;
+    layout.channels = nch;
+    layout.bits = bits;
+    layout.srgb = !options.data;
+    layout.zlib_level = options.png_compression;
+    std::map<std::string, std::string, std::less<>> text;
+    for (const Metadata* m : {&image.metadata(), &options.metadata})
+      for (const auto& [name, value] : *m)
+        if (auto* str = std::get_if<std::string>(&value)) text[name] = *str;
+    if (!options.data) text["oiio:ColorSpace"] = "sRGB";
+    layout.text.assign(text.begin(), text.end());
+    encode_png(layout, quantize_rows, file, options.on_progress);
+    if (options.non_finite_pixels) *options.non_finite_pixels = non_finite;
+    return;
+  }
+
   CheckedFileProxy proxy(file, final_path);
   if (!out->supports("ioproxy") || !out->set_ioproxy(&proxy))
     fail("write-format", "this OIIO cannot write the format through a checked file",
@@ -316,7 +407,6 @@ void write_oiio(const Image& image, CheckedFile& file, const std::string& final_
   if (!out->open(file.path().string(), spec))
     fail("write-failed", "cannot open for writing: " + out->geterror(), ExitCode::frame_failed);
   const int block = kWriteRowsPerBlock;
-  std::atomic<size_t> non_finite{0};
   std::vector<uint16_t> buf16;
   std::vector<uint8_t> buf8;
   const size_t block_values = size_t(w) * size_t(block) * size_t(nch);
@@ -326,74 +416,11 @@ void write_oiio(const Image& image, CheckedFile& file, const std::string& final_
     buf8.resize(block_values);
   for (int y0 = 0; y0 < h; y0 += block) {
     const int rows = std::min(block, h - y0);
-    // Scratch planes for this block: the colour path modifies values. A grey image goes
-    // through the display transform as R = G = B (two more planes).
-    Image scratch(w, rows);
-    std::vector<Plane*> work;
-    for (int c = 0; c < nch; ++c) work.push_back(&scratch.add_uninitialized_channel(names[c]));
-    Plane* grey_g = nullptr;
-    Plane* grey_b = nullptr;
-    if (!options.data && !colour_rgb) {
-      grey_g = &scratch.add_uninitialized_channel("grey.G");
-      grey_b = &scratch.add_uninitialized_channel("grey.B");
-    }
-    // Copy, unpremultiply, display transform and quantise, all per strip of rows (the OCIO
-    // processor is thread-safe); only the encoder is serial.
-    parallel_rows(0, rows, 8, [&](int r0, int r1) {
-      for (int c = 0; c < nch; ++c)
-        for (int r = r0; r < r1; ++r)
-          std::copy_n(planes[size_t(c)]->row(y0 + r), w, work[size_t(c)]->row(r));
-      if (options.non_finite_pixels) {
-        size_t count = 0;
-        for (int r = r0; r < r1; ++r)
-          for (int x = 0; x < w; ++x) {
-            bool finite = true;
-            for (int c = 0; c < nch; ++c)
-              finite = finite && std::isfinite(work[size_t(c)]->at(x, r));
-            count += !finite;
-          }
-        non_finite += count;
-      }
-      if (!options.data) {
-        const int colour_channels = colour_rgb ? 3 : 1;
-        // Only a file that keeps alpha stores unassociated colour; without it (JPEG) the
-        // premultiplied colour is the picture over black, as Nuke writes it.
-        if (keep_alpha) {
-          const Plane& a = *alpha;
-          for (int c = 0; c < colour_channels; ++c)
-            for (int r = r0; r < r1; ++r) {
-              float* v = work[size_t(c)]->row(r);
-              const float* av = a.row(y0 + r);
-              for (int x = 0; x < w; ++x)
-                if (av[x] > 0.0f) v[x] /= av[x];
-            }
-        }
-        if (colour_rgb) {
-          display.apply_rows(work[0]->row(r0), work[1]->row(r0), work[2]->row(r0), nullptr, w,
-                             r1 - r0, work[0]->stride());
-        } else {
-          for (int r = r0; r < r1; ++r) {
-            std::copy_n(work[0]->row(r), w, grey_g->row(r));
-            std::copy_n(work[0]->row(r), w, grey_b->row(r));
-          }
-          display.apply_rows(work[0]->row(r0), grey_g->row(r0), grey_b->row(r0), nullptr, w,
-                             r1 - r0, work[0]->stride());
-        }
-      }
-      for (int r = r0; r < r1; ++r)
-        for (int c = 0; c < nch; ++c) {
-          const float* v = work[size_t(c)]->row(r);
-          for (int x = 0; x < w; ++x) {
-            float f = v[x];
-            f = std::isnan(f) ? 0.0f : std::clamp(f, 0.0f, 1.0f);
-            const float code = std::nearbyint(f * max_code);
-            const size_t i = (size_t(r) * size_t(w) + size_t(x)) * size_t(nch) + size_t(c);
-            if (bits == 16)
-              buf16[i] = uint16_t(code);
-            else
-              buf8[i] = uint8_t(code);
-          }
-        }
+    // Strips of 8 rows in parallel; only the encoder is serial.
+    parallel_rows(y0, y0 + rows, 8, [&](int r0, int r1) {
+      const size_t at = size_t(r0 - y0) * size_t(w) * size_t(nch);
+      quantize_rows(r0, r1, bits == 16 ? static_cast<void*>(buf16.data() + at) : buf8.data() + at,
+                    false);
     });
     const void* data = bits == 16 ? static_cast<const void*>(buf16.data()) : buf8.data();
     if (!out->write_scanlines(y0, y0 + rows, 0, spec.format, data)) {

@@ -137,6 +137,24 @@ void BM_WriteAovExr(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * image.width() * image.height());
 }
 
+// PNG of the render's beauty (RGBA, 8 bits, through the display transform, level 3): the
+// parallel encoder (arg 1 = 0) against OIIO's libpng writer (1).
+void BM_WritePng(benchmark::State& state) {
+  const char* path = aov_path(state);
+  if (path == nullptr) return;
+  set_threads(state);
+  inkpass::io::ReadOptions read;
+  read.channels = {"R", "G", "B", "A"};
+  const inkpass::Image image = inkpass::io::read_image(path, read);
+  inkpass::io::WriteOptions options;
+  options.png_through_oiio = state.range(1) != 0;
+  const std::string out = (std::filesystem::temp_directory_path() / "inkpass-bench.png").string();
+  for (auto _ : state) inkpass::io::write_image(image, out, options);
+  state.SetLabel(std::string(state.range(1) ? "OIIO libpng" : "parallel strips") + ", " +
+                 std::to_string(std::filesystem::file_size(out) >> 10) + " KiB");
+  state.SetItemsProcessed(state.iterations() * image.width() * image.height());
+}
+
 // The floor of a read: the file's bytes from the page cache, then one pass over the decoded
 // float planes (the copy out of the decoder's buffers every path makes).
 void BM_AovFloor(benchmark::State& state) {
@@ -188,6 +206,7 @@ BENCHMARK(BM_WriteAovExr)
     ->ArgsProduct({{1, 2}, {0, 1}})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
+BENCHMARK(BM_WritePng)->ArgsProduct({{1, 2}, {0, 1}})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_AovFloor)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace

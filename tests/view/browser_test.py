@@ -9,6 +9,7 @@ prints `SKIP: ...` and exits 77 (CTest's SKIP_RETURN_CODE). Exit 0: every check 
 check failed (the message says which); 2: a usage error.
 """
 import argparse
+import base64
 import difflib
 import json
 import os
@@ -360,6 +361,39 @@ def run(args, chromium, chromedriver):
                           'viewer %r' % (write_node, len(diffs), pw * ph, (i // pc) % pw, (i // pc) // pw,
                                          list(pix[i:i + pc]), list(view_px[i:i + pc])))
         log('ok: the batch PNG (%dx%d %s) equals /api/image of %s bit for bit' % (pw, ph, what, write_node))
+
+        # 6b. Chromium's own PNG decoder reads the file inkpass's parallel encoder wrote (one
+        # zlib stream stitched from strips): the same pixels. A canvas keeps colour
+        # premultiplied, so colour is compared where alpha is 255; alpha everywhere.
+        url = 'data:image/png;base64,' + base64.b64encode(open(png, 'rb').read()).decode()
+        decoded = driver.execute_async_script("""
+            const [url, done] = arguments;
+            const img = new Image();
+            img.onerror = () => done({error: 'the browser cannot decode the PNG'});
+            img.onload = () => {
+              const c = document.createElement('canvas');
+              c.width = img.naturalWidth; c.height = img.naturalHeight;
+              const g = c.getContext('2d');
+              g.drawImage(img, 0, 0);
+              const d = g.getImageData(0, 0, c.width, c.height).data;
+              let s = '';
+              for (let i = 0; i < d.length; i += 8192)
+                s += String.fromCharCode.apply(null, d.subarray(i, i + 8192));
+              done({w: c.width, h: c.height, rgba: btoa(s)});
+            };
+            img.src = url;""", url)
+        check('error' not in decoded, decoded.get('error', ''))
+        check((decoded['w'], decoded['h']) == (pw, ph),
+              'Chromium decodes the PNG as %dx%d, it is %dx%d' % (decoded['w'], decoded['h'], pw, ph))
+        browser_px = base64.b64decode(decoded['rgba'])
+        bad = 0
+        for i in range(pw * ph):
+            b = browser_px[4 * i:4 * i + 4]
+            f = pix[pc * i:pc * i + pc] + (b'\xff' if pc == 3 else b'')
+            if b[3] != f[3] or (f[3] == 255 and b[:3] != f[:3]):
+                bad += 1
+        check(bad == 0, 'Chromium decodes %d of %d pixels of the batch PNG differently' % (bad, pw * ph))
+        log('ok: Chromium decodes the batch PNG to the same pixels')
 
         # 7. the pixel probe under the cursor
         canvas = driver.find_element(By.ID, 'viewer')
