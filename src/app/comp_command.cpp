@@ -11,6 +11,8 @@
 #include <iomanip>
 #include <iostream>
 #include <mutex>
+#include <optional>
+#include <unordered_set>
 
 #include "app/commands.h"
 #include "app/graph_support.h"
@@ -84,7 +86,31 @@ int run_comp(const Options& o) {
       }
   }
 
+  // A batch caches only what later frames ask for again: the outputs that do not depend on
+  // the frame (a constant, a texture read without a frame number), which are the outputs
+  // two frames' plans share. Until a second frame is compiled nothing is kept, so memory
+  // stays one frame's however long the batch (issue 13); every other output is freed after
+  // its last reader in the frame.
   graph::Cache cache(o.cache_mb << 20);
+  cache.keep_only({});
+  std::mutex hashes_mutex;
+  std::optional<std::unordered_set<uint64_t>> first_frame_hashes;
+  bool shared_hashes_known = false;
+  auto learn_shared_outputs = [&](const graph::Plan& plan) {
+    std::unordered_set<uint64_t> hashes;
+    for (const auto& ports : graph::output_hashes(plan)) hashes.insert(ports.begin(), ports.end());
+    std::lock_guard lock(hashes_mutex);
+    if (shared_hashes_known) return;
+    if (!first_frame_hashes) {
+      first_frame_hashes = std::move(hashes);
+      return;
+    }
+    std::unordered_set<uint64_t> shared;
+    for (uint64_t h : hashes)
+      if (first_frame_hashes->count(h)) shared.insert(h);
+    cache.keep_only(std::move(shared));
+    shared_hashes_known = true;
+  };
   graph::CompileOptions compile_options;
   compile_options.frames = frames;
   compile_options.missing_frame = o.missing_frame;
@@ -118,6 +144,7 @@ int run_comp(const Options& o) {
     graph::RunStats frame_stats;
     if (ok) {
       try {
+        learn_shared_outputs(plan);
         graph::execute(plan, cache, frame_stats);
       } catch (const Failure& f) {
         diagnostics.push_back(f.diagnostic());
@@ -204,7 +231,10 @@ Subcommand add_comp_command(CLI::App& root) {
       ->check(CLI::Range(1, 64));
   cli->add_flag("--stats", o->stats,
                 "Print per-node runs, cache hits, time and Mpixel/s to stderr");
-  cli->add_option("--cache-mb", o->cache_mb, "Memory for cached node outputs, MiB (default 2048)")
+  cli->add_option(
+         "--cache-mb", o->cache_mb,
+         "Memory for cached node outputs, MiB (default 2048; a batch keeps only the outputs "
+         "that do not depend on the frame)")
       ->check(CLI::Range(0, 1 << 20));
   return {cli, [o]() { return run_comp(*o); }};
 }

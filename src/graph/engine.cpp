@@ -399,7 +399,7 @@ void Cache::insert(uint64_t hash, std::shared_ptr<const Image> image) {
   for (const auto& c : image->channels())
     bytes += size_t(c.plane.stride()) * size_t(c.plane.height()) * sizeof(float);
   std::lock_guard lock(mutex_);
-  if (bytes > budget_) return;
+  if (bytes > budget_ || (kept_ && !kept_->count(hash))) return;
   if (auto old = index_.find(hash); old != index_.end()) {
     // The same output again, for another region: the newer one replaces it.
     bytes_ -= old->second->bytes;
@@ -430,6 +430,20 @@ void Cache::clear() {
   entries_.clear();
   index_.clear();
   bytes_ = 0;
+}
+
+void Cache::keep_only(std::unordered_set<uint64_t> hashes) {
+  std::lock_guard lock(mutex_);
+  kept_ = std::move(hashes);
+  for (auto it = entries_.begin(); it != entries_.end();) {
+    if (kept_->count(it->hash)) {
+      ++it;
+      continue;
+    }
+    bytes_ -= it->bytes;
+    index_.erase(it->hash);
+    it = entries_.erase(it);
+  }
 }
 
 size_t Cache::bytes() const {

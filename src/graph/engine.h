@@ -18,6 +18,7 @@
 #include <optional>
 #include <string>
 #include <unordered_map>
+#include <unordered_set>
 #include <vector>
 
 #include "graph/graph.h"
@@ -83,6 +84,10 @@ class Cache {
   size_t bytes() const;
   size_t hits() const { return hits_; }
 
+  // From now on only outputs with these hashes are kept; held entries without one are
+  // dropped. A batch keeps only the outputs that do not depend on the frame (inkpass comp).
+  void keep_only(std::unordered_set<uint64_t> hashes);
+
  private:
   struct Entry {
     uint64_t hash;
@@ -93,7 +98,8 @@ class Cache {
   size_t budget_;
   size_t bytes_ = 0;
   size_t hits_ = 0;
-  std::list<Entry> entries_;  // most recently used first
+  std::optional<std::unordered_set<uint64_t>> kept_;  // unset: every output is kept
+  std::list<Entry> entries_;                          // most recently used first
   std::unordered_map<uint64_t, std::list<Entry>::iterator> index_;
 };
 

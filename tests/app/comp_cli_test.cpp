@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "graph/graph.h"
 #include "io/image_io.h"
@@ -75,6 +76,38 @@ TEST_F(CompCli, RunsTheGraphsFramesAndPrintsOneSavedLinePerFile) {
             (std::vector<std::string>{"A", "B", "G", "R"}));  // EXR sorts them
   EXPECT_NEAR(result.plane("R").at(5, 5), 0.5f * input.plane("R").at(5, 5), 1e-3);
   EXPECT_EQ(result.plane("A").at(5, 5), input.plane("A").at(5, 5));
+}
+
+// A batch keeps only what later frames ask for again (issue 13: memory stays one frame's):
+// the still's Read and Grade, which do not depend on the frame, run in the first two frames
+// (nothing is kept until two frames' plans show what they share) and come from the cache
+// after; everything that depends on the frame runs in every frame and is never kept.
+TEST_F(CompCli, ABatchCachesOnlyTheOutputsThatDoNotDependOnTheFrame) {
+  std::ofstream(dir.file("still.jsonc")) << R"({ "format": "inkpass-graph", "version": 1,
+  "frames": "1-4",
+  "nodes": {
+    "shot": {"type": "Read", "params": {"path": "in/shot.####.exr"}},
+    "still": {"type": "Read", "params": {"path": "in/shot.0001.exr"}},
+    "dim": {"type": "Grade", "inputs": {"image": "still"}, "params": {"gain": 0.25}},
+    "sum": {"type": "Add", "inputs": {"a": "shot", "b": "dim"}},
+    "out": {"type": "Write", "inputs": {"image": "sum"}, "params": {"path": "out/sum.####.exr"}}
+  }
+})";
+  const auto r = run_inkpass({"comp", dir.file("still.jsonc"), "--stats"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  auto runs_and_hits = [&](const std::string& node) {
+    std::istringstream lines(r.err);
+    for (std::string line; std::getline(lines, line);) {
+      std::istringstream words(line.substr(line.find(']') + 2));
+      std::string id, type;
+      int runs = -1, hits = -1;
+      if (words >> id >> type >> runs >> hits && id == node) return std::pair{runs, hits};
+    }
+    return std::pair{-1, -1};
+  };
+  EXPECT_EQ(runs_and_hits("still"), std::pair(2, 2)) << r.err;
+  EXPECT_EQ(runs_and_hits("shot"), std::pair(4, 0)) << r.err;
+  EXPECT_EQ(runs_and_hits("sum"), std::pair(4, 0)) << r.err;
 }
 
 // Generated TAMs are kept in --tam-cache (or $INKPASS_TAM_CACHE) for later runs; a damaged

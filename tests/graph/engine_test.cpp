@@ -212,6 +212,25 @@ TEST_F(Engine, CacheEvictsLeastRecentlyUsedBeyondItsBudget) {
   EXPECT_EQ(cache.bytes(), 2 * row_bytes);
 }
 
+// inkpass comp's batch policy: only the listed outputs are kept; the rest are dropped at
+// once and never stored again.
+TEST_F(Engine, CacheKeepsOnlyTheOutputsItIsToldTo) {
+  auto image = std::make_shared<Image>(4, 1);
+  image->add_channel("Y");
+  Cache cache;
+  cache.insert(1, image);
+  cache.insert(2, image);
+  cache.keep_only({2, 3});
+  EXPECT_EQ(cache.find(1), nullptr);
+  EXPECT_NE(cache.find(2), nullptr);
+  cache.insert(1, image);
+  cache.insert(3, image);
+  EXPECT_EQ(cache.find(1), nullptr);
+  EXPECT_NE(cache.find(3), nullptr);
+  cache.keep_only({});
+  EXPECT_EQ(cache.bytes(), 0u);
+}
+
 }  // namespace
 }  // namespace inkpass::graph
 
