@@ -46,6 +46,7 @@ struct Options {
   std::string overrides;
   std::string isa;
   std::string compression = "zip";
+  std::string layout = "single";
   bool stats = false;
   bool any_scene_format = false;
 };
@@ -288,6 +289,12 @@ int run_render(const Options& o) {
   const bool animated = file.animation_duration() > 0;
   io::WriteOptions write;
   write.compression = io::parse_compression(o.compression);
+  write.exr_multipart = o.layout == "multipart";
+  if (write.exr_multipart && write.compression != io::Compression::zip &&
+      write.compression != io::Compression::zips)
+    fail_usage("exr-multipart-compression",
+               "--layout multipart writes zip or zips, not " + o.compression,
+               "use --compression zip (or zips) with --layout multipart");
   for (const auto& c : render::aov_channels(settings.aovs)) {
     write.channel_types[c.name] = c.is_float ? io::PixelType::float32 : io::PixelType::half;
     if (c.is_data) write.data_channels.push_back(c.name);
@@ -430,6 +437,12 @@ Subcommand add_render_command(CLI::App& root) {
                   "INKPASS_EMBREE_ISA")
       ->check(CLI::IsMember(render::kEmbreeIsas));
   cli->add_option("--compression", o->compression, "EXR compression: zip, zips, piz, none, rle")
+      ->capture_default_str();
+  cli->add_option("--layout", o->layout,
+                  "EXR layout: single (one part, every AOV) or multipart (one part per AOV layer, "
+                  "as Nuke and Arnold write: a compositor decodes only the layers it reads; zip "
+                  "or zips)")
+      ->check(CLI::IsMember({"single", "multipart"}))
       ->capture_default_str();
   cli->add_flag("--stats", o->stats, "Print time and rays per second for each frame");
   cli->add_flag("--any-scene-format", o->any_scene_format,

@@ -248,25 +248,25 @@ namespace {
 
 // Sets one metadata entry as a header attribute; a name the header already holds with
 // another type (a standard attribute, or the image's own entry) is an error.
-void set_attribute(exr_context_t ctx, const std::string& name, const MetadataValue& value,
+void set_attribute(exr_context_t ctx, int part, const std::string& name, const MetadataValue& value,
                    const std::string& path) {
   const exr_result_t rv = std::visit(
       [&](const auto& v) -> exr_result_t {
         using T = std::decay_t<decltype(v)>;
         if constexpr (std::is_same_v<T, std::string>) {
-          return exr_attr_set_string(ctx, 0, name.c_str(), v.c_str());
+          return exr_attr_set_string(ctx, part, name.c_str(), v.c_str());
         } else if constexpr (std::is_same_v<T, int>) {
-          return exr_attr_set_int(ctx, 0, name.c_str(), v);
+          return exr_attr_set_int(ctx, part, name.c_str(), v);
         } else if constexpr (std::is_same_v<T, float>) {
-          return exr_attr_set_float(ctx, 0, name.c_str(), v);
+          return exr_attr_set_float(ctx, part, name.c_str(), v);
         } else if constexpr (std::is_same_v<T, Matrix44>) {
           exr_attr_m44f_t m{};
           std::copy(v.begin(), v.end(), m.m);
-          return exr_attr_set_m44f(ctx, 0, name.c_str(), &m);
+          return exr_attr_set_m44f(ctx, part, name.c_str(), &m);
         } else {
           const auto& xy = v.xy;
           const exr_attr_chromaticities_t c{xy[0], xy[1], xy[2], xy[3], xy[4], xy[5], xy[6], xy[7]};
-          return exr_attr_set_chromaticities(ctx, 0, name.c_str(), &c);
+          return exr_attr_set_chromaticities(ctx, part, name.c_str(), &c);
         }
       },
       value);
@@ -331,14 +331,14 @@ void pack_rows(const std::vector<ExrOutputChannel>& channels, int width, int y0,
 
 }  // namespace
 
-void write_exr_zip(const Image& image, const std::vector<ExrOutputChannel>& unsorted,
-                   CheckedFile& file, const std::string& final_path, const WriteOptions& options) {
+void write_exr_zip(const Image& image, std::vector<ExrOutputPart> parts, CheckedFile& file,
+                   const std::string& final_path, const WriteOptions& options) {
   // The file stores channels sorted by name (byte order), and their samples in that order.
-  std::vector<ExrOutputChannel> channels = unsorted;
-  std::sort(channels.begin(), channels.end(),
-            [](const ExrOutputChannel& a, const ExrOutputChannel& b) {
-              return a.channel->name < b.channel->name;
-            });
+  for (ExrOutputPart& part : parts)
+    std::sort(part.channels.begin(), part.channels.end(),
+              [](const ExrOutputChannel& a, const ExrOutputChannel& b) {
+                return a.channel->name < b.channel->name;
+              });
   const int width = image.width(), height = image.height();
   const exr_compression_t compression =
       options.compression == Compression::zips ? EXR_COMPRESSION_ZIPS : EXR_COMPRESSION_ZIP;
@@ -366,51 +366,59 @@ void write_exr_zip(const Image& image, const std::vector<ExrOutputChannel>& unso
   auto check = [&](exr_result_t rv) {
     if (rv != EXR_ERR_SUCCESS) fail(rv);
   };
-  int part = 0;
-  check(exr_add_part(ctx, "", EXR_STORAGE_SCANLINE, &part));
-  check(exr_initialize_required_attr_simple(ctx, part, width, height, compression));
-  for (const ExrOutputChannel& c : channels) {
-    check(exr_add_channel(ctx, part, c.channel->name.c_str(), to_core(c.type),
-                          EXR_PERCEPTUALLY_LOGARITHMIC, 1, 1));
+  // Every part has the same windows; the metadata (camera, Cryptomatte manifest) goes into
+  // each, so a reader that looks at any one part finds it.
+  for (const ExrOutputPart& p : parts) {
+    int index = 0;
+    check(exr_add_part(ctx, p.name.c_str(), EXR_STORAGE_SCANLINE, &index));
+    check(exr_initialize_required_attr_simple(ctx, index, width, height, compression));
+    for (const ExrOutputChannel& c : p.channels) {
+      check(exr_add_channel(ctx, index, c.channel->name.c_str(), to_core(c.type),
+                            EXR_PERCEPTUALLY_LOGARITHMIC, 1, 1));
+    }
+    for (const Metadata* m : {&image.metadata(), &options.metadata})
+      for (const auto& [name, value] : *m) set_attribute(ctx, index, name, value, final_path);
   }
-  for (const Metadata* m : {&image.metadata(), &options.metadata})
-    for (const auto& [name, value] : *m) set_attribute(ctx, name, value, final_path);
   check(exr_write_header(ctx));
 
-  size_t row_bytes = 0;
-  for (const ExrOutputChannel& c : channels)
-    row_bytes += size_t(width) * (c.type == PixelType::half ? 2 : 4);
   const int chunk_count = (height + lines - 1) / lines;
   // Blocks of kWriteRowsPerBlock rows per thread: deflated in parallel, then written in
-  // order (the C core takes a scanline part's chunks in order), with a progress call after
-  // every kWriteRowsPerBlock rows written.
+  // order (the C core takes the parts in order, and each part's chunks in order), with a
+  // progress call after every kWriteRowsPerBlock rows of a part written.
   const int chunks_per_task = std::max(1, kWriteRowsPerBlock / lines);
   const int chunks_per_block = chunks_per_task * std::max(1, thread_count());
+  const int rows_total = height * int(parts.size());
   struct Encoded {
     ByteBuffer bytes;
     size_t size = 0;
   };
   std::vector<Encoded> encoded(size_t(std::min(chunks_per_block, chunk_count)));
-  for (int block = 0; block < chunk_count; block += chunks_per_block) {
-    const int block_end = std::min(chunk_count, block + chunks_per_block);
-    parallel_rows(block, block_end, chunks_per_task, [&](int c0, int c1) {
-      ChunkBuffers& buffers = thread_buffers();
-      for (int c = c0; c < c1; ++c) {
-        const int y0 = c * lines, y1 = std::min(height, y0 + lines);
-        const size_t raw_size = size_t(y1 - y0) * row_bytes;
-        uint8_t* raw = buffers.unpacked.reserve(raw_size);
-        pack_rows(channels, width, y0, y1, raw);
+  for (size_t part = 0; part < parts.size(); ++part) {
+    const std::vector<ExrOutputChannel>& channels = parts[part].channels;
+    size_t row_bytes = 0;
+    for (const ExrOutputChannel& c : channels)
+      row_bytes += size_t(width) * (c.type == PixelType::half ? 2 : 4);
+    for (int block = 0; block < chunk_count; block += chunks_per_block) {
+      const int block_end = std::min(chunk_count, block + chunks_per_block);
+      parallel_rows(block, block_end, chunks_per_task, [&](int c0, int c1) {
+        ChunkBuffers& buffers = thread_buffers();
+        for (int c = c0; c < c1; ++c) {
+          const int y0 = c * lines, y1 = std::min(height, y0 + lines);
+          const size_t raw_size = size_t(y1 - y0) * row_bytes;
+          uint8_t* raw = buffers.unpacked.reserve(raw_size);
+          pack_rows(channels, width, y0, y1, raw);
+          Encoded& e = encoded[size_t(c - block)];
+          e.size = zip_encode_chunk(raw, raw_size, e.bytes.reserve(raw_size), kZipLevel,
+                                    buffers.scratch);
+        }
+      });
+      for (int c = block; c < block_end; ++c) {
         Encoded& e = encoded[size_t(c - block)];
-        e.size =
-            zip_encode_chunk(raw, raw_size, e.bytes.reserve(raw_size), kZipLevel, buffers.scratch);
+        check(exr_write_scanline_chunk(ctx, int(part), c * lines, e.bytes.data(), e.size));
+        const int rows_done = std::min(height, (c + 1) * lines);
+        if (options.on_progress && (rows_done % kWriteRowsPerBlock == 0 || rows_done == height))
+          options.on_progress(int(part) * height + rows_done, rows_total);
       }
-    });
-    for (int c = block; c < block_end; ++c) {
-      Encoded& e = encoded[size_t(c - block)];
-      check(exr_write_scanline_chunk(ctx, part, c * lines, e.bytes.data(), e.size));
-      const int rows_done = std::min(height, (c + 1) * lines);
-      if (options.on_progress && (rows_done % kWriteRowsPerBlock == 0 || rows_done == height))
-        options.on_progress(rows_done, height);
     }
   }
   exr_context_t done = ctx;

@@ -44,10 +44,17 @@ struct ExrOutputChannel {
   PixelType type;
 };
 
-// Writes a single-part scanline EXR with ZIP or ZIPS compression into `file`: the header
-// (the image's metadata, then `options.metadata`), then the chunks, deflated in parallel
-// and written in order. Calls options.on_progress after every kWriteRowsPerBlock rows.
-void write_exr_zip(const Image& image, const std::vector<ExrOutputChannel>& channels,
-                   CheckedFile& file, const std::string& final_path, const WriteOptions& options);
+// A part of the file to write: its name (empty for a single-part file) and channels.
+struct ExrOutputPart {
+  std::string name;
+  std::vector<ExrOutputChannel> channels;
+};
+
+// Writes a scanline EXR of these parts with ZIP or ZIPS compression into `file`: the
+// header (every part with the image's metadata, then `options.metadata`), then each part's
+// chunks, deflated in parallel and written in order. Calls options.on_progress after every
+// kWriteRowsPerBlock rows of a part (rows counted over all parts).
+void write_exr_zip(const Image& image, std::vector<ExrOutputPart> parts, CheckedFile& file,
+                   const std::string& final_path, const WriteOptions& options);
 
 }  // namespace inkpass::io::detail

@@ -522,6 +522,11 @@ Image read_exr(const std::string& path, const ReadOptions& options) {
   // ZIP and ZIPS parts are decoded through the C core and libdeflate (exr_chunks.h).
   std::unique_ptr<ExrChunkReader> chunk_reader;
   for (const PartInfo& part_plan : plan) {
+    // A part that holds none of the channels asked for is not decoded (a multi-part AOV
+    // file: one part per layer).
+    if (std::none_of(part_plan.channels.begin(), part_plan.channels.end(),
+                     [&](const auto& c) { return image.has_channel(c.second); }))
+      continue;
     if (!options.exr_zip_through_openexr) {
       const Imf::Compression c = file->header(part_plan.index).compression();
       if (c == Imf::ZIP_COMPRESSION || c == Imf::ZIPS_COMPRESSION) {
@@ -677,11 +682,35 @@ void write_exr(const Image& image, CheckedFile& file, const std::string& final_p
   }
 
   // The header above has checked the metadata for both paths.
-  if ((options.compression == Compression::zip || options.compression == Compression::zips) &&
-      !options.exr_zip_through_openexr) {
-    std::vector<ExrOutputChannel> channels;
-    for (const Source& src : sources) channels.push_back({src.channel, src.type});
-    write_exr_zip(image, channels, file, final_path, options);
+  const bool zip =
+      options.compression == Compression::zip || options.compression == Compression::zips;
+  if (options.exr_multipart && (!zip || options.exr_zip_through_openexr)) {
+    throw Failure({Severity::error,
+                   "exr-multipart-compression",
+                   std::string("a multi-part EXR is written with zip or zips, not ") +
+                       to_string(options.compression),
+                   {final_path},
+                   "use --compression zip (or zips) with --layout multipart"},
+                  ExitCode::usage);
+  }
+  if (zip && !options.exr_zip_through_openexr) {
+    std::vector<ExrOutputPart> parts;
+    for (const Source& src : sources) {
+      // Multi-part: one part per layer, as Nuke and Arnold write them; the part is named by
+      // the layer ("light.R" in "light"), the channels keep their full names, and channels
+      // of no layer (R, G, B, A, Z) share the part "rgba".
+      std::string layer;
+      if (options.exr_multipart) {
+        const std::string& name = src.channel->name;
+        const size_t dot = name.rfind('.');
+        layer = dot == std::string::npos ? "rgba" : name.substr(0, dot);
+      }
+      auto part = std::find_if(parts.begin(), parts.end(),
+                               [&](const ExrOutputPart& p) { return p.name == layer; });
+      if (part == parts.end()) part = parts.insert(parts.end(), ExrOutputPart{layer, {}});
+      part->channels.push_back({src.channel, src.type});
+    }
+    write_exr_zip(image, std::move(parts), file, final_path, options);
     return;
   }
 

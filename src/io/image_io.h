@@ -113,6 +113,10 @@ struct WriteOptions {
   // write (interrupts; fault injection in tests). The partial file is then removed.
   std::function<void(int rows_done, int rows_total)> on_progress;
 
+  // EXR: one part per layer (the channel name before its last dot; R, G, B, A, Z in
+  // "rgba"), as Nuke and Arnold write AOVs: a reader decodes only the parts it needs. Zip
+  // and zips only.
+  bool exr_multipart = false;
   // EXR ZIP/ZIPS: encode through OpenEXR's own zlib path instead of libdeflate (for
   // benchmarks and tests).
   bool exr_zip_through_openexr = false;

@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstring>
 #include <filesystem>
 
 #include "core/metadata.h"
@@ -36,6 +38,36 @@ TEST(RenderCli, SampleSceneWritesEveryAov) {
   EXPECT_TRUE(h.metadata.count("worldToCamera"));
   EXPECT_TRUE(h.metadata.count("worldToNDC"));
   EXPECT_TRUE(h.metadata.count("cryptomatte/3ae39a5/manifest"));
+}
+
+// --layout multipart: one part per AOV layer (Nuke's and Arnold's layout), the same
+// channels, pixels and metadata as the single-part file; zip or zips only.
+TEST(RenderCli, MultipartLayoutHasOnePartPerLayerAndTheSamePixels) {
+  test::ScratchDir dir;
+  const std::string single = dir.file("single.exr"), multi = dir.file("multi.exr");
+  ASSERT_EQ(test::run_inkpass({"render", kSample, "-o", single, "--size", "40x30"}).exit_code, 0);
+  const auto r = test::run_inkpass(
+      {"render", kSample, "-o", multi, "--size", "40x30", "--layout", "multipart"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const io::ImageHeader h = io::read_header(multi);
+  auto sorted = [](std::vector<io::ChannelInfo> c) {  // in file order: by part, then by name
+    std::sort(c.begin(), c.end(), [](const auto& a, const auto& b) { return a.name < b.name; });
+    return c;
+  };
+  EXPECT_EQ(sorted(h.channels), sorted(io::read_header(single).channels));
+  EXPECT_EQ(std::get<int>(h.metadata.at("inkpass/parts")), 11);  // rgba + 10 layers
+  EXPECT_TRUE(h.metadata.count("cryptomatte/3ae39a5/manifest"));
+  const Image a = io::read_image(single), b = io::read_image(multi);
+  for (const auto& c : a.channels())
+    for (int y = 0; y < a.height(); ++y)
+      ASSERT_EQ(std::memcmp(c.plane.row(y), b.plane(c.name).row(y), 40 * sizeof(float)), 0)
+          << c.name;
+
+  const auto piz = test::run_inkpass({"render", kSample, "-o", dir.file("piz.exr"), "--size",
+                                      "40x30", "--layout", "multipart", "--compression", "piz"});
+  EXPECT_EQ(piz.exit_code, 2);
+  EXPECT_NE(piz.err.find("exr-multipart-compression"), std::string::npos) << piz.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.file("piz.exr")));
 }
 
 // The header's camera follows OpenEXR's standard attributes, as Nuke's camera-from-metadata

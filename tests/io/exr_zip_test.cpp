@@ -276,6 +276,39 @@ TEST(ExrZip, WritesFilesOpenExrAndOiiotoolReadAsItsOwn) {
   }
 }
 
+// A multi-part file (one part per layer) holds the same image; a read of some channels
+// decodes only their parts: damage in a part not asked for goes unseen.
+TEST(ExrZip, MultipartFilesDecodeOnlyThePartsAsked) {
+  test::ScratchDir dir;
+  const Image image =
+      image_for_writing(53, 41);  // R G B A Z id N.X: parts "rgba" (6 channels) and "N"
+  io::WriteOptions options;
+  options.exr_multipart = true;
+  const std::string path = dir.file("multi.exr");
+  io::write_image(image, path, options);
+  EXPECT_EQ(std::get<int>(io::read_header(path).metadata.at("inkpass/parts")), 2);
+  expect_same_decode(path);
+
+  // The "N" part is written last: damage its chunks (the end of the file, before nothing).
+  std::string bytes = test::read_bytes(path);
+  for (size_t i = bytes.size() - 200; i < bytes.size(); ++i) bytes[i] = char(bytes[i] ^ 0x33);
+  test::write_bytes(path, bytes);
+  io::ReadOptions rgba;
+  rgba.channels = {"R", "G", "B", "A"};
+  const Image read = io::read_image(path, rgba);
+  EXPECT_EQ(read.plane("G").at(7, 9), half(image.plane("G").at(7, 9)));
+  EXPECT_THROW(io::read_image(path), Failure);  // all channels: the damaged part too
+
+  options.compression = io::Compression::piz;
+  try {
+    io::write_image(image, dir.file("piz.exr"), options);
+    ADD_FAILURE() << "a multi-part PIZ file was written";
+  } catch (const Failure& f) {
+    EXPECT_EQ(f.diagnostic().code, "exr-multipart-compression");
+    EXPECT_EQ(f.exit_code(), ExitCode::usage);
+  }
+}
+
 TEST(ExrZip, DamagedChunksAreRefusedAsBefore) {
   test::ScratchDir dir;
   const std::string path = dir.file("damaged.exr");
