@@ -168,7 +168,9 @@ void ExrChunkReader::read_part(int part,
   const int y0 = std::max(dw.min.y, display_y),
             y1 = std::min(dw.max.y + 1, display_y + image.height());
   if (x0 >= x1 || y0 >= y1) return;
-  const uint64_t file_size = std::filesystem::file_size(path_);
+  std::error_code size_error;
+  const uint64_t file_size = std::filesystem::file_size(path_, size_error);
+  if (size_error) fail("cannot stat the file: " + size_error.message());
 
   // Decodes the chunk `info`, whose pixels start at (chunk_x, chunk_y) in file coordinates.
   auto decode_chunk = [&](const exr_chunk_info_t& info, int chunk_x, int chunk_y) {
@@ -319,8 +321,7 @@ void pack_rows(const std::vector<ExrOutputChannel>& channels, int width, int y0,
           break;
         case PixelType::uint32:
           for (int x = 0; x < width; ++x, out += 4) {
-            const float f = std::isnan(v[x]) ? 0.0f : std::clamp(v[x], 0.0f, 4294967040.0f);
-            const uint32_t u = uint32_t(std::nearbyint(f));
+            const uint32_t u = exr_uint_sample(v[x]);
             std::memcpy(out, &u, 4);
           }
           break;

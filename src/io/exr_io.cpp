@@ -740,10 +740,7 @@ void write_exr(const Image& image, CheckedFile& file, const std::string& final_p
             for (int x = 0; x < width; ++x) h[x] = half(v[x]).bits();
           } else {
             uint32_t* u = src.uints.data() + size_t(r) * size_t(width);
-            for (int x = 0; x < width; ++x) {
-              const float f = std::isnan(v[x]) ? 0.0f : std::clamp(v[x], 0.0f, 4294967040.0f);
-              u[x] = uint32_t(std::nearbyint(f));
-            }
+            for (int x = 0; x < width; ++x) u[x] = exr_uint_sample(v[x]);
           }
         }
         // Slice base: where absolute row 0 would start, so row y0 lands at the block start.

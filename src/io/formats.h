@@ -1,6 +1,9 @@
 #pragma once
 // Internal to io: one reader/writer pair per file family, dispatched by image_io.cpp.
 
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
 #include <string>
 
 #include "io/checked_file.h"
@@ -29,6 +32,13 @@ void check_limits(const std::string& path, int width, int height, size_t channel
 // The file lacks a channel that was asked for (exit 3, with a hint to list what it has).
 [[noreturn]] void fail_channel_missing(const std::string& path, const std::string& channel,
                                        size_t channels_in_file);
+
+// A float as an EXR uint sample: rounded to nearest, NaN as 0, clamped to [0, 2^32 - 256]
+// (the largest float below 2^32).
+inline uint32_t exr_uint_sample(float v) {
+  const float f = std::isnan(v) ? 0.0f : std::clamp(v, 0.0f, 4294967040.0f);
+  return uint32_t(std::nearbyint(f));
+}
 
 // Rows per block between progress callbacks in writers: big enough that the callback
 // costs nothing, small enough that an interrupt is honoured within a few milliseconds.

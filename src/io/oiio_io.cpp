@@ -394,7 +394,7 @@ void write_oiio(const Image& image, CheckedFile& file, const std::string& final_
         if (auto* str = std::get_if<std::string>(&value)) text[name] = *str;
     if (!options.data) text["oiio:ColorSpace"] = "sRGB";
     layout.text.assign(text.begin(), text.end());
-    encode_png(layout, quantize_rows, file, options.on_progress);
+    encode_png(layout, quantize_rows, file, final_path, options.on_progress);
     if (options.non_finite_pixels) *options.non_finite_pixels = non_finite;
     return;
   }

@@ -11,7 +11,6 @@
 #include <cstdlib>
 #include <cstring>
 #include <memory>
-#include <stdexcept>
 
 #include "core/parallel.h"
 
@@ -106,7 +105,7 @@ struct ZStream {
 
 // Filters and deflates rows [y0, y1) (raw rows from y0 - 1 for the filters' row above).
 void encode_strip(const PngLayout& layout, const PngRowSource& source, int y0, int y1, bool last,
-                  Strip& strip) {
+                  Strip& strip, const std::string& final_path) {
   const size_t bytes_per_sample = size_t(layout.bits / 8);
   const size_t bpp = size_t(layout.channels) * bytes_per_sample;
   const size_t row_bytes = size_t(layout.width) * bpp;
@@ -133,7 +132,7 @@ void encode_strip(const PngLayout& layout, const PngRowSource& source, int y0, i
   ZStream zs;
   // Raw deflate (no zlib header): the header and the Adler-32 are the whole stream's.
   if (deflateInit2(&zs.z, layout.zlib_level, Z_DEFLATED, -15, 8, Z_FILTERED) != Z_OK)
-    throw std::bad_alloc();
+    fail_write(final_path, "zlib cannot start a deflate stream (out of memory)");
   zs.open = true;
   strip.bytes.resize(deflateBound(&zs.z, uLong(filtered.size())) + 16);
   zs.z.next_in = filtered.data();
@@ -144,13 +143,15 @@ void encode_strip(const PngLayout& layout, const PngRowSource& source, int y0, i
   // next strip's deflate data may follow it directly.
   const int rv = deflate(&zs.z, last ? Z_FINISH : Z_SYNC_FLUSH);
   if ((last && rv != Z_STREAM_END) || (!last && rv != Z_OK) || zs.z.avail_in != 0)
-    throw std::runtime_error("zlib could not deflate a strip of rows");
+    fail_write(final_path,
+               "zlib could not deflate rows " + std::to_string(y0) + "-" + std::to_string(y1 - 1));
   strip.size = strip.bytes.size() - zs.z.avail_out;
 }
 
 }  // namespace
 
 void encode_png(const PngLayout& layout, const PngRowSource& source, CheckedFile& file,
+                const std::string& final_path,
                 const std::function<void(int rows_done, int rows_total)>& on_progress) {
   uint64_t at = 0;
   auto write = [&](const std::string& bytes) {
@@ -200,7 +201,7 @@ void encode_png(const PngLayout& layout, const PngRowSource& source, CheckedFile
     parallel_rows(b0, b1, 1, [&](int s0, int s1) {
       for (int s = s0; s < s1; ++s) {
         const int y0 = s * kRowsPerStrip, y1 = std::min(layout.height, y0 + kRowsPerStrip);
-        encode_strip(layout, source, y0, y1, s == strips - 1, block[size_t(s - b0)]);
+        encode_strip(layout, source, y0, y1, s == strips - 1, block[size_t(s - b0)], final_path);
       }
     });
     for (int s = b0; s < b1; ++s) {

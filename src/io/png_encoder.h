@@ -32,9 +32,10 @@ struct PngLayout {
 // `again` true (the filters need it), so a source that counts something counts it once.
 using PngRowSource = std::function<void(int y0, int y1, void* rows, bool again)>;
 
-// Writes the whole file into `file`; calls on_progress (rows done, rows in all) after each
-// strip is written, and lets an exception from it through.
+// Writes the whole file into `file` (errors name `final_path`); calls on_progress (rows done, rows
+// in all) after each strip is written, and lets an exception from it through.
 void encode_png(const PngLayout& layout, const PngRowSource& source, CheckedFile& file,
+                const std::string& final_path,
                 const std::function<void(int rows_done, int rows_total)>& on_progress);
 
 }  // namespace inkpass::io::detail
