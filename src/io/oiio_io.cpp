@@ -287,6 +287,8 @@ void write_oiio(const Image& image, CheckedFile& file, const std::string& final_
     fail("write-jpeg-quality", "JPEG quality must be 1..100", ExitCode::usage);
 
   const int w = image.width(), h = image.height();
+  if (w <= 0 || h <= 0)  // a PNG, JPEG or TIFF holds at least one pixel
+    fail("write-empty", "cannot write an image with no pixels", ExitCode::frame_failed);
   const int nch = int(planes.size());
   OIIO::ImageSpec spec(w, h, nch, bits == 16 ? OIIO::TypeDesc::UINT16 : OIIO::TypeDesc::UINT8);
   spec.channelnames = names;

@@ -116,6 +116,20 @@ TEST(PngEncoder, AFrameIsAboutAsSmallAsLibpngs) {
   }
 }
 
+TEST(PngEncoder, AnImageWithNoPixelsIsRefusedNotWrittenAsAnEmptyPng) {
+  test::ScratchDir dir;
+  Image empty(0, 0);
+  for (const char* c : {"R", "G", "B"}) empty.add_channel(c);
+  try {
+    io::write_image(empty, dir.file("empty.png"));
+    ADD_FAILURE() << "a 0x0 PNG was written";
+  } catch (const Failure& f) {
+    EXPECT_EQ(f.diagnostic().code, "write-empty");
+    EXPECT_EQ(f.exit_code(), ExitCode::frame_failed);
+  }
+  EXPECT_TRUE(std::filesystem::is_empty(dir.path()));
+}
+
 TEST(PngEncoder, AWriteAbandonedFromItsProgressCallLeavesNoFile) {
   test::ScratchDir dir;
   const std::string path = dir.file("abandoned.png");
