@@ -39,10 +39,6 @@ std::string core_message(exr_result_t code) {
   return m;
 }
 
-exr_context_t as_context(void* c) {
-  return static_cast<exr_context_t>(c);
-}
-
 size_t sample_bytes(exr_pixel_type_t t) {
   return t == EXR_PIXEL_HALF ? 2 : 4;
 }
@@ -105,15 +101,14 @@ ExrChunkReader::ExrChunkReader(const std::string& path, const ReadLimits& limits
 }
 
 ExrChunkReader::~ExrChunkReader() {
-  exr_context_t context = as_context(context_);
-  if (context) exr_finish(&context);
+  if (context_) exr_finish(&context_);
 }
 
 bool ExrChunkReader::decodes(int part) const {
   exr_compression_t compression = EXR_COMPRESSION_NONE;
   exr_storage_t storage = EXR_STORAGE_SCANLINE;
-  if (exr_get_compression(as_context(context_), part, &compression) != EXR_ERR_SUCCESS ||
-      exr_get_storage(as_context(context_), part, &storage) != EXR_ERR_SUCCESS) {
+  if (exr_get_compression(context_, part, &compression) != EXR_ERR_SUCCESS ||
+      exr_get_storage(context_, part, &storage) != EXR_ERR_SUCCESS) {
     return false;
   }
   return (compression == EXR_COMPRESSION_ZIP || compression == EXR_COMPRESSION_ZIPS) &&
@@ -123,7 +118,7 @@ bool ExrChunkReader::decodes(int part) const {
 void ExrChunkReader::read_part(int part,
                                const std::vector<std::pair<std::string, std::string>>& channels,
                                int display_x, int display_y, Image& image) const {
-  exr_const_context_t ctx = as_context(context_);
+  exr_const_context_t ctx = context_;
   auto fail = [&](const std::string& message) {
     fail_malformed(path_, "exr-truncated",
                    "cannot decode the pixels (truncated or corrupt): " + message);
@@ -398,7 +393,7 @@ void write_exr_zip(const Image& image, std::vector<ExrOutputPart> parts, Checked
     const std::vector<ExrOutputChannel>& channels = parts[part].channels;
     size_t row_bytes = 0;
     for (const ExrOutputChannel& c : channels)
-      row_bytes += size_t(width) * (c.type == PixelType::half ? 2 : 4);
+      row_bytes += size_t(width) * sample_bytes(to_core(c.type));
     for (int block = 0; block < chunk_count; block += chunks_per_block) {
       const int block_end = std::min(chunk_count, block + chunks_per_block);
       parallel_rows(block, block_end, chunks_per_task, [&](int c0, int c1) {

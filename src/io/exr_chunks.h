@@ -13,6 +13,8 @@
 #include "io/checked_file.h"
 #include "io/image_io.h"
 
+struct _priv_exr_context_t;  // openexr.h's context, kept out of this header
+
 namespace inkpass::io::detail {
 
 // One file opened for chunk reads. Errors are Failures naming `path` (exit 3).
@@ -35,7 +37,7 @@ class ExrChunkReader {
 
  private:
   std::string path_;
-  void* context_ = nullptr;  // exr_context_t
+  _priv_exr_context_t* context_ = nullptr;  // OpenEXR's exr_context_t
 };
 
 // One channel to write: its data and the type the file stores it as.

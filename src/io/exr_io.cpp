@@ -675,10 +675,7 @@ void write_exr(const Image& image, CheckedFile& file, const std::string& final_p
       }
     }
     header.channels().insert(c.name, Imf::Channel(to_exr(type)));
-    Source src{&c, type, {}, {}};
-    if (type == PixelType::half) src.halves.resize(block_values);
-    if (type == PixelType::uint32) src.uints.resize(block_values);
-    sources.push_back(std::move(src));
+    sources.push_back(Source{&c, type, {}, {}});
   }
 
   // The header above has checked the metadata for both paths.
@@ -712,6 +709,11 @@ void write_exr(const Image& image, CheckedFile& file, const std::string& final_p
     }
     write_exr_zip(image, std::move(parts), file, final_path, options);
     return;
+  }
+  // OpenEXR's path: scratch for the half and uint channels' blocks of rows.
+  for (Source& src : sources) {
+    if (src.type == PixelType::half) src.halves.resize(block_values);
+    if (src.type == PixelType::uint32) src.uints.resize(block_values);
   }
 
   bool in_callback = false;  // exceptions from on_progress pass through unchanged
