@@ -49,6 +49,7 @@ struct Options {
   std::string layout = "single";
   bool stats = false;
   bool any_scene_format = false;
+  double import_timeout = render::LoadOptions{}.import_timeout_seconds;
 };
 
 constexpr int kMaxSide = 16384;
@@ -285,6 +286,7 @@ int run_render(const Options& o) {
 
   render::LoadOptions load;
   load.all_formats = o.any_scene_format;
+  load.import_timeout_seconds = o.import_timeout;
   const render::SceneFile file = render::SceneFile::load(o.scene, load);
   const bool animated = file.animation_duration() > 0;
   io::WriteOptions write;
@@ -448,6 +450,11 @@ Subcommand add_render_command(CLI::App& root) {
   cli->add_flag("--any-scene-format", o->any_scene_format,
                 "Open every format Assimp reads (Collada, 3DS, ...), not only glTF/OBJ/PLY/FBX: "
                 "for files you trust, some of those readers are not robust to bad input");
+  cli->add_option("--import-timeout", o->import_timeout,
+                  "Seconds the scene import may take before it is stopped as hung "
+                  "(scene-import-timeout); 0: no limit")
+      ->check(CLI::Range(0.0, 1e9))
+      ->capture_default_str();
   return {cli, [o] { return run_render(*o); }};
 }
 

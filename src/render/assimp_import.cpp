@@ -233,10 +233,11 @@ IsolatedOutput import_for_parent(const std::string& path, bool all_formats) {
   return out;
 }
 
-ImportedScene import_scene_isolated(const std::string& path, bool all_formats) {
+ImportedScene import_scene_isolated(const std::string& path, bool all_formats,
+                                    double timeout_seconds) {
   std::vector<std::string> command = {helper_executable("inkpass-import-scene"), path};
   if (all_formats) command.push_back("--all-formats");
-  IsolatedOutput output = run_isolated(path, "Assimp", command);
+  IsolatedOutput output = run_isolated(path, "Assimp", command, timeout_seconds);
   // Only the assbin reader, on what our own import process wrote.
   Assimp::Importer importer;
   const aiScene* scene = output.bytes.size() > 1

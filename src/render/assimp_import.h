@@ -38,8 +38,10 @@ struct ImportedScene {
 
 // Runs inkpass-import-scene on `path` and reads back what it sends. Throws the import's own
 // Failure (scene-unreadable, scene-index, scene-empty, ...), or scene-import-crashed.
-// `all_formats`: every format Assimp reads, else only the four above.
-ImportedScene import_scene_isolated(const std::string& path, bool all_formats);
+// `all_formats`: every format Assimp reads, else only the four above. `timeout_seconds`: as
+// run_isolated's (scene-import-timeout past it; 0 waits as long as it runs).
+ImportedScene import_scene_isolated(const std::string& path, bool all_formats,
+                                    double timeout_seconds);
 
 // inkpass-import-scene's work: the import and its assbin dump, prefixed by 'g' for glTF 2.0
 // files and '-' for others.

@@ -1,14 +1,19 @@
 #include "render/isolated_import.h"
 
 #include <fcntl.h>
+#include <poll.h>
 #include <spawn.h>
 #include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -158,7 +163,13 @@ std::string helper_executable(const std::string& name) {
 }
 
 IsolatedOutput run_isolated(const std::string& file, const std::string& parser,
-                            const std::vector<std::string>& command) {
+                            const std::vector<std::string>& command, double timeout_seconds) {
+  using Clock = std::chrono::steady_clock;
+  const bool bounded = timeout_seconds > 0 && std::isfinite(timeout_seconds);
+  const Clock::time_point deadline =
+      bounded ? Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                   std::chrono::duration<double>(timeout_seconds))
+              : Clock::time_point::max();
   int fds[2];
   if (::pipe2(fds, O_CLOEXEC) != 0) {
     throw std::runtime_error(std::string("cannot make a pipe: ") + std::strerror(errno));
@@ -197,15 +208,41 @@ IsolatedOutput run_isolated(const std::string& file, const std::string& parser,
   ::close(fds[1]);
   std::string received;
   char buffer[1 << 16];
+  bool timed_out = false;
   for (;;) {
+    int wait_ms = -1;
+    if (bounded) {
+      const auto left = std::chrono::ceil<std::chrono::milliseconds>(deadline - Clock::now());
+      if (left.count() <= 0) {
+        timed_out = true;
+        break;
+      }
+      wait_ms = int(std::min<int64_t>(left.count(), 60'000));
+    }
+    pollfd readable{fds[0], POLLIN, 0};
+    const int ready = ::poll(&readable, 1, wait_ms);
+    if (ready < 0 && errno == EINTR) continue;
+    if (ready == 0) continue;  // the deadline is checked at the top
+    if (ready < 0) break;
     const ssize_t n = ::read(fds[0], buffer, sizeof buffer);
     if (n < 0 && errno == EINTR) continue;
     if (n <= 0) break;
     received.append(buffer, size_t(n));
   }
+  if (timed_out) ::kill(child, SIGKILL);
   ::close(fds[0]);
   int status = 0;
   while (::waitpid(child, &status, 0) < 0 && errno == EINTR) {
+  }
+  if (timed_out) {
+    char seconds[32];
+    std::snprintf(seconds, sizeof seconds, "%g", timeout_seconds);
+    fail_malformed(file, "scene-import-timeout",
+                   parser + " was still importing it after " + seconds +
+                       " s, so inkpass stopped the import (its reader can loop forever on a "
+                       "damaged file)",
+                   "re-export the file from the application that made it; for a file that "
+                   "is only big, raise the limit with --import-timeout SECONDS (0: none)");
   }
 
   const bool finished = WIFEXITED(status) && WEXITSTATUS(status) == 0;

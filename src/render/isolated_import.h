@@ -26,8 +26,11 @@ struct IsolatedOutput {
 // code "scene-import-crashed", naming `parser` and how it died. A fresh program, not a
 // fork: a forked child of a threaded process can deadlock on a lock another thread held (as
 // ASan's allocator did, issue 18).
+// `timeout_seconds` (> 0) bounds the child's wall time: past it the child is killed and this
+// throws Failure(malformed_input) with code "scene-import-timeout" (Assimp 5.2's PLY reader
+// loops forever on some damaged face lists). 0 waits as long as the child runs.
 IsolatedOutput run_isolated(const std::string& file, const std::string& parser,
-                            const std::vector<std::string>& command);
+                            const std::vector<std::string>& command, double timeout_seconds);
 
 // Child side: the whole of such a program's main. Runs `work` and writes its result (or the
 // Failure it throws) to stdout; returns the exit status for main to return.

@@ -719,7 +719,8 @@ SceneFile SceneFile::load(const std::string& path, const LoadOptions& options) {
   }
   check_ply_header(path);
 
-  ImportedScene imported = import_scene_isolated(path, options.all_formats);
+  ImportedScene imported =
+      import_scene_isolated(path, options.all_formats, options.import_timeout_seconds);
   auto impl = std::make_shared<Impl>();
   impl->path = path;
   impl->gltf2 = imported.gltf2;

@@ -19,6 +19,10 @@ struct LoadOptions {
   // format Assimp 5.2 reads (Collada, 3DS, OFF, ...), for files you trust: some of those
   // readers believe the counts in a file's header (invalid/OutOfMemory.off took 86 s and 16 GB).
   bool all_formats = false;
+  // Wall seconds the import process may run before it is killed (scene-import-timeout):
+  // Assimp 5.2's PLY reader loops forever on some damaged files. 0: no limit. Ten minutes
+  // is far past what Assimp needs for any asset that fits the triangle limit.
+  double import_timeout_seconds = 600;
 };
 
 class SceneFile {

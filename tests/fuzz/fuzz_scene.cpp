@@ -19,6 +19,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   render::LoadOptions options;
   options.max_triangles = 1'000'000;
   options.max_texture_pixels = size_t(2048) * 2048;
+  options.import_timeout_seconds = 8;  // under libFuzzer's -timeout=20 (scripts/fuzz.sh)
   try {
     const render::SceneFile file = render::SceneFile::load(path, options);
     for (double seconds : {0.0, file.animation_duration()}) {

@@ -1,6 +1,8 @@
 // isolated_import_fixture MODE: a helper program for run_isolated's tests
 // (isolated_import_test.cpp), one way of ending per MODE.
 
+#include <unistd.h>
+
 #include <cstdlib>
 #include <cstring>
 #include <new>
@@ -11,6 +13,9 @@
 int main(int argc, char** argv) {
   using namespace inkpass;
   const std::string mode = argc > 1 ? argv[1] : "";
+  if (mode == "hang") {  // as Assimp's PLY reader on a damaged face list: never ends
+    for (;;) ::pause();
+  }
   if (mode == "incomplete") {
     std::fputs("O\x03", stdout);  // a message cut short
     return 0;

@@ -1,7 +1,8 @@
 // The import process (issue 18): what the work makes reaches the parent whole, its Failure
 // comes back as it was thrown, and its death is an error naming the file and the parser,
-// never the death of the test process. Then the case that needed it: a PLY that makes
-// Assimp 5.2 free a pointer it never allocated.
+// never the death of the test process; one that never ends is stopped at its deadline. Then
+// the cases that needed it: a PLY that makes Assimp 5.2 free a pointer it never allocated,
+// and one that makes its reader loop forever (found by fuzz_scene).
 
 #include "render/isolated_import.h"
 
@@ -18,14 +19,16 @@ namespace {
 
 const std::string kCrashingPly =
     std::string(INKPASS_SOURCE_DIR) + "/tests/data/scenes/assimp_bad_free.ply";
+const std::string kLoopingPly =
+    std::string(INKPASS_SOURCE_DIR) + "/tests/data/scenes/assimp_endless_loop.ply";
 
-IsolatedOutput run_fixture(const std::string& mode) {
-  return run_isolated("scene.ply", "TheParser", {INKPASS_ISOLATED_FIXTURE, mode});
+IsolatedOutput run_fixture(const std::string& mode, double timeout_seconds = 0) {
+  return run_isolated("scene.ply", "TheParser", {INKPASS_ISOLATED_FIXTURE, mode}, timeout_seconds);
 }
 
-Failure failure_of(const std::string& mode) {
+Failure failure_of(const std::string& mode, double timeout_seconds = 0) {
   try {
-    run_fixture(mode);
+    run_fixture(mode, timeout_seconds);
   } catch (const Failure& failure) {
     return failure;
   }
@@ -77,9 +80,22 @@ TEST(IsolatedImport, RunningOutOfMemoryAndCutMessagesAreSaid) {
       << failure.what();
 }
 
+TEST(IsolatedImport, AHelperThatNeverEndsIsStoppedAtItsDeadline) {
+  const Failure failure = failure_of("hang", 0.3);
+  EXPECT_EQ(failure.exit_code(), ExitCode::malformed_input);
+  EXPECT_EQ(failure.diagnostic().code, "scene-import-timeout");
+  EXPECT_EQ(failure.diagnostic().where.file, "scene.ply");
+  EXPECT_NE(failure.diagnostic().message.find("TheParser was still importing it after 0.3 s"),
+            std::string::npos)
+      << failure.what();
+  EXPECT_NE(failure.diagnostic().hint.find("--import-timeout"), std::string::npos);
+  // A deadline far away does not cut a helper that ends.
+  EXPECT_EQ(run_fixture("ok", 60).bytes, "ok");
+}
+
 TEST(IsolatedImport, AMissingHelperIsSaid) {
   try {
-    run_isolated("scene.ply", "TheParser", {"/nonexistent/inkpass-import-scene"});
+    run_isolated("scene.ply", "TheParser", {"/nonexistent/inkpass-import-scene"}, 0);
     FAIL() << "started";
   } catch (const Failure& failure) {
     EXPECT_EQ(failure.diagnostic().code, "import-helper-missing");
@@ -105,6 +121,31 @@ TEST(IsolatedImport, RenderOfACrashingSceneExitsThreeWithoutOutput) {
       test::run_inkpass({"render", kCrashingPly, "-o", dir.file("out.exr"), "--size", "16x16"});
   EXPECT_EQ(result.exit_code, 3) << result.err;
   EXPECT_NE(result.err.find("error[scene-import-crashed]: Assimp "), std::string::npos)
+      << result.err;
+  EXPECT_TRUE(dir.entries().empty());
+}
+
+TEST(IsolatedImport, AssimpLoopingOnAPlyIsStoppedAsATimeout) {
+  LoadOptions options;
+  options.import_timeout_seconds = 1;
+  try {
+    SceneFile::load(kLoopingPly, options);
+    FAIL() << "loaded";
+  } catch (const Failure& failure) {
+    EXPECT_EQ(failure.exit_code(), ExitCode::malformed_input);
+    EXPECT_EQ(failure.diagnostic().code, "scene-import-timeout") << failure.what();
+    EXPECT_EQ(failure.diagnostic().where.file, kLoopingPly);
+  }
+}
+
+TEST(IsolatedImport, RenderOfAHungImportExitsThreeWithoutOutput) {
+  test::ScratchDir dir;
+  const test::CliResult result =
+      test::run_inkpass({"render", kLoopingPly, "-o", dir.file("out.exr"), "--size", "16x16",
+                         "--import-timeout", "1"});
+  EXPECT_EQ(result.exit_code, 3) << result.err;
+  EXPECT_NE(result.err.find("error[scene-import-timeout]: Assimp was still importing it after 1 s"),
+            std::string::npos)
       << result.err;
   EXPECT_TRUE(dir.entries().empty());
 }
