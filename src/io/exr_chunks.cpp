@@ -1,15 +1,18 @@
-// ZIP/ZIPS EXR parts through OpenEXR's C core and libdeflate (see exr_chunks.h).
+// EXR parts read through OpenEXR's C core, ZIP/ZIPS through libdeflate (see exr_chunks.h).
 //
 // The C core gives the chunk table, the chunk leaders and thread-safe reads (pread) and
-// writes; inkpass does the rest of the pipeline itself: the zip coding (exr_zip.cpp) and
-// the unpacking of a chunk's bytes, which in the file are, for each row of the chunk, each
-// channel in channel-list order, that row's samples little-endian (half, float or uint).
-// Only the wanted channels and the columns inside the display window are converted.
+// writes, and decompresses the other compressions (RLE, PIZ, PXR24, B44, DWA), checking
+// that a chunk unpacks to exactly the size the header's channels declare. inkpass does the
+// zip coding (exr_zip.cpp) and the unpacking of a chunk's bytes, which are, for each row of
+// the chunk, each channel in channel-list order, that row's samples little-endian (half,
+// float or uint). Only the wanted channels and the columns inside the display window are
+// converted.
 
 #include "io/exr_chunks.h"
 
 #include <Imath/half.h>
 #include <OpenEXR/openexr.h>
+#include <tbb/enumerable_thread_specific.h>
 
 #include <algorithm>
 #include <cmath>
@@ -72,6 +75,77 @@ void convert_samples(const uint8_t* in, exr_pixel_type_t type, size_t count, flo
   }
 }
 
+// The bytes a B44/B44A decoder reads from a chunk of these channels: per channel in order,
+// a half channel as 4x4 blocks of 14 bytes (3 for a flat block, marked by its third byte),
+// any other raw. The C core stops when the pixels are filled, without checking that this is
+// the chunk's size, so a compression flipped from ZIP to B44 decoded to garbage.
+uint64_t b44_bytes_read(const uint8_t* packed, uint64_t size,
+                        const exr_coding_channel_info_t* channels, int count) {
+  uint64_t at = 0;
+  for (int c = 0; c < count; ++c) {
+    const exr_coding_channel_info_t& channel = channels[c];
+    if (channel.data_type != EXR_PIXEL_HALF) {
+      at +=
+          uint64_t(channel.width) * uint64_t(channel.height) * uint64_t(channel.bytes_per_element);
+      continue;
+    }
+    const uint64_t blocks = uint64_t((channel.width + 3) / 4) * uint64_t((channel.height + 3) / 4);
+    for (uint64_t b = 0; b < blocks && at + 3 <= size; ++b)
+      at += packed[at + 2] >= (13 << 2) ? 3 : 14;
+  }
+  return at;
+}
+
+// The C core's decoder for the chunks of one part, on one thread: its read and decompress
+// steps, with buffers kept from chunk to chunk (a PIZ chunk of a 1080p AOV file is about
+// 5 MB; fresh buffers for each made the read twice as slow).
+class CoreDecoder {
+ public:
+  CoreDecoder(exr_const_context_t ctx, int part, exr_compression_t compression)
+      : ctx_(ctx), part_(part), compression_(compression) {}
+  ~CoreDecoder() {
+    if (initialized_) exr_decoding_destroy(ctx_, &pipeline_);
+  }
+  CoreDecoder(const CoreDecoder&) = delete;
+  CoreDecoder& operator=(const CoreDecoder&) = delete;
+
+  // The chunk's bytes decompressed, valid until the next call; null with the C core's
+  // message in `error` when the chunk does not decompress to exactly its pixels' size.
+  const uint8_t* decompress(const exr_chunk_info_t& info, std::string& error) {
+    exr_result_t rv = EXR_ERR_SUCCESS;
+    if (!initialized_) {
+      rv = exr_decoding_initialize(ctx_, part_, &info, &pipeline_);
+      initialized_ = rv == EXR_ERR_SUCCESS;
+      // The default read and decompress steps; no channel has an output pointer, and the
+      // unpack step is dropped: inkpass converts the decompressed bytes itself.
+      if (initialized_) exr_decoding_choose_default_routines(ctx_, part_, &pipeline_);
+      pipeline_.unpack_and_convert_fn = nullptr;
+    } else {
+      rv = exr_decoding_update(ctx_, part_, &info, &pipeline_);
+    }
+    if (rv == EXR_ERR_SUCCESS && pipeline_.read_fn == nullptr) rv = EXR_ERR_INVALID_ARGUMENT;
+    if (rv == EXR_ERR_SUCCESS) rv = exr_decoding_run(ctx_, part_, &pipeline_);
+    if (rv != EXR_ERR_SUCCESS) {
+      error = core_message(rv);
+      return nullptr;
+    }
+    if ((compression_ == EXR_COMPRESSION_B44 || compression_ == EXR_COMPRESSION_B44A) &&
+        b44_bytes_read(static_cast<const uint8_t*>(pipeline_.packed_buffer), info.packed_size,
+                       pipeline_.channels, pipeline_.channel_count) != info.packed_size) {
+      error = "its B44 blocks do not fill the chunk";
+      return nullptr;
+    }
+    return static_cast<const uint8_t*>(pipeline_.unpacked_buffer);
+  }
+
+ private:
+  exr_const_context_t ctx_;
+  int part_;
+  exr_compression_t compression_;
+  exr_decode_pipeline_t pipeline_ = EXR_DECODE_PIPELINE_INITIALIZER;
+  bool initialized_ = false;
+};
+
 // The per-thread buffers of one chunk's packed, unpacked and scratch bytes.
 struct ChunkBuffers {
   ByteBuffer packed, unpacked, scratch;
@@ -104,6 +178,28 @@ ExrChunkReader::~ExrChunkReader() {
   if (context_) exr_finish(&context_);
 }
 
+void ExrChunkReader::check_file_ends_with_its_chunks(int part, int first_row, int last_row,
+                                                     int lines, uint64_t file_size) const {
+  int parts = 0;
+  if (exr_get_count(context_, &parts) != EXR_ERR_SUCCESS || parts != 1) return;
+  uint64_t end = 0;
+  for (int64_t y = first_row; y <= last_row; y += lines) {
+    exr_chunk_info_t info{};
+    if (exr_read_scanline_chunk_info(context_, part, int(y), &info) != EXR_ERR_SUCCESS) {
+      fail_malformed(path_, "exr-truncated",
+                     "cannot decode the pixels (truncated or corrupt): " +
+                         core_message(EXR_ERR_CORRUPT_CHUNK));
+    }
+    end = std::max(end, info.data_offset + info.packed_size);
+  }
+  if (end != file_size) {
+    fail_malformed(path_, "exr-malformed",
+                   "the file holds " + std::to_string(file_size - std::min(end, file_size)) +
+                       " bytes after the last chunk its header declares: the header's data "
+                       "window or compression does not match its pixels");
+  }
+}
+
 bool ExrChunkReader::decodes(int part) const {
   exr_compression_t compression = EXR_COMPRESSION_NONE;
   exr_storage_t storage = EXR_STORAGE_SCANLINE;
@@ -111,7 +207,10 @@ bool ExrChunkReader::decodes(int part) const {
       exr_get_storage(context_, part, &storage) != EXR_ERR_SUCCESS) {
     return false;
   }
-  return (compression == EXR_COMPRESSION_ZIP || compression == EXR_COMPRESSION_ZIPS) &&
+  // DWAA and DWAB stay on the C++ path: OpenEXR 3.1.5's C core fails to decompress DWA
+  // chunks its own C++ library wrote (ExrZip.DecodesEveryCorpusFile... found it).
+  return compression < EXR_COMPRESSION_LAST_TYPE && compression != EXR_COMPRESSION_DWAA &&
+         compression != EXR_COMPRESSION_DWAB &&
          (storage == EXR_STORAGE_SCANLINE || storage == EXR_STORAGE_TILED);
 }
 
@@ -130,9 +229,12 @@ void ExrChunkReader::read_part(int part,
   const exr_attr_chlist_t* list = nullptr;
   exr_attr_box2i_t dw{};
   exr_storage_t storage = EXR_STORAGE_SCANLINE;
+  exr_compression_t compression = EXR_COMPRESSION_NONE;
   check(exr_get_channels(ctx, part, &list));
   check(exr_get_data_window(ctx, part, &dw));
   check(exr_get_storage(ctx, part, &storage));
+  check(exr_get_compression(ctx, part, &compression));
+  const bool zip = compression == EXR_COMPRESSION_ZIP || compression == EXR_COMPRESSION_ZIPS;
 
   // Per file channel: its type and the plane it fills (null: skipped).
   struct FileChannel {
@@ -167,6 +269,8 @@ void ExrChunkReader::read_part(int part,
   const uint64_t file_size = std::filesystem::file_size(path_, size_error);
   if (size_error) fail("cannot stat the file: " + size_error.message());
 
+  // One C core decoder per thread, destroyed with this call (while the context lives).
+  tbb::enumerable_thread_specific<CoreDecoder> core_decoders(ctx, part, compression);
   // Decodes the chunk `info`, whose pixels start at (chunk_x, chunk_y) in file coordinates.
   auto decode_chunk = [&](const exr_chunk_info_t& info, int chunk_x, int chunk_y) {
     const uint64_t expected = uint64_t(info.width) * uint64_t(info.height) * uint64_t(pixel_bytes);
@@ -174,17 +278,33 @@ void ExrChunkReader::read_part(int part,
         info.packed_size == 0 || info.packed_size > file_size) {
       fail("chunk " + std::to_string(info.idx) + " declares sizes its pixels do not have");
     }
-    ChunkBuffers& buffers = thread_buffers();
-    uint8_t* packed = buffers.packed.reserve(info.packed_size);
-    check(exr_read_chunk(ctx, part, &info, packed));
-    const uint8_t* bytes = packed;
-    if (info.packed_size != info.unpacked_size) {
-      uint8_t* unpacked = buffers.unpacked.reserve(info.unpacked_size);
-      if (!zip_decode_chunk(packed, info.packed_size, unpacked, info.unpacked_size,
-                            buffers.scratch)) {
-        fail("chunk " + std::to_string(info.idx) + " does not inflate to its pixels");
+    // A chunk whose packed size is its unpacked size is stored raw, whatever the
+    // compression (as OpenEXR writes a chunk that does not shrink).
+    const bool raw = info.packed_size == info.unpacked_size;
+    if (!raw && compression == EXR_COMPRESSION_NONE) {
+      fail("chunk " + std::to_string(info.idx) + " is uncompressed but holds " +
+           std::to_string(info.packed_size) + " bytes for pixels of " +
+           std::to_string(info.unpacked_size));
+    }
+    const uint8_t* bytes = nullptr;
+    if (raw || zip) {
+      ChunkBuffers& buffers = thread_buffers();
+      uint8_t* packed = buffers.packed.reserve(info.packed_size);
+      check(exr_read_chunk(ctx, part, &info, packed));
+      bytes = packed;
+      if (!raw) {
+        uint8_t* unpacked = buffers.unpacked.reserve(info.unpacked_size);
+        if (!zip_decode_chunk(packed, info.packed_size, unpacked, info.unpacked_size,
+                              buffers.scratch)) {
+          fail("chunk " + std::to_string(info.idx) + " does not inflate to its pixels");
+        }
+        bytes = unpacked;
       }
-      bytes = unpacked;
+    } else {
+      std::string error;
+      bytes = core_decoders.local().decompress(info, error);
+      if (bytes == nullptr)
+        fail("chunk " + std::to_string(info.idx) + " does not decompress to its pixels: " + error);
     }
     const int cx0 = std::max(chunk_x, x0), cx1 = std::min(chunk_x + info.width, x1);
     for (int r = 0; r < info.height; ++r) {
@@ -217,6 +337,7 @@ void ExrChunkReader::read_part(int part,
     parallel_rows(first + 1, last + 1, std::max(1, 64 / lines), [&](int c0, int c1) {
       for (int c = c0; c < c1; ++c) run(c);
     });
+    check_file_ends_with_its_chunks(part, dw.min.y, dw.max.y, lines, file_size);
     return;
   }
 

@@ -1,9 +1,13 @@
 #pragma once
-// ZIP and ZIPS EXR parts read and written chunk by chunk through OpenEXR's C core
-// (openexr.h), every chunk inflated or deflated by libdeflate (exr_zip.h), chunks in
-// parallel under TBB. OpenEXR 3.1's C++ API inflates with zlib, one chunk at a time per
-// thread; other compressions stay on that path (exr_io.cpp). design.md says why here.
+// EXR parts read, and ZIP/ZIPS parts written, chunk by chunk through OpenEXR's C core
+// (openexr.h), chunks in parallel under TBB. ZIP and ZIPS chunks are inflated or deflated
+// by libdeflate (exr_zip.h): OpenEXR 3.1's C++ API inflates with zlib, one chunk at a time
+// per thread. Other compressions are decompressed by the C core, which checks each chunk's
+// unpacked size against the header's channel types (the C++ API does not: a type flipped
+// from half to uint decoded to garbage). Writes of other compressions stay on the C++ API
+// (exr_io.cpp). design.md says why here.
 
+#include <cstdint>
 #include <string>
 #include <utility>
 #include <vector>
@@ -25,7 +29,8 @@ class ExrChunkReader {
   ExrChunkReader(const ExrChunkReader&) = delete;
   ExrChunkReader& operator=(const ExrChunkReader&) = delete;
 
-  // True when part `part` is ZIP or ZIPS compressed (the parts this reader decodes).
+  // True when this reader decodes part `part`: a scanline or tiled (not deep) part of a
+  // compression OpenEXR 3.1 knows.
   bool decodes(int part) const;
 
   // Decodes the pixels of part `part` that lie inside the display window, whose top-left
@@ -36,6 +41,11 @@ class ExrChunkReader {
                  int display_x, int display_y, Image& image) const;
 
  private:
+  // A single-part scanline file ends where its last chunk ends. Without this, a data window
+  // damaged to fewer rows reads as an image with its bottom rows missing when the chunks
+  // are one row each (RLE, none, ZIPS), since every remaining chunk is still whole.
+  void check_file_ends_with_its_chunks(int part, int first_row, int last_row, int lines,
+                                       uint64_t file_size) const;
   std::string path_;
   _priv_exr_context_t* context_ = nullptr;  // OpenEXR's exr_context_t
 };

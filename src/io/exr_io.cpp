@@ -519,7 +519,7 @@ Image read_exr(const std::string& path, const ReadOptions& options) {
   for (const auto& w : wanted) image.add_channel(w);
 
   const Imath::Box2i display = file->header(0).displayWindow();
-  // ZIP and ZIPS parts are decoded through the C core and libdeflate (exr_chunks.h).
+  // Parts are decoded through the C core, ZIP and ZIPS with libdeflate (exr_chunks.h).
   std::unique_ptr<ExrChunkReader> chunk_reader;
   for (const PartInfo& part_plan : plan) {
     // A part that holds none of the channels asked for is not decoded (a multi-part AOV
@@ -527,15 +527,12 @@ Image read_exr(const std::string& path, const ReadOptions& options) {
     if (std::none_of(part_plan.channels.begin(), part_plan.channels.end(),
                      [&](const auto& c) { return image.has_channel(c.second); }))
       continue;
-    if (!options.exr_zip_through_openexr) {
-      const Imf::Compression c = file->header(part_plan.index).compression();
-      if (c == Imf::ZIP_COMPRESSION || c == Imf::ZIPS_COMPRESSION) {
-        if (!chunk_reader) chunk_reader = std::make_unique<ExrChunkReader>(path, options.limits);
-        if (chunk_reader->decodes(part_plan.index)) {
-          chunk_reader->read_part(part_plan.index, part_plan.channels, display.min.x, display.min.y,
-                                  image);
-          continue;
-        }
+    if (!options.exr_through_openexr_cpp) {
+      if (!chunk_reader) chunk_reader = std::make_unique<ExrChunkReader>(path, options.limits);
+      if (chunk_reader->decodes(part_plan.index)) {
+        chunk_reader->read_part(part_plan.index, part_plan.channels, display.min.x, display.min.y,
+                                image);
+        continue;
       }
     }
     Imf::InputPart part(*file, part_plan.index);

@@ -61,9 +61,11 @@ struct ReadOptions {
   // Colour files (PNG/JPEG/TIFF) are linearised from this OCIO colour space (empty: the
   // file's own "oiio:ColorSpace", else sRGB for 8/16-bit); ignored for EXR, always linear.
   std::string input_colorspace;
-  // EXR ZIP/ZIPS: decode through OpenEXR's own zlib path instead of libdeflate (the two
-  // give the same pixels; for benchmarks and the tests that prove it).
-  bool exr_zip_through_openexr = false;
+  // EXR: decode through OpenEXR's C++ API (its zlib for ZIP) instead of the C core and
+  // libdeflate (exr_chunks.h). The same pixels for a sound file, for benchmarks and the
+  // tests that prove it; but that path does not check a chunk's unpacked size, so a damaged
+  // channel type decodes to garbage there instead of failing.
+  bool exr_through_openexr_cpp = false;
 };
 
 // Applies the process thread limit (core's thread_count()) to the codecs: OpenEXR's decode

@@ -106,7 +106,7 @@ const char* aov_path(benchmark::State& state) {
 }
 
 const char* codec_label(benchmark::State& state) {
-  return state.range(1) ? "OpenEXR zlib" : "libdeflate";
+  return state.range(1) ? "OpenEXR C++ API" : "C core, libdeflate for zip";
 }
 
 void BM_ReadAovExr(benchmark::State& state) {
@@ -114,7 +114,7 @@ void BM_ReadAovExr(benchmark::State& state) {
   if (path == nullptr) return;
   set_threads(state);
   inkpass::io::ReadOptions options;
-  options.exr_zip_through_openexr = state.range(1) != 0;
+  options.exr_through_openexr_cpp = state.range(1) != 0;
   for (auto _ : state) benchmark::DoNotOptimize(inkpass::io::read_image(path, options));
   state.SetLabel(codec_label(state));
   state.SetBytesProcessed(state.iterations() * int64_t(std::filesystem::file_size(path)));

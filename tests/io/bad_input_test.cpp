@@ -78,6 +78,22 @@ size_t offset_table_start(const std::string& bytes) {
   return at + 1;
 }
 
+// A single-part scanline file ends where its last chunk ends: bytes after it mean the
+// header declares fewer rows than the file holds (a damaged data window), in any
+// compression.
+TEST(BadInput, ExrWithBytesAfterItsLastChunk) {
+  test::ScratchDir dir;
+  for (io::Compression compression :
+       {io::Compression::zip, io::Compression::rle, io::Compression::none, io::Compression::piz}) {
+    const std::string path = write_valid_exr(dir, "tail.exr", compression);
+    EXPECT_NO_THROW(io::read_image(path)) << io::to_string(compression);
+    test::write_bytes(path, test::read_bytes(path) + std::string(100, '\0'));
+    SCOPED_TRACE(io::to_string(compression));
+    expect_malformed(path, "exr-malformed");
+    std::filesystem::remove(path);
+  }
+}
+
 TEST(BadInput, ExrWhoseWriterNeverFinished) {
   // OpenEXR writes the chunk offset table last: a writer killed mid-frame leaves it zeroed
   // and the file short.
@@ -193,46 +209,113 @@ namespace inkpass {
 namespace {
 
 // Every single-bit flip in a real header and its offset table (issue 18, "damaged inputs are
-// reported, not guessed at"): the read either succeeds with the header's own size or is a
-// Failure naming the file, exit 3. Never another exception, a crash or a hang (the sanitizer
-// build runs this too). Half and float channels, so a flipped type changes chunk sizes.
-TEST(BadInput, EveryOneBitFlipOfAHeaderIsReadOrRefused) {
-  test::ScratchDir dir;
-  io::WriteOptions options;
-  options.compression = io::Compression::zip;  // 16 scanlines per chunk: one chunk here
-  options.channel_types = {{"Z", io::PixelType::float32}};
-  const std::string original = dir.file("original.exr");
-  io::write_image(test::make_gradient_image(12, 8, {"R", "G", "B", "A", "Z"}), original, options);
-  const std::string bytes = test::read_bytes(original);
-  const size_t end = offset_table_start(bytes) + 8;  // the header and one chunk's offset
-  ASSERT_LT(end, bytes.size());
-  const std::string path = dir.file("flipped.exr");
-  int read = 0, refused = 0;
-  for (size_t byte = 0; byte < end; ++byte) {
-    for (int bit = 0; bit < 8; ++bit) {
-      std::string flipped = bytes;
-      flipped[byte] = char(flipped[byte] ^ (1 << bit));
-      test::write_bytes(path, flipped);
-      try {
-        const Image image = io::read_image(path);
-        EXPECT_LE(image.width() * int64_t(image.height()), int64_t(1) << 24)
-            << "byte " << byte << " bit " << bit;
-        ++read;
-      } catch (const Failure& f) {
-        EXPECT_EQ(f.exit_code(), ExitCode::malformed_input) << "byte " << byte << ": " << f.what();
-        EXPECT_EQ(f.diagnostic().where.file, path) << "byte " << byte << ": " << f.what();
-        ++refused;
-      } catch (const std::exception& e) {
-        ADD_FAILURE() << "byte " << byte << " bit " << bit << ": " << e.what();
+// reported, not guessed at"): the read either gives exactly the pixels of the undamaged file
+// or is a Failure naming the file, exit 3. Never other pixels without a message, another
+// exception, a crash or a hang (the sanitizer build runs this too). Half and float channels,
+// so a flipped type changes chunk sizes: before the C core decoded every compression, a
+// type flipped from half to uint decoded to garbage with exit 0. A flip of the display
+// window reads a differently framed image, which is what such a header says, and a float
+// channel retyped as uint (or back) cannot be told from the bytes: those reads are counted
+// apart.
+// The header attribute that byte `at` belongs to (for failure messages).
+std::string attribute_at(const std::string& bytes, size_t at) {
+  if (at < 8) return "magic number and version";
+  size_t start = 8;
+  while (bytes.at(start) != '\0') {
+    const size_t name_end = bytes.find('\0', start);
+    const size_t type_end = bytes.find('\0', name_end + 1);
+    int32_t size = 0;
+    std::memcpy(&size, &bytes.at(type_end + 1), 4);
+    const size_t end = type_end + 5 + size_t(size);
+    if (at < end)
+      return bytes.substr(start, name_end - start) + " (byte " + std::to_string(at - start) +
+             " of the attribute)";
+    start = end;
+  }
+  return at == start ? "the header's end" : "the offset table";
+}
+
+// A channel type changed to another of the same size (float and uint): the chunk sizes are
+// those of the undamaged file, and EXR has no checksum to tell. Counted apart.
+bool same_size_retype(const io::ImageHeader& a, const io::ImageHeader& b) {
+  if (a.channels.size() != b.channels.size()) return false;
+  bool retyped = false;
+  for (size_t c = 0; c < a.channels.size(); ++c) {
+    if (a.channels[c].type == b.channels[c].type) continue;
+    if (a.channels[c].type == io::PixelType::half || b.channels[c].type == io::PixelType::half)
+      return false;
+    retyped = true;
+  }
+  return retyped;
+}
+
+bool same_pixels(const Image& a, const Image& b) {
+  if (a.channels().size() != b.channels().size()) return false;
+  for (size_t c = 0; c < a.channels().size(); ++c)
+    for (int y = 0; y < a.height(); ++y)
+      if (std::memcmp(a.channels()[c].plane.row(y), b.channels()[c].plane.row(y),
+                      size_t(a.width()) * sizeof(float)) != 0)
+        return false;
+  return true;
+}
+
+TEST(BadInput, EveryOneBitFlipOfAHeaderIsReadAsBeforeOrRefused) {
+  for (io::Compression compression :
+       {io::Compression::zip, io::Compression::rle, io::Compression::piz}) {
+    SCOPED_TRACE(io::to_string(compression));
+    test::ScratchDir dir;
+    io::WriteOptions options;
+    options.compression = compression;
+    options.channel_types = {{"Z", io::PixelType::float32}};
+    const std::string original = dir.file("original.exr");
+    io::write_image(test::make_gradient_image(12, 8, {"R", "G", "B", "A", "Z"}), original, options);
+    const Image expected = io::read_image(original);
+    const std::string bytes = test::read_bytes(original);
+    const size_t end = offset_table_start(bytes) + 8;  // the header and the first offset
+    ASSERT_LT(end, bytes.size());
+    const std::string path = dir.file("flipped.exr");
+    int same = 0, reframed = 0, retyped = 0, refused = 0;
+    for (size_t byte = 0; byte < end; ++byte) {
+      for (int bit = 0; bit < 8; ++bit) {
+        std::string flipped = bytes;
+        flipped[byte] = char(flipped[byte] ^ (1 << bit));
+        test::write_bytes(path, flipped);
+        try {
+          const Image image = io::read_image(path);
+          if (same_size_retype(io::read_header(original), io::read_header(path))) {
+            ++retyped;
+          } else if (image.width() != expected.width() || image.height() != expected.height()) {
+            EXPECT_LE(image.width() * int64_t(image.height()), int64_t(1) << 24)
+                << "byte " << byte << " bit " << bit;
+            ++reframed;
+          } else if (same_pixels(image, expected)) {
+            ++same;
+          } else {
+            ADD_FAILURE() << "byte " << byte << " bit " << bit << ", in "
+                          << attribute_at(bytes, byte)
+                          << ": read without an error, to other pixels";
+          }
+        } catch (const Failure& f) {
+          EXPECT_EQ(f.exit_code(), ExitCode::malformed_input)
+              << "byte " << byte << ": " << f.what();
+          EXPECT_EQ(f.diagnostic().where.file, path) << "byte " << byte << ": " << f.what();
+          ++refused;
+        } catch (const std::exception& e) {
+          ADD_FAILURE() << "byte " << byte << " bit " << bit << ": " << e.what();
+        }
       }
     }
+    // All outcomes occur: flips in names of optional attributes read the same, flips in the
+    // display window reframe, flips in the magic number, versions, types and sizes are
+    // refused.
+    RecordProperty(std::string(io::to_string(compression)) + "_same", same);
+    RecordProperty(std::string(io::to_string(compression)) + "_reframed", reframed);
+    RecordProperty(std::string(io::to_string(compression)) + "_retyped", retyped);
+    RecordProperty(std::string(io::to_string(compression)) + "_refused", refused);
+    EXPECT_GT(same, 0);
+    EXPECT_GT(reframed, 0);
+    EXPECT_GT(refused, 8 * 8);
   }
-  // Both outcomes occur: flips in names of optional attributes read fine, flips in the
-  // magic number, versions, types and sizes are refused.
-  RecordProperty("read", read);
-  RecordProperty("refused", refused);
-  EXPECT_GT(read, 0);
-  EXPECT_GT(refused, 8 * 8);
 }
 
 }  // namespace

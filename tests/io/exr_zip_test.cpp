@@ -1,7 +1,7 @@
-// ZIP/ZIPS EXR through OpenEXR's C core and libdeflate (io/exr_chunks.h) against OpenEXR's
-// own zlib path: decoded pixels bit for bit on a corpus written here with OpenEXR's C++ API
-// and on files from oiiotool; files inkpass writes read back identically by OpenEXR and
-// oiiotool; damaged chunks refused.
+// EXR through OpenEXR's C core, ZIP/ZIPS with libdeflate (io/exr_chunks.h), against
+// OpenEXR's C++ API: decoded pixels bit for bit on a corpus of every compression written
+// here with the C++ API and on files from oiiotool; files inkpass writes read back
+// identically by OpenEXR and oiiotool; damaged chunks refused.
 
 #include <OpenEXR/ImfChannelList.h>
 #include <OpenEXR/ImfFrameBuffer.h>
@@ -109,7 +109,7 @@ void write_corpus_file(const std::string& path, const CorpusFile& spec) {
 void expect_same_decode(const std::string& path, const std::vector<std::string>& channels = {}) {
   io::ReadOptions fast, reference;
   fast.channels = reference.channels = channels;
-  reference.exr_zip_through_openexr = true;
+  reference.exr_through_openexr_cpp = true;
   const Image a = io::read_image(path, fast);
   const Image b = io::read_image(path, reference);
   ASSERT_EQ(a.width(), b.width());
@@ -126,10 +126,13 @@ void expect_same_decode(const std::string& path, const std::vector<std::string>&
   }
 }
 
-TEST(ExrZip, DecodesEveryCorpusFileBitForBitAsOpenExr) {
+TEST(ExrZip, DecodesEveryCorpusFileInEveryCompressionBitForBitAsOpenExr) {
   test::ScratchDir dir;
   std::vector<CorpusFile> corpus;
-  for (Imf::Compression c : {Imf::ZIP_COMPRESSION, Imf::ZIPS_COMPRESSION}) {
+  for (Imf::Compression c :
+       {Imf::ZIP_COMPRESSION, Imf::ZIPS_COMPRESSION, Imf::NO_COMPRESSION, Imf::RLE_COMPRESSION,
+        Imf::PIZ_COMPRESSION, Imf::PXR24_COMPRESSION, Imf::B44_COMPRESSION, Imf::B44A_COMPRESSION,
+        Imf::DWAA_COMPRESSION, Imf::DWAB_COMPRESSION}) {
     CorpusFile f;
     f.compression = c;
     corpus.push_back(f);  // 37x23: partial last chunk
@@ -322,7 +325,7 @@ TEST(ExrZip, DamagedChunksAreRefusedAsBefore) {
     test::write_bytes(path, damaged);
     for (bool through_openexr : {false, true}) {
       io::ReadOptions options;
-      options.exr_zip_through_openexr = through_openexr;
+      options.exr_through_openexr_cpp = through_openexr;
       try {
         io::read_image(path, options);
         ADD_FAILURE() << "a damaged chunk was read (offset " << at << ")";
