@@ -34,6 +34,7 @@ struct Options {
   int parallel_frames = 1;
   bool stats = false;
   size_t cache_mb = 2048;
+  std::string memory_limit;
 };
 
 // The files the graph's sinks write for a frame, from their "path" parameters (no compile,
@@ -114,6 +115,8 @@ int run_comp(const Options& o) {
   graph::CompileOptions compile_options;
   compile_options.frames = frames;
   compile_options.missing_frame = o.missing_frame;
+  compile_options.memory_limit_bytes = parse_memory_limit(o.memory_limit);
+  compile_options.frames_at_once = std::max(1, o.parallel_frames);
 
   std::mutex output_mutex;
   graph::RunStats total_stats;
@@ -236,6 +239,7 @@ Subcommand add_comp_command(CLI::App& root) {
          "Memory for cached node outputs, MiB (default 2048; a batch keeps only the outputs "
          "that do not depend on the frame)")
       ->check(CLI::Range(0, 1 << 20));
+  cli->add_option("--memory-limit", o->memory_limit, kMemoryLimitHelp);
   return {cli, [o]() { return run_comp(*o); }};
 }
 

@@ -1,6 +1,7 @@
 // inkpass validate: every problem of a graph file before any pixel (design.md, graph files):
 // the file's own checks, then, per frame, the channels and sizes the inputs' headers give.
 
+#include <algorithm>
 #include <iostream>
 
 #include "app/commands.h"
@@ -14,6 +15,7 @@ Subcommand add_validate_command(CLI::App& root) {
     std::string graph;
     std::string frames;
     std::vector<std::string> set;
+    std::string memory_limit;
   };
   auto o = std::make_shared<Options>();
   CLI::App* cli = root.add_subcommand("validate",
@@ -23,18 +25,21 @@ Subcommand add_validate_command(CLI::App& root) {
   cli->add_option("--frames", o->frames,
                   "Frames whose input headers to check (default: the graph's, else 1)");
   cli->add_option("--set", o->set, "Override a parameter: node.param=value (repeatable)");
+  cli->add_option("--memory-limit", o->memory_limit, kMemoryLimitHelp);
   return {cli, [o]() {
+            const size_t memory_limit = parse_memory_limit(o->memory_limit);
             graph::Graph graph;
             if (!load_graph_for_run(o->graph, o->set, graph)) return int(ExitCode::usage);
             std::vector<int> frames = run_frames(o->frames, graph);
             ExitCode worst = ExitCode::ok;
-            size_t steps = 0, nodes = 0;
+            size_t steps = 0, nodes = 0, peak_bytes = 0;
             for (int frame : frames) {
               graph::Plan plan;
               std::vector<Diagnostic> diagnostics;
               ExitCode code = ExitCode::ok;
               graph::CompileOptions options;
               options.frames = frames;
+              options.memory_limit_bytes = memory_limit;
               bool ok = graph::compile(graph, frame, options, plan, diagnostics, code);
               print_diagnostics(diagnostics);
               if (!ok) {
@@ -48,11 +53,13 @@ Subcommand add_validate_command(CLI::App& root) {
               }
               steps = plan.steps.size();
               nodes = plan.nodes.size();
+              peak_bytes = std::max(peak_bytes, graph::estimate_memory(plan).peak_bytes);
             }
             if (worst != ExitCode::ok) return int(worst);
             std::cout << o->graph << ": ok (" << nodes << " nodes in " << steps << " passes, "
                       << frames.size() << (frames.size() == 1 ? " frame" : " frames")
-                      << " checked)\n";
+                      << " checked, images up to " << graph::describe_bytes(peak_bytes)
+                      << " at once)\n";
             return int(ExitCode::ok);
           }};
 }

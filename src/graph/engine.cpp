@@ -1,6 +1,7 @@
 #include "graph/engine.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <filesystem>
 #include <functional>
 #include <optional>
@@ -360,7 +361,96 @@ bool compile(const Graph& graph, int frame, const CompileOptions& options, Plan&
       plan.steps.push_back(PlanStep{members});
     }
   }
+
+  if (options.memory_limit_bytes > 0) {
+    const MemoryEstimate estimate = estimate_memory(plan);
+    const int frames_at_once = std::max(1, options.frames_at_once);
+    if (estimate.peak_bytes > options.memory_limit_bytes / size_t(frames_at_once)) {
+      std::string held;
+      for (const auto& [p, bytes] : estimate.held_at_peak)
+        held += (held.empty() ? "'" : ", '") + plan.nodes[size_t(p)].source->id + "' " +
+                describe_bytes(bytes);
+      std::string message = "frame " + std::to_string(frame) + " holds up to " +
+                            describe_bytes(estimate.peak_bytes) +
+                            " of images at once (the outputs of " + held + ")";
+      if (frames_at_once > 1)
+        message += ", " + describe_bytes(estimate.peak_bytes * size_t(frames_at_once)) + " for " +
+                   std::to_string(frames_at_once) + " frames at once";
+      message += ": over the memory limit of " + describe_bytes(options.memory_limit_bytes);
+      report(Severity::error, "memory-limit", std::move(message), {graph.file},
+             "raise --memory-limit (its default is 80% of the machine's memory, or of the "
+             "job's cgroup limit), compute fewer frames at once, or make the images smaller",
+             ExitCode::usage);
+      return false;
+    }
+  }
   return true;
+}
+
+MemoryEstimate estimate_memory(const Plan& plan) {
+  const std::vector<Region> regions = requested_regions(plan, {});
+  std::vector<int> step_of(plan.nodes.size(), -1);
+  for (size_t s = 0; s < plan.steps.size(); ++s)
+    for (int p : plan.steps[s].nodes) step_of[size_t(p)] = int(s);
+  auto kind_of = [&](int p) { return plan.nodes[size_t(p)].source->spec->kind; };
+  // The bytes of a node's read outputs at the region its step produces (as run_plan does:
+  // sources make their whole frame; rows padded as Plane pads them).
+  auto output_bytes = [&](int p) -> size_t {
+    const PlanNode& n = plan.nodes[size_t(p)];
+    size_t bytes = 0;
+    for (size_t o = 0; o < n.output_formats.size(); ++o) {
+      if (n.readers[o] == 0) continue;
+      const ImageFormat& f = n.output_formats[o];
+      const Region r =
+          kind_of(p) == NodeKind::source ? Region::of_size(f.width, f.height) : regions[size_t(p)];
+      const size_t row = (size_t(std::max(0, r.width())) + kRowAlignFloats - 1) / kRowAlignFloats *
+                         kRowAlignFloats;
+      bytes += row * size_t(std::max(0, r.height())) * f.channels.size() * sizeof(float);
+    }
+    return bytes;
+  };
+  // Readers still to come of each step root's outputs.
+  std::vector<int> pending(plan.nodes.size(), 0);
+  for (size_t s = 0; s < plan.steps.size(); ++s)
+    for (int p : plan.steps[s].nodes)
+      for (const auto& in : plan.nodes[size_t(p)].inputs)
+        if (in.node >= 0 && step_of[size_t(in.node)] != int(s)) ++pending[size_t(in.node)];
+  MemoryEstimate estimate;
+  std::vector<std::pair<int, size_t>> held;
+  size_t live = 0;
+  for (size_t s = 0; s < plan.steps.size(); ++s) {
+    const int root = plan.steps[s].nodes.back();
+    if (kind_of(root) != NodeKind::sink && pending[size_t(root)] > 0) {
+      held.emplace_back(root, output_bytes(root));
+      live += held.back().second;
+    }
+    if (live > estimate.peak_bytes) {
+      estimate.peak_bytes = live;
+      estimate.held_at_peak = held;
+    }
+    for (int p : plan.steps[s].nodes)
+      for (const auto& in : plan.nodes[size_t(p)].inputs)
+        if (in.node >= 0 && step_of[size_t(in.node)] != int(s) && --pending[size_t(in.node)] == 0) {
+          auto it = std::find_if(held.begin(), held.end(),
+                                 [&](const auto& h) { return h.first == in.node; });
+          live -= it->second;
+          held.erase(it);
+        }
+  }
+  return estimate;
+}
+
+std::string describe_bytes(size_t bytes) {
+  const char* units[] = {"B", "KiB", "MiB", "GiB", "TiB"};
+  double value = double(bytes);
+  int unit = 0;
+  while (value >= 1024 && unit < 4) {
+    value /= 1024;
+    ++unit;
+  }
+  char text[32];
+  std::snprintf(text, sizeof text, unit >= 3 ? "%.1f %s" : "%.0f %s", value, units[unit]);
+  return text;
 }
 
 std::vector<std::vector<uint64_t>> output_hashes(const Plan& plan) {

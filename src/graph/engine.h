@@ -33,6 +33,11 @@ struct CompileOptions {
   // source): error, black (zeros, the channels of another frame of the run) or hold (the
   // nearest earlier frame whose file exists, else the nearest later one).
   std::string missing_frame = "error";
+  // Refuse (usage error "memory-limit") a plan whose images would not fit: its
+  // estimate_memory() times `frames_at_once` (comp --parallel-frames) over this many bytes.
+  // 0: no limit.
+  size_t memory_limit_bytes = 0;
+  int frames_at_once = 1;
 };
 
 struct PlanInput {
@@ -142,6 +147,20 @@ std::shared_ptr<const Image> evaluate(const Plan& plan, Cache& cache, RunStats& 
 // The region each plan node must produce (all its ports share one) for these requests, or
 // for every sink's whole input when `requests` is empty; empty for nodes nothing needs.
 std::vector<Region> requested_regions(const Plan& plan, const std::vector<Request>& requests);
+
+// The image memory execute() holds at once for `plan` with nothing in the cache: each step's
+// outputs, at the region the step produces, from that step until their last reader has run,
+// in step order (a fused chain holds only its root's output). Node-internal buffers (row
+// strips, TAMs, an encoder's chunks) are not counted: beside a frame's images they are small.
+struct MemoryEstimate {
+  size_t peak_bytes = 0;
+  // The nodes whose outputs are held then: plan index and bytes.
+  std::vector<std::pair<int, size_t>> held_at_peak;
+};
+MemoryEstimate estimate_memory(const Plan& plan);
+
+// "8.0 GiB", "512 MiB", "12 KiB", "100 B".
+std::string describe_bytes(size_t bytes);
 
 // The hash of every node output, by plan index and port (what the cache is keyed by).
 std::vector<std::vector<uint64_t>> output_hashes(const Plan& plan);

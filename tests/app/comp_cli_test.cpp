@@ -387,7 +387,10 @@ TEST_F(CompCli, ValidateNeverGeneratesATam) {
 TEST_F(CompCli, ValidateReportsOkOrEveryProblem) {
   auto ok = run_inkpass({"validate", dir.file("g.jsonc")});
   EXPECT_EQ(ok.exit_code, 0) << ok.err;
-  EXPECT_EQ(ok.out, dir.file("g.jsonc") + ": ok (3 nodes in 3 passes, 4 frames checked)\n");
+  // 24x16 RGBA read and graded: rows padded to 32 floats, two images of 8 KiB at once.
+  EXPECT_EQ(ok.out, dir.file("g.jsonc") +
+                        ": ok (3 nodes in 3 passes, 4 frames checked, images up to 16 KiB at "
+                        "once)\n");
   std::ofstream(dir.file("two.jsonc")) << R"({"format": "inkpass-graph", "version": 1, "nodes": {
   "r": {"type": "Read", "params": {"path": "in/shot.####.exr"}},
   "b": {"type": "Blurr", "inputs": {"image": "r"}},

@@ -285,6 +285,52 @@ TEST(HugeGraphs, AChainOf100000NodesCompilesWithoutOverflowingTheStack) {
   EXPECT_EQ(diagnostics.back().code, "cycle") << diagnostics.back().format();
 }
 
+// --memory-limit (issue 18, load): a graph whose images would not fit is refused before
+// any pixel, by validate and by comp, with the figure it would need; the limit takes the
+// spellings people use. No test here depends on this machine's memory (the default).
+TEST(MemoryLimit, AGraphThatWouldNotFitIsRefusedWithTheFigureItNeeds) {
+  test::ScratchDir dir;
+  const std::string graph = dir.file("big.jsonc");
+  std::ofstream(graph) << R"({"format": "inkpass-graph", "version": 1, "nodes": {
+      "c": {"type": "Constant", "params": {"size": [16384, 16384], "color": [0.5, 0.5, 0.5, 1]}},
+      "b": {"type": "Blur", "inputs": {"image": "c"}, "params": {"sigma_px": 200}},
+      "out": {"type": "Write", "inputs": {"image": "b"}, "params": {"path": "big.####.exr"}}}})";
+  auto ok = run_inkpass({"validate", graph, "--memory-limit", "0"});
+  EXPECT_EQ(ok.exit_code, 0) << ok.err;
+  EXPECT_NE(ok.out.find("images up to 8.0 GiB at once"), std::string::npos) << ok.out;
+
+  for (const auto& [limit, shown] :
+       std::vector<std::pair<std::string, std::string>>{{"4G", "4.0 GiB"},
+                                                        {"4096M", "4.0 GiB"},
+                                                        {"4.5GiB", "4.5 GiB"},
+                                                        {"4294967296", "4.0 GiB"},
+                                                        {"7g", "7.0 GiB"}}) {
+    auto refused = run_inkpass({"validate", graph, "--memory-limit", limit});
+    EXPECT_EQ(refused.exit_code, 2) << limit << ": " << refused.err;
+    EXPECT_NE(refused.err.find("big.jsonc: error[memory-limit]: frame 1 holds up to 8.0 GiB of "
+                               "images at once (the outputs of 'c' 4.0 GiB, 'b' 4.0 GiB): over "
+                               "the memory limit of " +
+                               shown),
+              std::string::npos)
+        << limit << ": " << refused.err;
+  }
+  // comp refuses before computing or writing anything; two frames at once need twice.
+  auto comp = run_inkpass(
+      {"comp", graph, "--memory-limit", "12G", "--frames", "1-2", "--parallel-frames", "2"});
+  EXPECT_EQ(comp.exit_code, 2) << comp.err;
+  EXPECT_NE(comp.err.find("16.0 GiB for 2 frames at once"), std::string::npos) << comp.err;
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir.path()), fs::directory_iterator()), 1);
+
+  for (const char* bad : {"6X", "-1G", "G", "nan", "1e30G"}) {
+    auto r = run_inkpass({"validate", graph, "--memory-limit", bad});
+    EXPECT_EQ(r.exit_code, 2) << bad;
+    EXPECT_NE(r.err.find("error[memory-limit-syntax]: --memory-limit " + std::string(bad) +
+                         " is not a size"),
+              std::string::npos)
+        << bad << ": " << r.err;
+  }
+}
+
 TEST(Diagnostics, ControlCharactersAreShownAsEscapes) {
   const Diagnostic d{Severity::error,
                      "link-bad",

@@ -231,6 +231,96 @@ TEST_F(Engine, CacheKeepsOnlyTheOutputsItIsToldTo) {
   EXPECT_EQ(cache.bytes(), 0u);
 }
 
+// The memory estimate (issue 18, --memory-limit) follows execute's schedule: each step's
+// outputs live from that step until their last reader has run; a fused chain holds only its
+// root's output; rows are padded as Plane pads them.
+Plan compile_text(const std::string& text, const test::ScratchDir& dir, Graph& graph,
+                  const CompileOptions& options, std::vector<Diagnostic>& diagnostics) {
+  EXPECT_TRUE(load_graph_text(text, dir.file("g.jsonc"), nodes::registry(), {}, graph, diagnostics))
+      << (diagnostics.empty() ? "" : diagnostics.front().format());
+  Plan plan;
+  ExitCode code = ExitCode::ok;
+  compile(graph, 1, options, plan, diagnostics, code);
+  return plan;
+}
+
+TEST(MemoryEstimate, HoldsEachOutputUntilItsLastReader) {
+  // c (rgba) -> b1 (Blur) -> b2 (Blur) -> over(fg = b2, bg = c) -> grade -> out. c is held
+  // until Over has run; b1 goes when b2 has run; Grade fuses with nothing (Write reads it).
+  const std::string text = R"({"format": "inkpass-graph", "version": 1, "nodes": {
+      "c": {"type": "Constant", "params": {"size": [100, 10], "color": [0.5, 0.5, 0.5, 1]}},
+      "b1": {"type": "Blur", "inputs": {"image": "c"}},
+      "b2": {"type": "Blur", "inputs": {"image": "b1"}},
+      "over": {"type": "Over", "inputs": {"fg": "b2", "bg": "c"}},
+      "grade": {"type": "Grade", "inputs": {"image": "over"}},
+      "out": {"type": "Write", "inputs": {"image": "grade"}, "params": {"path": "o.exr"}}}})";
+  test::ScratchDir dir;
+  Graph graph;
+  std::vector<Diagnostic> diagnostics;
+  const Plan plan = compile_text(text, dir, graph, {}, diagnostics);
+  const MemoryEstimate estimate = estimate_memory(plan);
+  const size_t image = 112 * 10 * 4 * sizeof(float);  // 100 floats padded to 112, 4 channels
+  // Peak while b2 runs: c, b1 and b2 (Over and Grade fuse into one step, after b1 has gone).
+  EXPECT_EQ(estimate.peak_bytes, 3 * image);
+  ASSERT_EQ(estimate.held_at_peak.size(), 3u);
+  EXPECT_EQ(plan.nodes[size_t(estimate.held_at_peak[0].first)].source->id, "c");
+  EXPECT_EQ(plan.nodes[size_t(estimate.held_at_peak[2].first)].source->id, "b2");
+  EXPECT_EQ(estimate.held_at_peak[1].second, image);
+}
+
+TEST(MemoryEstimate, AChainOf10000StencilsHoldsTwoImages) {
+  std::string text = R"({"format": "inkpass-graph", "version": 1, "nodes": {
+      "c": {"type": "Constant", "params": {"size": [16, 4]}},)";
+  std::string previous = "c";
+  for (int i = 0; i < 10000; ++i) {
+    text += "\"b" + std::to_string(i) + "\": {\"type\": \"Blur\", \"inputs\": {\"image\": \"" +
+            previous + "\"}},\n";
+    previous = "b" + std::to_string(i);
+  }
+  text += R"("out": {"type": "Write", "inputs": {"image": ")" + previous +
+          R"("}, "params": {"path": "o.exr"}}}})";
+  test::ScratchDir dir;
+  Graph graph;
+  std::vector<Diagnostic> diagnostics;
+  const Plan plan = compile_text(text, dir, graph, {}, diagnostics);
+  ASSERT_EQ(plan.steps.size(), 10002u);
+  EXPECT_EQ(estimate_memory(plan).peak_bytes, 2 * size_t(16 * 4 * 4) * sizeof(float));
+}
+
+TEST(MemoryEstimate, AGraphOverTheLimitIsRefusedAtCompileWithTheFigure) {
+  const std::string text = R"({"format": "inkpass-graph", "version": 1, "nodes": {
+      "c": {"type": "Constant", "params": {"size": [16384, 16384]}},
+      "b": {"type": "Blur", "inputs": {"image": "c"}},
+      "out": {"type": "Write", "inputs": {"image": "b"}, "params": {"path": "o.exr"}}}})";
+  test::ScratchDir dir;
+  Graph graph;
+  std::vector<Diagnostic> diagnostics;
+  // 16384 x 16384 x 4 channels x 4 bytes = 4 GiB per image, two held at once = 8 GiB. No
+  // pixel is computed here: the check is at compile, as `inkpass validate` runs it.
+  Plan plan = compile_text(text, dir, graph, {}, diagnostics);
+  EXPECT_TRUE(diagnostics.empty());
+  EXPECT_EQ(estimate_memory(plan).peak_bytes, size_t(8) << 30);
+  CompileOptions options;
+  options.memory_limit_bytes = size_t(7) << 30;
+  ExitCode code = ExitCode::ok;
+  EXPECT_FALSE(compile(graph, 1, options, plan, diagnostics, code));
+  ASSERT_EQ(diagnostics.size(), 1u);
+  EXPECT_EQ(code, ExitCode::usage);
+  EXPECT_EQ(diagnostics[0].code, "memory-limit");
+  EXPECT_EQ(diagnostics[0].message,
+            "frame 1 holds up to 8.0 GiB of images at once (the outputs of 'c' 4.0 GiB, 'b' "
+            "4.0 GiB): over the memory limit of 7.0 GiB");
+  // Two frames at once need twice that; 9 GiB is enough for one frame.
+  diagnostics.clear();
+  options.memory_limit_bytes = size_t(9) << 30;
+  EXPECT_TRUE(compile(graph, 1, options, plan, diagnostics, code));
+  options.frames_at_once = 2;
+  EXPECT_FALSE(compile(graph, 1, options, plan, diagnostics, code));
+  ASSERT_FALSE(diagnostics.empty());
+  EXPECT_NE(diagnostics.back().message.find("16.0 GiB for 2 frames at once"), std::string::npos)
+      << diagnostics.back().message;
+}
+
 }  // namespace
 }  // namespace inkpass::graph
 
