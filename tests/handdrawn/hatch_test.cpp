@@ -91,6 +91,10 @@ TEST(Hatch, ConstantLightGivesTheToneMeasuredMean) {
       // keeps the mean; the images of a tone differ between levels by their measured tones.
       EXPECT_NEAR(mean_ink(*tam, blend, lod), tam->measured_tone[size_t(t)][size_t(level)], 0.01)
           << "tone " << t << " level " << level;
+      // And that is the tone asked for: a blank TAM (every measured tone 0) passed the line
+      // above, whose expectation comes from the TAM itself.
+      EXPECT_NEAR(mean_ink(*tam, blend, lod), tam->targets[size_t(t)], 0.02)
+          << "tone " << t << " level " << level;
     }
   }
 }

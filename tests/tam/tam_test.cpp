@@ -96,35 +96,76 @@ TEST_P(TamProperties, NestingPixelForPixel) {
     }
 }
 
-// Each image is exactly its strokes composited over paper: nothing else is drawn.
+// Each image is exactly its strokes composited over paper: nothing else is drawn, and no
+// texel a stroke reaches is missed. The expectation is independent of the rasteriser's
+// scan (its per-column ranges along the major axis, its wrap and merge of self-overlap):
+// every texel of each copy's bounding box, the distance to the segment in plain x, y, the
+// nearest of the nine toroidal copies, and raster.h's coverage formula
+// c = clamp(min(d + 1/2, w/2) - max(d - 1/2, -w/2), 0, 1).
+double segment_distance(double px, double py, double ax, double ay, double bx, double by) {
+  const double ex = bx - ax, ey = by - ay, e2 = ex * ex + ey * ey;
+  const double t = e2 > 0 ? std::clamp(((px - ax) * ex + (py - ay) * ey) / e2, 0.0, 1.0) : 0.0;
+  return std::hypot(ax + t * ex - px, ay + t * ey - py);
+}
+
 TEST_P(TamProperties, ImagesAreTheirStrokes) {
   const Tam& t = tam();
-  for (int tone = 0; tone < t.tones(); ++tone)
-    for (int l = 0; l < t.levels(); ++l) {
-      const int n = t.size(l);
-      Plane expected(n, n);
-      expected.fill(1.0f);
-      Footprint fp;
-      for (const Stroke& s : t.strokes) {
-        if (!s.in_image(tone, l)) continue;
-        rasterize(s.shape, n, expected.stride(), fp);
-        composite(fp, expected);
-      }
+  for (int l = 0; l < t.levels(); ++l) {
+    const int n = t.size(l);
+    // Per stroke, its coverage of each texel it reaches at this level.
+    std::vector<std::vector<std::pair<int, double>>> cover(t.strokes.size());
+    for (size_t k = 0; k < t.strokes.size(); ++k) {
+      const StrokeShape& s = t.strokes[k].shape;
+      ASSERT_LE(s.length, 1.0);  // nine copies hold the nearest one
+      const double hw = s.half_width_px, half = 0.5 * s.length * n;
+      const double cx = s.x * n, cy = s.y * n;
+      std::vector<double> best(size_t(n) * size_t(n), 0.0);
+      for (int ky = -1; ky <= 1; ++ky)
+        for (int kx = -1; kx <= 1; ++kx) {
+          const double ax = cx - half * s.dir_x + kx * n, ay = cy - half * s.dir_y + ky * n;
+          const double bx = cx + half * s.dir_x + kx * n, by = cy + half * s.dir_y + ky * n;
+          const int x0 = std::max(0, int(std::floor(std::min(ax, bx) - hw - 1)));
+          const int x1 = std::min(n - 1, int(std::ceil(std::max(ax, bx) + hw + 1)));
+          const int y0 = std::max(0, int(std::floor(std::min(ay, by) - hw - 1)));
+          const int y1 = std::min(n - 1, int(std::ceil(std::max(ay, by) + hw + 1)));
+          for (int y = y0; y <= y1; ++y)
+            for (int x = x0; x <= x1; ++x) {
+              const double d = segment_distance(x + 0.5, y + 0.5, ax, ay, bx, by);
+              const double c = std::clamp(std::min(d + 0.5, hw) - std::max(d - 0.5, -hw), 0.0, 1.0);
+              double& b = best[size_t(y) * size_t(n) + size_t(x)];
+              b = std::max(b, c);
+            }
+        }
+      for (int i = 0; i < n * n; ++i)
+        if (best[size_t(i)] > 0) cover[k].emplace_back(i, best[size_t(i)]);
+    }
+    for (int tone = 0; tone < t.tones(); ++tone) {
+      std::vector<double> expected(size_t(n) * size_t(n), 1.0);
+      for (size_t k = 0; k < t.strokes.size(); ++k)
+        if (t.strokes[k].in_image(tone, l))
+          for (const auto& [i, c] : cover[k]) expected[size_t(i)] *= 1.0 - c;
       const Plane& image = t.images[size_t(tone)][size_t(l)];
-      float worst = 0;
+      double worst = 0;
       for (int y = 0; y < n; ++y)
         for (int x = 0; x < n; ++x)
-          worst = std::max(worst, std::abs(image.at(x, y) - expected.at(x, y)));
-      EXPECT_LT(worst, 1e-5f) << "tone " << tone << " level " << l;  // float product order
+          worst = std::max(worst, std::abs(double(image.at(x, y)) -
+                                           expected[size_t(y) * size_t(n) + size_t(x)]));
+      EXPECT_LT(worst, 1e-4) << "tone " << tone << " level " << l;  // float products
     }
+  }
 }
 
 TEST_P(TamProperties, MeanToneWithinOneHundredthOfTarget) {
   const Tam& t = tam();
   for (int tone = 0; tone < t.tones(); ++tone)
     for (int l = 0; l < t.levels(); ++l) {
-      const double measured = mean_darkness(t.images[size_t(tone)][size_t(l)]);
-      EXPECT_DOUBLE_EQ(measured, t.measured_tone[size_t(tone)][size_t(l)]);
+      // The mean ink, summed here rather than by mean_darkness (which made measured_tone).
+      const Plane& image = t.images[size_t(tone)][size_t(l)];
+      double ink = 0;
+      for (int y = 0; y < image.height(); ++y)
+        for (int x = 0; x < image.width(); ++x) ink += 1.0 - double(image.at(x, y));
+      const double measured = ink / (double(image.width()) * image.height());
+      EXPECT_NEAR(measured, t.measured_tone[size_t(tone)][size_t(l)], 1e-9);
       EXPECT_NEAR(measured, t.targets[size_t(tone)], 0.01) << "tone " << tone << " level " << l;
     }
 }
