@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 
@@ -38,6 +40,31 @@ TEST(RenderCli, SampleSceneWritesEveryAov) {
   EXPECT_TRUE(h.metadata.count("worldToCamera"));
   EXPECT_TRUE(h.metadata.count("worldToNDC"));
   EXPECT_TRUE(h.metadata.count("cryptomatte/3ae39a5/manifest"));
+
+  // The pixels hold what each AOV means, not only the channel names: alpha in [0, 1]; where
+  // a surface is hit, a positive depth, a unit normal, an albedo in [0, 1], non-negative
+  // light and a first Cryptomatte rank with coverage; the inverted hull marks some pixels.
+  const Image image = io::read_image(dir.file("still.exr"));
+  int hit = 0, hull = 0;
+  for (int y = 0; y < 48; ++y)
+    for (int x = 0; x < 64; ++x) {
+      const float a = image.plane("A").at(x, y);
+      ASSERT_TRUE(a >= 0 && a <= 1) << x << "," << y;
+      hull += image.plane("hull.A").at(x, y) > 0.5f;
+      if (a < 1) continue;
+      ++hit;
+      const float z = image.plane("Z").at(x, y);
+      EXPECT_TRUE(std::isfinite(z) && z > 0) << x << "," << y;
+      const float nx = image.plane("N.X").at(x, y), ny = image.plane("N.Y").at(x, y),
+                  nz = image.plane("N.Z").at(x, y);
+      EXPECT_NEAR(std::sqrt(nx * nx + ny * ny + nz * nz), 1.0f, 0.01f) << x << "," << y;
+      for (const char* c : {"albedo.R", "albedo.G", "albedo.B"})
+        EXPECT_TRUE(image.plane(c).at(x, y) >= 0 && image.plane(c).at(x, y) <= 1) << c;
+      for (const char* c : {"light.R", "light.G", "light.B"}) EXPECT_GE(image.plane(c).at(x, y), 0);
+      EXPECT_GT(image.plane("CryptoObject00.G").at(x, y), 0.0f) << x << "," << y;
+    }
+  EXPECT_GT(hit, 64 * 48 / 2);  // the ground fills the view
+  EXPECT_GT(hull, 0);
 }
 
 // --layout multipart: one part per AOV layer (Nuke's and Arnold's layout), the same
@@ -118,6 +145,16 @@ TEST(RenderCli, FrameSequenceFollowsThePattern) {
   EXPECT_NE(r.out.find("Progress: 3/3 frames (100%)"), std::string::npos) << r.out;
   const auto h = io::read_header(dir.file("shot.0003.exr"));
   EXPECT_EQ(h.channels.size(), 5u);  // R G B A Z
+  // A frame's time is its number's, not its place in the list: frame 3 rendered alone (as a
+  // farm task renders its chunk) is frame 3 of the sequence, bit for bit.
+  const auto alone = test::run_inkpass({"render", kSample, "-o", dir.file("alone.exr"), "--size",
+                                        "16x16", "--frames", "3", "--aovs", "beauty,depth"});
+  ASSERT_EQ(alone.exit_code, 0) << alone.err;
+  const auto same = test::run_inkpass(
+      {"diff", dir.file("alone.exr"), dir.file("shot.0003.exr"), "--fail", "0", "--warn", "0"});
+  EXPECT_EQ(same.exit_code, 0) << same.out;
+  const auto moved = test::run_inkpass({"diff", dir.file("alone.exr"), dir.file("shot.0001.exr")});
+  EXPECT_EQ(moved.exit_code, 2) << "the torus turns between frames 1 and 3: " << moved.out;
 }
 
 TEST(RenderCli, AnimationMovesTheTorus) {
@@ -125,17 +162,71 @@ TEST(RenderCli, AnimationMovesTheTorus) {
   const auto r = test::run_inkpass({"render", kSample, "-o", dir.file("a.####.exr"), "--size",
                                     "48x48", "--frames", "1,13", "--aovs", "depth"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  const auto diff = test::run_inkpass({"diff", dir.file("a.0001.exr"), dir.file("a.0013.exr")});
-  EXPECT_EQ(diff.exit_code, 2) << "half a turn later the depth differs: " << diff.out;
+  // Half a turn later the torus's depth differs, and only the torus's: the static objects
+  // and the ground keep theirs exactly. Before, the test only asked that the frames differ.
+  const Image a = io::read_image(dir.file("a.0001.exr")),
+              b = io::read_image(dir.file("a.0013.exr"));
+  int moved = 0;
+  for (int y = 0; y < 48; ++y)
+    for (int x = 0; x < 48; ++x) moved += a.plane("Z").at(x, y) != b.plane("Z").at(x, y);
+  EXPECT_GT(moved, 20);
+  EXPECT_LT(moved, 48 * 48 / 4) << "most of the frame is static";
 }
 
+// --turntable 360 over 4 frames: the camera (from each frame's worldToCamera, a rigid
+// transform) steps 90 degrees around a vertical axis, at one height and one distance from
+// it, and turns with it. Before, the test only asked that two frames differ.
 TEST(RenderCli, TurntableOrbitsTheCamera) {
   test::ScratchDir dir;
   const auto r = test::run_inkpass({"render", kSample, "-o", dir.file("t.#.exr"), "--size", "24x24",
                                     "--frames", "1-4", "--turntable", "360", "--aovs", "beauty"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_EQ(test::run_inkpass({"diff", dir.file("t.0001.exr"), dir.file("t.0002.exr")}).exit_code,
-            2);
+  std::vector<std::array<double, 3>> position, forward;
+  for (int f = 1; f <= 4; ++f) {
+    const auto header = io::read_header(dir.file("t.000" + std::to_string(f) + ".exr"));
+    const auto m = std::get<Matrix44>(header.metadata.at("worldToCamera"));
+    // Row vectors: p_camera = p_world * M, M = [R 0; t 1]. The rows of R are orthonormal.
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) {
+        double dot = 0;
+        for (int k = 0; k < 3; ++k) dot += double(m[size_t(i * 4 + k)]) * m[size_t(j * 4 + k)];
+        ASSERT_NEAR(dot, i == j ? 1.0 : 0.0, 1e-5) << "frame " << f;
+      }
+    std::array<double, 3> c{}, z{};
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) c[size_t(i)] -= double(m[size_t(12 + j)]) * m[size_t(i * 4 + j)];
+      z[size_t(i)] = m[size_t(i * 4 + 2)];  // the camera's +Z (forward) in world space
+    }
+    position.push_back(c);
+    forward.push_back(z);
+  }
+  std::array<double, 3> centre{};
+  for (const auto& p : position)
+    for (int i = 0; i < 3; ++i) centre[size_t(i)] += p[size_t(i)] / 4;
+  const double radius = std::hypot(position[0][0] - centre[0], position[0][2] - centre[2]);
+  ASSERT_GT(radius, 0.1);
+  std::vector<double> cosines;
+  for (int f = 0; f < 4; ++f) {
+    const auto& p = position[size_t(f)];
+    const auto& q = position[size_t((f + 1) % 4)];
+    EXPECT_NEAR(p[1], position[0][1], 1e-3 * radius) << "frame " << f + 1 << ": one height";
+    EXPECT_NEAR(std::hypot(p[0] - centre[0], p[2] - centre[2]), radius, 1e-3 * radius);
+    const double dot =
+        (p[0] - centre[0]) * (q[0] - centre[0]) + (p[2] - centre[2]) * (q[2] - centre[2]);
+    EXPECT_NEAR(dot, 0.0, 1e-3 * radius * radius)
+        << "frames " << f + 1 << ", " << f + 2 << ": 90 degrees apart";
+    // The view turns with the camera: seen from above, the forward direction makes the same
+    // angle with the way to the axis in every frame (the whole rig rotates), and looks at
+    // the axis within a few degrees (the orbit turns about the scene's centre; the camera
+    // frames the scene's bounds).
+    const double to_x = centre[0] - p[0], to_z = centre[2] - p[2];
+    const auto& z = forward[size_t(f)];
+    const double cosine =
+        (z[0] * to_x + z[2] * to_z) / (std::hypot(z[0], z[2]) * std::hypot(to_x, to_z));
+    cosines.push_back(cosine);
+    EXPECT_GT(cosine, std::cos(5 * 3.14159265358979 / 180)) << "frame " << f + 1;
+    EXPECT_NEAR(cosine, cosines.front(), 1e-5) << "frame " << f + 1;
+  }
 }
 
 TEST(RenderCli, OutputIsIdenticalForAnyThreadCount) {
