@@ -9,6 +9,7 @@
 #include "core/aov.h"
 #include "golden/golden.h"
 #include "io/image_io.h"
+#include "render/cryptomatte.h"
 #include "render/renderer.h"
 #include "support/test_support.h"
 
@@ -98,6 +99,37 @@ TEST(RenderGolden, CryptomatteRanksBeyondTheSecond) {
     EXPECT_GT(populated, 0) << coverage << " (a rank's coverage) is zero everywhere";
   }
   test::check_golden(out, "render/still_life_cryptomatte_ranks.exr", aov_groups({Aov::id}));
+}
+
+// Rank 4: one pixel of the whole view at 256 spp sees all five objects of the still life, so
+// ranks 0-4 hold exactly the manifest's five ids, their coverages sum to the pixel's, and
+// rank 5 (a sixth object) is empty. The writer's layout of rank 5 is pinned in
+// cryptomatte_test.cpp (WritePixelFillsEverySixthRank).
+TEST(RenderGolden, CryptomatteFifthRankHoldsTheFifthObject) {
+  test::ScratchDir dir;
+  const std::string out = dir.file("one.exr");
+  ASSERT_TRUE(render_sample(out, {"--size", "1x1", "--spp", "256", "--aovs", "beauty,id"}));
+  const Image image = io::read_image(out);
+  const std::string manifest =
+      std::get<std::string>(image.metadata().at("cryptomatte/3ae39a5/manifest"));
+  std::set<float> expected;
+  for (const char* name : {"cube", "cylinder", "ground", "sphere", "torus"}) {
+    ASSERT_NE(manifest.find(std::string("\"") + name + "\""), std::string::npos) << manifest;
+    expected.insert(render::cryptomatte_id(name));
+  }
+  std::set<float> ids;
+  double coverage = 0;
+  for (int rank = 0; rank < 5; ++rank) {
+    const std::string layer = "CryptoObject0" + std::to_string(rank / 2);
+    const std::string id = layer + (rank % 2 ? ".B" : ".R"), cov = layer + (rank % 2 ? ".A" : ".G");
+    EXPECT_GT(image.plane(cov).at(0, 0), 0.0f) << "rank " << rank;
+    ids.insert(image.plane(id).at(0, 0));
+    coverage += image.plane(cov).at(0, 0);
+  }
+  EXPECT_EQ(ids, expected);
+  EXPECT_NEAR(coverage, image.plane("A").at(0, 0), 1e-5);
+  EXPECT_EQ(image.plane("CryptoObject02.B").at(0, 0), 0.0f);
+  EXPECT_EQ(image.plane("CryptoObject02.A").at(0, 0), 0.0f);
 }
 
 TEST(RenderGolden, StillLifeTurntableFrame) {

@@ -337,6 +337,23 @@ TEST(Cryptomatte, WritePixelLaysOutRanksAsIdCoveragePairs) {
     EXPECT_EQ(at(name, 1, 0), 0.0f) << name;
 }
 
+// All six ranks of the default three layers, the sixth included: seven ids, the weakest of
+// which does not fit.
+TEST(Cryptomatte, WritePixelFillsEverySixthRank) {
+  Image image(1, 1);
+  const CryptomatteChannels channels = add_cryptomatte_channels(image, {});
+  CryptomattePixel pixel;
+  for (int i = 0; i < 7; ++i) pixel.add(float(10 * (i + 1)), 0.5f / float(1 << i));
+  write_cryptomatte_pixel(channels, 0, 0, pixel);
+  for (int rank = 0; rank < 6; ++rank) {
+    const std::string layer = "CryptoObject0" + std::to_string(rank / 2);
+    EXPECT_EQ(image.plane(layer + (rank % 2 ? ".B" : ".R")).at(0, 0), float(10 * (rank + 1)))
+        << "rank " << rank;
+    EXPECT_EQ(image.plane(layer + (rank % 2 ? ".A" : ".G")).at(0, 0), 0.5f / float(1 << rank))
+        << "rank " << rank;
+  }
+}
+
 TEST(Cryptomatte, WriteRanksMatchesWritePixelWithAStride) {
   // The renderer's tile-buffer path must give the channels write_cryptomatte_pixel gives, for
   // no ID, one ID (the unranked fast path) and several, with an odd level count too.
