@@ -1,12 +1,12 @@
 // EXR parts read through OpenEXR's C core, ZIP/ZIPS through libdeflate (see exr_chunks.h).
 //
 // The C core gives the chunk table, the chunk leaders and thread-safe reads (pread) and
-// writes, and decompresses the other compressions (RLE, PIZ, PXR24, B44, DWA), checking
-// that a chunk unpacks to exactly the size the header's channels declare. inkpass does the
-// zip coding (exr_zip.cpp) and the unpacking of a chunk's bytes, which are, for each row of
-// the chunk, each channel in channel-list order, that row's samples little-endian (half,
-// float or uint). Only the wanted channels and the columns inside the display window are
-// converted.
+// writes, and decompresses RLE, PIZ, PXR24 and B44 (DWA stays on the C++ path, exr_io.cpp),
+// checking that a chunk unpacks to exactly the size the header's channels declare. inkpass
+// does the zip coding (exr_zip.cpp) and the unpacking of a chunk's bytes, which are, for
+// each row of the chunk, each channel in channel-list order, that row's samples
+// little-endian (half, float or uint). Only the wanted channels and the columns inside the
+// display window are converted.
 
 #include "io/exr_chunks.h"
 
