@@ -15,6 +15,7 @@
 #include <tbb/enumerable_thread_specific.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -178,14 +179,21 @@ ExrChunkReader::~ExrChunkReader() {
   if (context_) exr_finish(&context_);
 }
 
-void ExrChunkReader::check_file_ends_with_its_chunks(int part, int first_row, int last_row,
-                                                     int lines, uint64_t file_size) const {
+void ExrChunkReader::check_file_ends_with_its_chunks(int part, int first_row, int lines, int chunks,
+                                                     int decoded_first, int decoded_last,
+                                                     uint64_t decoded_end,
+                                                     uint64_t file_size) const {
   int parts = 0;
   if (exr_get_count(context_, &parts) != EXR_ERR_SUCCESS || parts != 1) return;
-  uint64_t end = 0;
-  for (int64_t y = first_row; y <= last_row; y += lines) {
+  // The decoded chunks' end is known; only the leaders of the chunks outside the display
+  // window are read here.
+  uint64_t end = decoded_end;
+  for (int chunk = 0; chunk < chunks; ++chunk) {
+    if (chunk == decoded_first) chunk = decoded_last + 1;
+    if (chunk >= chunks) break;
     exr_chunk_info_t info{};
-    if (exr_read_scanline_chunk_info(context_, part, int(y), &info) != EXR_ERR_SUCCESS) {
+    if (exr_read_scanline_chunk_info(context_, part, first_row + chunk * lines, &info) !=
+        EXR_ERR_SUCCESS) {
       fail_malformed(path_, "exr-truncated",
                      "cannot decode the pixels (truncated or corrupt): " +
                          core_message(EXR_ERR_CORRUPT_CHUNK));
@@ -271,6 +279,8 @@ void ExrChunkReader::read_part(int part,
 
   // One C core decoder per thread, destroyed with this call (while the context lives).
   tbb::enumerable_thread_specific<CoreDecoder> core_decoders(ctx, part, compression);
+  // The furthest byte a decoded chunk reaches, for check_file_ends_with_its_chunks.
+  std::atomic<uint64_t> decoded_end{0};
   // Decodes the chunk `info`, whose pixels start at (chunk_x, chunk_y) in file coordinates.
   auto decode_chunk = [&](const exr_chunk_info_t& info, int chunk_x, int chunk_y) {
     const uint64_t expected = uint64_t(info.width) * uint64_t(info.height) * uint64_t(pixel_bytes);
@@ -281,6 +291,10 @@ void ExrChunkReader::read_part(int part,
     // A chunk whose packed size is its unpacked size is stored raw, whatever the
     // compression (as OpenEXR writes a chunk that does not shrink).
     const bool raw = info.packed_size == info.unpacked_size;
+    const uint64_t chunk_end = info.data_offset + info.packed_size;
+    for (uint64_t seen = decoded_end.load(std::memory_order_relaxed);
+         seen < chunk_end && !decoded_end.compare_exchange_weak(seen, chunk_end);) {
+    }
     if (!raw && compression == EXR_COMPRESSION_NONE) {
       fail("chunk " + std::to_string(info.idx) + " is uncompressed but holds " +
            std::to_string(info.packed_size) + " bytes for pixels of " +
@@ -337,7 +351,8 @@ void ExrChunkReader::read_part(int part,
     parallel_rows(first + 1, last + 1, std::max(1, 64 / lines), [&](int c0, int c1) {
       for (int c = c0; c < c1; ++c) run(c);
     });
-    check_file_ends_with_its_chunks(part, dw.min.y, dw.max.y, lines, file_size);
+    check_file_ends_with_its_chunks(part, dw.min.y, lines, (dw.max.y - dw.min.y) / lines + 1, first,
+                                    last, decoded_end.load(), file_size);
     return;
   }
 

@@ -44,7 +44,10 @@ class ExrChunkReader {
   // A single-part scanline file ends where its last chunk ends. Without this, a data window
   // damaged to fewer rows reads as an image with its bottom rows missing when the chunks
   // are one row each (RLE, none, ZIPS), since every remaining chunk is still whole.
-  void check_file_ends_with_its_chunks(int part, int first_row, int last_row, int lines,
+  // Chunks decoded_first..decoded_last were decoded and reach byte decoded_end; only the
+  // leaders of the part's other chunks (of `chunks`, `lines` rows each from first_row) are read.
+  void check_file_ends_with_its_chunks(int part, int first_row, int lines, int chunks,
+                                       int decoded_first, int decoded_last, uint64_t decoded_end,
                                        uint64_t file_size) const;
   std::string path_;
   _priv_exr_context_t* context_ = nullptr;  // OpenEXR's exr_context_t
