@@ -387,59 +387,6 @@ bool compile(const Graph& graph, int frame, const CompileOptions& options, Plan&
   return true;
 }
 
-MemoryEstimate estimate_memory(const Plan& plan) {
-  const std::vector<Region> regions = requested_regions(plan, {});
-  std::vector<int> step_of(plan.nodes.size(), -1);
-  for (size_t s = 0; s < plan.steps.size(); ++s)
-    for (int p : plan.steps[s].nodes) step_of[size_t(p)] = int(s);
-  auto kind_of = [&](int p) { return plan.nodes[size_t(p)].source->spec->kind; };
-  // The bytes of a node's read outputs at the region its step produces (as run_plan does:
-  // sources make their whole frame; rows padded as Plane pads them).
-  auto output_bytes = [&](int p) -> size_t {
-    const PlanNode& n = plan.nodes[size_t(p)];
-    size_t bytes = 0;
-    for (size_t o = 0; o < n.output_formats.size(); ++o) {
-      if (n.readers[o] == 0) continue;
-      const ImageFormat& f = n.output_formats[o];
-      const Region r =
-          kind_of(p) == NodeKind::source ? Region::of_size(f.width, f.height) : regions[size_t(p)];
-      const size_t row = (size_t(std::max(0, r.width())) + kRowAlignFloats - 1) / kRowAlignFloats *
-                         kRowAlignFloats;
-      bytes += row * size_t(std::max(0, r.height())) * f.channels.size() * sizeof(float);
-    }
-    return bytes;
-  };
-  // Readers still to come of each step root's outputs.
-  std::vector<int> pending(plan.nodes.size(), 0);
-  for (size_t s = 0; s < plan.steps.size(); ++s)
-    for (int p : plan.steps[s].nodes)
-      for (const auto& in : plan.nodes[size_t(p)].inputs)
-        if (in.node >= 0 && step_of[size_t(in.node)] != int(s)) ++pending[size_t(in.node)];
-  MemoryEstimate estimate;
-  std::vector<std::pair<int, size_t>> held;
-  size_t live = 0;
-  for (size_t s = 0; s < plan.steps.size(); ++s) {
-    const int root = plan.steps[s].nodes.back();
-    if (kind_of(root) != NodeKind::sink && pending[size_t(root)] > 0) {
-      held.emplace_back(root, output_bytes(root));
-      live += held.back().second;
-    }
-    if (live > estimate.peak_bytes) {
-      estimate.peak_bytes = live;
-      estimate.held_at_peak = held;
-    }
-    for (int p : plan.steps[s].nodes)
-      for (const auto& in : plan.nodes[size_t(p)].inputs)
-        if (in.node >= 0 && step_of[size_t(in.node)] != int(s) && --pending[size_t(in.node)] == 0) {
-          auto it = std::find_if(held.begin(), held.end(),
-                                 [&](const auto& h) { return h.first == in.node; });
-          live -= it->second;
-          held.erase(it);
-        }
-  }
-  return estimate;
-}
-
 std::string describe_bytes(size_t bytes) {
   const char* units[] = {"B", "KiB", "MiB", "GiB", "TiB"};
   double value = double(bytes);
@@ -546,6 +493,46 @@ namespace {
 Region display_of(const ImageFormat& format) {
   return Region::of_size(format.width, format.height);
 }
+
+// Which step computes each node, what a step reads from the others and what it makes: the
+// bookkeeping run_plan schedules by and estimate_memory counts with.
+struct StepLayout {
+  StepLayout(const Plan& of, const std::vector<PlanStep>& steps) : plan(of) {
+    step_of.assign(plan.nodes.size(), -1);
+    for (size_t s = 0; s < steps.size(); ++s)
+      for (int p : steps[s].nodes) step_of[size_t(p)] = int(s);
+  }
+  NodeKind kind_of(int p) const { return plan.nodes[size_t(p)].source->spec->kind; }
+  // The region a step's root produces: sources always make their whole frame.
+  Region produced_region(int root, const std::vector<Region>& regions) const {
+    const PlanNode& n = plan.nodes[size_t(root)];
+    return kind_of(root) == NodeKind::source ? display_of(n.output_formats.front())
+                                             : regions[size_t(root)];
+  }
+  // Outputs a step materialises: the root's read ports (and `extra`'s, a request's).
+  std::vector<std::pair<int, int>> outputs(const PlanStep& step,
+                                           const Request* extra = nullptr) const {
+    std::vector<std::pair<int, int>> result;
+    const int root = step.nodes.back();
+    const PlanNode& n = plan.nodes[size_t(root)];
+    for (size_t o = 0; o < n.readers.size(); ++o)
+      if (n.readers[o] > 0 || (extra && extra->node == root && extra->port == int(o)))
+        result.emplace_back(root, int(o));
+    return result;
+  }
+  // Inputs a step reads from outside itself, once per reading edge.
+  std::vector<std::pair<int, int>> inputs(const PlanStep& step) const {
+    std::vector<std::pair<int, int>> result;
+    for (int p : step.nodes)
+      for (const auto& in : plan.nodes[size_t(p)].inputs)
+        if (in.node >= 0 && step_of[size_t(in.node)] != step_of[size_t(p)])
+          result.emplace_back(in.node, in.port);
+    return result;
+  }
+
+  const Plan& plan;
+  std::vector<int> step_of;
+};
 
 // The region with its first column rounded down to a multiple of kRowAlignFloats, so rows of
 // every image the engine makes start SIMD-aligned in display coordinates.
@@ -745,48 +732,20 @@ std::shared_ptr<const Image> run_plan(const Plan& plan, Cache& cache, RunStats& 
           std::find(step.nodes.begin(), step.nodes.end(), target->node) != step.nodes.end())
         step = chain_up_to(plan, step, target->node);
   }
-  std::vector<int> step_of(plan.nodes.size(), -1);
-  for (size_t s = 0; s < steps.size(); ++s)
-    for (int p : steps[s].nodes) step_of[size_t(p)] = int(s);
+  const StepLayout layout(plan, steps);
   const auto hashes = output_hashes(plan);
   const std::vector<Region> regions =
       target ? requested_regions(plan, {*target}) : requested_regions(plan, {});
-  auto kind_of = [&](int p) { return plan.nodes[size_t(p)].source->spec->kind; };
-  // The region a step's root produces: sources always make their whole frame.
-  auto produced_region = [&](int root) {
-    const PlanNode& n = plan.nodes[size_t(root)];
-    return kind_of(root) == NodeKind::source ? display_of(n.output_formats.front())
-                                             : regions[size_t(root)];
-  };
-
-  // Outputs a step materialises: the root's read ports (and the request's).
-  auto step_outputs = [&](const PlanStep& step) {
-    std::vector<std::pair<int, int>> outputs;
-    int root = step.nodes.back();
-    const PlanNode& n = plan.nodes[size_t(root)];
-    for (size_t o = 0; o < n.readers.size(); ++o)
-      if (n.readers[o] > 0 || (target && target->node == root && target->port == int(o)))
-        outputs.emplace_back(root, int(o));
-    return outputs;
-  };
-  // Inputs a step reads from outside itself.
-  auto step_inputs = [&](const PlanStep& step) {
-    std::vector<std::pair<int, int>> inputs;
-    for (int p : step.nodes)
-      for (const auto& in : plan.nodes[size_t(p)].inputs)
-        if (in.node >= 0 && step_of[size_t(in.node)] != step_of[size_t(p)])
-          inputs.emplace_back(in.node, in.port);
-    return inputs;
-  };
+  const std::vector<int>& step_of = layout.step_of;
 
   std::map<std::pair<int, int>, std::shared_ptr<const Image>> materialized;
   std::vector<bool> cached(steps.size(), false);
   for (size_t s = 0; s < steps.size(); ++s) {
     const PlanStep& step = steps[s];
-    if (kind_of(step.nodes.back()) == NodeKind::sink) continue;
+    if (layout.kind_of(step.nodes.back()) == NodeKind::sink) continue;
     bool all = true;
     std::vector<std::pair<std::pair<int, int>, std::shared_ptr<const Image>>> found;
-    for (auto out : step_outputs(step)) {
+    for (auto out : layout.outputs(step, target)) {
       auto image = cache.find(hashes[size_t(out.first)][size_t(out.second)]);
       // A cached image made for a smaller region does not serve a larger one.
       if (!image || !image->data_window().contains(regions[size_t(out.first)])) {
@@ -805,15 +764,15 @@ std::shared_ptr<const Image> run_plan(const Plan& plan, Cache& cache, RunStats& 
   if (target) needed[size_t(step_of[size_t(target->node)])] = true;
   for (size_t s = steps.size(); s-- > 0;) {
     const PlanStep& step = steps[s];
-    if (!target && kind_of(step.nodes.back()) == NodeKind::sink) needed[s] = true;
+    if (!target && layout.kind_of(step.nodes.back()) == NodeKind::sink) needed[s] = true;
     if (!needed[s] || cached[s]) continue;
-    for (auto in : step_inputs(step)) needed[size_t(step_of[size_t(in.first)])] = true;
+    for (auto in : layout.inputs(step)) needed[size_t(step_of[size_t(in.first)])] = true;
   }
   // Readers still to come, so buffers go as soon as their last reader has run.
   std::map<std::pair<int, int>, int> pending;
   for (size_t s = 0; s < steps.size(); ++s)
     if (needed[s] && !cached[s])
-      for (auto in : step_inputs(steps[s])) ++pending[in];
+      for (auto in : layout.inputs(steps[s])) ++pending[in];
 
   for (size_t s = 0; s < steps.size(); ++s) {
     const PlanStep& step = steps[s];
@@ -826,8 +785,8 @@ std::shared_ptr<const Image> run_plan(const Plan& plan, Cache& cache, RunStats& 
     if (!needed[s]) continue;
     const int root_index = step.nodes.back();
     const PlanNode& root = plan.nodes[size_t(root_index)];
-    const NodeKind kind = kind_of(root_index);
-    const Region region = produced_region(root_index);
+    const NodeKind kind = layout.kind_of(root_index);
+    const Region region = layout.produced_region(root_index, regions);
     auto step_started = Clock::now();
     for (int p : step.nodes) {
       const PlanNode& n = plan.nodes[size_t(p)];
@@ -863,7 +822,7 @@ std::shared_ptr<const Image> run_plan(const Plan& plan, Cache& cache, RunStats& 
                                                  : display_of(format)));
           args.inputs.push_back(windows.back().get());
         }
-        for (auto out : step_outputs(step)) {
+        for (auto out : layout.outputs(step, target)) {
           args.outputs.resize(size_t(out.second), nullptr);
           auto image = allocate(root.output_formats[size_t(out.second)], region, false);
           args.outputs.push_back(image.get());
@@ -902,7 +861,7 @@ std::shared_ptr<const Image> run_plan(const Plan& plan, Cache& cache, RunStats& 
       cache.insert(hashes[size_t(key.first)][size_t(key.second)], image);
       materialized[key] = std::move(image);
     }
-    for (auto in : step_inputs(step))
+    for (auto in : layout.inputs(step))
       if (--pending[in] == 0) materialized.erase(in);
   }
   stats.seconds += std::chrono::duration<double>(Clock::now() - started).count();
@@ -939,6 +898,49 @@ std::vector<Region> requested_regions(const Plan& plan, const std::vector<Reques
     }
   }
   return regions;
+}
+
+MemoryEstimate estimate_memory(const Plan& plan) {
+  const StepLayout layout(plan, plan.steps);
+  const std::vector<Region> regions = requested_regions(plan, {});
+  // Readers still to come of each output, as run_plan counts them with an empty cache.
+  std::map<std::pair<int, int>, int> pending;
+  for (const PlanStep& step : plan.steps)
+    for (auto in : layout.inputs(step)) ++pending[in];
+  MemoryEstimate estimate;
+  std::vector<std::pair<int, size_t>> held;  // per step root, its outputs' bytes
+  size_t live = 0;
+  auto output_bytes = [&](std::pair<int, int> out) {
+    // Rows padded as Plane pads them.
+    const Region r = layout.produced_region(out.first, regions);
+    const ImageFormat& f = plan.nodes[size_t(out.first)].output_formats[size_t(out.second)];
+    const size_t row =
+        (size_t(std::max(0, r.width())) + kRowAlignFloats - 1) / kRowAlignFloats * kRowAlignFloats;
+    return row * size_t(std::max(0, r.height())) * f.channels.size() * sizeof(float);
+  };
+  for (const PlanStep& step : plan.steps) {
+    const int root = step.nodes.back();
+    if (layout.kind_of(root) != NodeKind::sink) {
+      size_t bytes = 0;
+      for (auto out : layout.outputs(step)) bytes += output_bytes(out);
+      if (bytes > 0) held.emplace_back(root, bytes);
+      live += bytes;
+    }
+    if (live > estimate.peak_bytes) {
+      estimate.peak_bytes = live;
+      estimate.held_at_peak = held;
+    }
+    for (auto in : layout.inputs(step)) {
+      if (--pending[in] > 0) continue;
+      auto it = std::find_if(held.begin(), held.end(),
+                             [&](const auto& h) { return h.first == in.first; });
+      const size_t bytes = output_bytes(in);
+      live -= bytes;
+      it->second -= bytes;
+      if (it->second == 0) held.erase(it);
+    }
+  }
+  return estimate;
 }
 
 void execute(const Plan& plan, Cache& cache, RunStats& stats) {
