@@ -9,6 +9,7 @@ add_executable(inkpass_tests
   golden/sample_graphs_golden_test.cpp
 
   core/aov_test.cpp
+  core/byte_size_test.cpp
   core/compare_test.cpp
   core/image_test.cpp
   core/parallel_test.cpp

@@ -6,6 +6,7 @@
 
 #include "app/commands.h"
 #include "app/graph_support.h"
+#include "core/byte_size.h"
 #include "graph/engine.h"
 
 namespace inkpass::app {
@@ -58,8 +59,7 @@ Subcommand add_validate_command(CLI::App& root) {
             if (worst != ExitCode::ok) return int(worst);
             std::cout << o->graph << ": ok (" << nodes << " nodes in " << steps << " passes, "
                       << frames.size() << (frames.size() == 1 ? " frame" : " frames")
-                      << " checked, images up to " << graph::describe_bytes(peak_bytes)
-                      << " at once)\n";
+                      << " checked, images up to " << describe_bytes(peak_bytes) << " at once)\n";
             return int(ExitCode::ok);
           }};
 }

@@ -1,5 +1,6 @@
 add_library(inkpass_core STATIC
   aov.cpp
+  byte_size.cpp
   compare.cpp
   diagnostics.cpp
   image.cpp

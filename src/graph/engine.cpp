@@ -7,6 +7,7 @@
 #include <optional>
 #include <stdexcept>
 
+#include "core/byte_size.h"
 #include "core/parallel.h"
 #include "io/atomic_file.h"
 
@@ -385,19 +386,6 @@ bool compile(const Graph& graph, int frame, const CompileOptions& options, Plan&
     }
   }
   return true;
-}
-
-std::string describe_bytes(size_t bytes) {
-  const char* units[] = {"B", "KiB", "MiB", "GiB", "TiB"};
-  double value = double(bytes);
-  int unit = 0;
-  while (value >= 1024 && unit < 4) {
-    value /= 1024;
-    ++unit;
-  }
-  char text[32];
-  std::snprintf(text, sizeof text, unit >= 3 ? "%.1f %s" : "%.0f %s", value, units[unit]);
-  return text;
 }
 
 std::vector<std::vector<uint64_t>> output_hashes(const Plan& plan) {

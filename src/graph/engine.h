@@ -159,9 +159,6 @@ struct MemoryEstimate {
 };
 MemoryEstimate estimate_memory(const Plan& plan);
 
-// "8.0 GiB", "512 MiB", "12 KiB", "100 B".
-std::string describe_bytes(size_t bytes);
-
 // The hash of every node output, by plan index and port (what the cache is keyed by).
 std::vector<std::vector<uint64_t>> output_hashes(const Plan& plan);
 

@@ -299,21 +299,14 @@ TEST(MemoryLimit, AGraphThatWouldNotFitIsRefusedWithTheFigureItNeeds) {
   EXPECT_EQ(ok.exit_code, 0) << ok.err;
   EXPECT_NE(ok.out.find("images up to 8.0 GiB at once"), std::string::npos) << ok.out;
 
-  for (const auto& [limit, shown] :
-       std::vector<std::pair<std::string, std::string>>{{"4G", "4.0 GiB"},
-                                                        {"4096M", "4.0 GiB"},
-                                                        {"4.5GiB", "4.5 GiB"},
-                                                        {"4294967296", "4.0 GiB"},
-                                                        {"7g", "7.0 GiB"}}) {
-    auto refused = run_inkpass({"validate", graph, "--memory-limit", limit});
-    EXPECT_EQ(refused.exit_code, 2) << limit << ": " << refused.err;
-    EXPECT_NE(refused.err.find("big.jsonc: error[memory-limit]: frame 1 holds up to 8.0 GiB of "
-                               "images at once (the outputs of 'c' 4.0 GiB, 'b' 4.0 GiB): over "
-                               "the memory limit of " +
-                               shown),
-              std::string::npos)
-        << limit << ": " << refused.err;
-  }
+  // The spellings are ByteSize.*'s; here, the message with the limit as it was read.
+  auto refused = run_inkpass({"validate", graph, "--memory-limit", "4.5GiB"});
+  EXPECT_EQ(refused.exit_code, 2) << refused.err;
+  EXPECT_NE(refused.err.find("big.jsonc: error[memory-limit]: frame 1 holds up to 8.0 GiB of "
+                             "images at once (the outputs of 'c' 4.0 GiB, 'b' 4.0 GiB): over "
+                             "the memory limit of 4.5 GiB"),
+            std::string::npos)
+      << refused.err;
   // comp refuses before computing or writing anything; two frames at once need twice.
   auto comp = run_inkpass(
       {"comp", graph, "--memory-limit", "12G", "--frames", "1-2", "--parallel-frames", "2"});
@@ -321,14 +314,11 @@ TEST(MemoryLimit, AGraphThatWouldNotFitIsRefusedWithTheFigureItNeeds) {
   EXPECT_NE(comp.err.find("16.0 GiB for 2 frames at once"), std::string::npos) << comp.err;
   EXPECT_EQ(std::distance(fs::directory_iterator(dir.path()), fs::directory_iterator()), 1);
 
-  for (const char* bad : {"6X", "-1G", "G", "nan", "1e30G"}) {
-    auto r = run_inkpass({"validate", graph, "--memory-limit", bad});
-    EXPECT_EQ(r.exit_code, 2) << bad;
-    EXPECT_NE(r.err.find("error[memory-limit-syntax]: --memory-limit " + std::string(bad) +
-                         " is not a size"),
-              std::string::npos)
-        << bad << ": " << r.err;
-  }
+  auto bad = run_inkpass({"validate", graph, "--memory-limit", "6X"});
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("error[memory-limit-syntax]: --memory-limit 6X is not a size"),
+            std::string::npos)
+      << bad.err;
 }
 
 TEST(Diagnostics, ControlCharactersAreShownAsEscapes) {
