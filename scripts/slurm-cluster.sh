@@ -75,7 +75,7 @@ short_host() {
 port_in_use() {
   local p=$1
   if command -v ss >/dev/null 2>&1; then
-    ss -Htan "( sport = :$p )" 2>/dev/null | grep -q .
+    ss -Htln "( sport = :$p )" 2>/dev/null | grep -q .
   else
     (: <"/dev/tcp/127.0.0.1/$p") 2>/dev/null
   fi
@@ -149,12 +149,19 @@ stop_cluster() {
   rm -f -- "$pidfile"
 }
 
-# Runs "$@" in the background as a daemon in the foreground mode, its output
+# Runs "$@" (a daemon in its no-fork mode) in the background, in a session of
+# its own so a terminal's Ctrl-C or hang-up does not reach it, with its output
 # appended to log file $1, and records its PID in $dir/pids with name $2.
+# (setsid execs in place here: a background child of a shell without job
+# control is no process group leader, so $! is the daemon's own PID.)
 spawn() {
   local log=$1 name=$2
   shift 2
-  "$@" </dev/null >>"$log" 2>&1 &
+  if command -v setsid >/dev/null 2>&1; then
+    setsid "$@" </dev/null >>"$log" 2>&1 &
+  else
+    "$@" </dev/null >>"$log" 2>&1 &
+  fi
   echo "$! $name" >>"$dir/pids"
 }
 
@@ -241,7 +248,8 @@ SelectTypeParameters=CR_Core_Memory
 ProctrackType=proctrack/linuxproc
 TaskPlugin=task/none
 JobAcctGatherType=jobacct_gather/linux
-JobAcctGatherFrequency=task=5
+JobAcctGatherFrequency=task=2
+JobAcctGatherParams=OverMemoryKill
 AccountingStorageType=accounting_storage/none
 JobCompType=jobcomp/filetxt
 JobCompLoc=$dir/jobcomp.txt

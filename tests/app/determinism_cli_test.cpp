@@ -67,20 +67,26 @@ TEST(Determinism, EveryNodeTypeGivesTheSameBytesForAnyThreadsAndParallelFrames) 
         bytes.push_back(test::read_bytes(dir.file("out/c.000" + std::to_string(f) + "." + ext)));
     return bytes;
   };
+  // The reference generates its TAMs in one thread (the suite's INKPASS_TAM_CACHE=off); the
+  // first variant generates them in two, with two frames at once, into a cache the later
+  // variants load from: a TAM made in any thread count, or loaded, gives the same bytes.
+  // (The cache also keeps this test fast: generating is most of each run, 23 s under ASan.)
   const auto reference = outputs({"--threads", "1"});
   ASSERT_FALSE(reference.front().empty());
   EXPECT_NE(reference[0], test::read_bytes(aovs)) << "the graph did something";
-  for (const auto& options :
-       std::vector<std::vector<std::string>>{{"--threads", "2"},
-                                             {"--threads", "0"},
-                                             {"--threads", "2", "--parallel-frames", "2"},
-                                             {"--threads", "1", "--parallel-frames", "2"},
-                                             {"--threads", "1"}}) {
+  const std::string cache = dir.file("tam-cache");
+  for (const auto& options : std::vector<std::vector<std::string>>{
+           {"--threads", "2", "--parallel-frames", "2", "--tam-cache", cache},
+           {"--threads", "2", "--tam-cache", cache},
+           {"--threads", "0", "--tam-cache", cache},
+           {"--threads", "1", "--parallel-frames", "2", "--tam-cache", cache},
+           {"--threads", "1", "--tam-cache", cache}}) {
     const auto again = outputs(options);
     for (size_t i = 0; i < reference.size(); ++i)
       EXPECT_TRUE(again[i] == reference[i])
           << ::testing::PrintToString(options) << ": output " << i << " differs";
   }
+  EXPECT_FALSE(std::filesystem::is_empty(cache)) << "the first variant stored its TAMs";
 }
 
 }  // namespace

@@ -249,8 +249,10 @@ TEST_F(Hardening, ChannelListOutOfOrderIsRefusedNotReadAsOtherChannels) {
   }
 }
 
+// 30,000 under the sanitizers (92 s at 100,000): their stack frames are several times
+// larger, so a recursive walk would overflow there sooner still.
 TEST(HugeGraphs, AChainOf100000NodesCompilesWithoutOverflowingTheStack) {
-  const int n = 100000;
+  const int n = test::kUnderSanitizer ? 30000 : 100000;
   std::ostringstream text;
   text << R"({"format": "inkpass-graph", "version": 1, "nodes": {
     "c": {"type": "Constant", "params": {"size": [8, 8]}},)";

@@ -24,6 +24,21 @@
 
 namespace inkpass::test {
 
+// True in the ASan + UBSan build (g++ defines __SANITIZE_ADDRESS__, clang has the feature),
+// where a few sweeps run smaller: the sanitizers look for memory errors, which a smaller
+// case shows as well, and the release build runs them whole.
+#if defined(__SANITIZE_ADDRESS__)
+inline constexpr bool kUnderSanitizer = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+inline constexpr bool kUnderSanitizer = true;
+#else
+inline constexpr bool kUnderSanitizer = false;
+#endif
+#else
+inline constexpr bool kUnderSanitizer = false;
+#endif
+
 // A fresh empty folder under the system temp dir, removed when the object dies.
 class ScratchDir {
  public:
