@@ -34,6 +34,8 @@
 set -euo pipefail
 
 prog=slurm-cluster
+# The daemons live in /usr/sbin, which is not on every user's PATH.
+PATH=$PATH:/usr/sbin:/sbin
 
 die() {
   echo "$prog: $*" >&2
@@ -113,18 +115,20 @@ log_tails() {
 
 # End exactly the PIDs listed in $dir/pids: TERM, wait up to 5 s, then KILL.
 stop_cluster() {
-  local pidfile="$dir/pids" pids=() pid alive i jobs
+  local pidfile="$dir/pids" pids=() pid name alive i jobs ctld=""
   [ -f "$pidfile" ] || return 0
-  while read -r pid _; do
-    [[ $pid =~ ^[0-9]+$ ]] && pids+=("$pid")
+  while read -r pid name; do
+    [[ $pid =~ ^[0-9]+$ ]] || continue
+    pids+=("$pid")
+    if [ "$name" = slurmctld ] && pid_alive "$pid"; then ctld=$pid; fi
   done <"$pidfile"
   # Cancel this cluster's jobs first so no job step outlives its slurmd.
-  if [ -f "$dir/slurm.conf" ] && [ ${#pids[@]} -gt 0 ]; then
+  if [ -n "$ctld" ] && [ -f "$dir/slurm.conf" ]; then
     export SLURM_CONF="$dir/slurm.conf"
-    jobs=$(timeout 10 squeue -h -o %A 2>/dev/null || true)
+    jobs=$(timeout 5 squeue -h -o %A 2>/dev/null || true)
     if [ -n "$jobs" ]; then
       # shellcheck disable=SC2086 # word splitting of the job id list is wanted
-      timeout 10 scancel $jobs 2>/dev/null || true
+      timeout 5 scancel $jobs 2>/dev/null || true
       for ((i = 0; i < 20; i++)); do
         [ -z "$(timeout 5 squeue -h -o %A 2>/dev/null || true)" ] && break
         sleep 0.5
@@ -163,6 +167,7 @@ spawn() {
     "$@" </dev/null >>"$log" 2>&1 &
   fi
   echo "$! $name" >>"$dir/pids"
+  disown "$!" 2>/dev/null || true
 }
 
 start_cluster() {
@@ -203,9 +208,9 @@ start_cluster() {
     --pid-file="$dir/munge/munged.pid"
     --log-file="$dir/log/munged.log"
     --seed-file="$dir/munge/munged.seed"
+    # Carry on when a parent of DIR is group- or world-writable.
+    --force
   )
-  # munged refuses to run as root without --force.
-  if [ "$(id -u)" -eq 0 ]; then munged_args+=(--force); fi
   spawn "$dir/log/munged.out" munged munged "${munged_args[@]}"
   for ((i = 0; i < 100; i++)); do
     [ -S "$dir/munge/munge.socket" ] && break
@@ -215,8 +220,7 @@ start_cluster() {
     echo "$prog: munged did not create its socket" >&2
     cat "$dir/log/munged.out" >&2 || true
     log_tails
-    stop_cluster
-    exit 1
+    exit 1 # the caller's EXIT trap stops what was started
   fi
 
   # --- slurm.conf ------------------------------------------------------------
@@ -270,8 +274,6 @@ EOF
 
   deadline=$((SECONDS + ${SLURM_CLUSTER_TIMEOUT:-60}))
   while [ "$SECONDS" -lt "$deadline" ]; do
-    state=$(timeout 5 sinfo -h -o %T 2>/dev/null | head -n 1 || true)
-    [ "$state" = idle ] && break
     while read -r pid name; do
       if ! pid_alive "$pid"; then
         echo "$prog: $name (pid $pid) exited during start-up" >&2
@@ -279,6 +281,8 @@ EOF
       fi
     done <"$dir/pids"
     [ "$state" = dead ] && break
+    state=$(timeout 5 sinfo -h -o %T 2>/dev/null | head -n 1 || true)
+    [ "$state" = idle ] && break
     sleep 0.5
   done
   if [ "$state" != idle ]; then
@@ -287,8 +291,7 @@ EOF
       [ -s "$f" ] && { echo "----- $f -----" >&2; tail -n 20 "$f" >&2; }
     done
     log_tails
-    stop_cluster
-    exit 1
+    exit 1 # the caller's EXIT trap stops what was started
   fi
   echo "$prog: cluster up in $dir (ports $ctld_port/$slurmd_port)" >&2
 }
@@ -309,7 +312,12 @@ main() {
   case $cmd in
     start)
       [ $# -eq 0 ] || usage
+      # Stop what was started if start-up fails or is interrupted.
+      trap 'stop_cluster' EXIT
+      trap 'exit 130' INT
+      trap 'exit 143' TERM
       start_cluster
+      trap - EXIT INT TERM
       echo "export SLURM_CONF=$dir/slurm.conf"
       ;;
     stop)

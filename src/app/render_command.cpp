@@ -15,6 +15,7 @@
 
 #include "app/commands.h"
 #include "core/diagnostics.h"
+#include "io/atomic_file.h"
 #include "io/frames.h"
 #include "io/image_io.h"
 #include "render/camera.h"
@@ -37,6 +38,7 @@ struct Options {
   std::vector<float> camera_position, camera_lookat, camera_up;
   float fov = 0;
   float turntable = 0;
+  std::string turntable_frames;  // the shot the orbit spans; empty: --frames' first to last
   std::vector<float> ambient;
   float shininess = -1, diffuse = -1, specular = -1, falloff_scale = -1;
   bool no_shadows = false;
@@ -48,6 +50,7 @@ struct Options {
   std::string compression = "zip";
   std::string layout = "single";
   bool stats = false;
+  bool skip_existing = false;
   bool any_scene_format = false;
   double import_timeout = render::LoadOptions{}.import_timeout_seconds;
 };
@@ -234,6 +237,15 @@ int run_render(const Options& o) {
   if (!(o.fps > 0) || !std::isfinite(o.fps)) fail_usage("fps", "--fps must be a positive number");
   const std::vector<int> frames = io::parse_frame_spec(o.frames);
   if (frames.empty()) fail_usage("frame-spec", "--frames '" + o.frames + "' names no frames");
+  // --turntable's orbit spans these frames: frame `orbit_first` is at 0 degrees, the frame
+  // after `orbit_last` back at the start.
+  const std::vector<int> orbit_frames =
+      o.turntable_frames.empty() ? frames : io::parse_frame_spec(o.turntable_frames);
+  if (orbit_frames.empty()) {
+    fail_usage("frame-spec", "--turntable-frames '" + o.turntable_frames + "' names no frames");
+  }
+  const int orbit_first = *std::min_element(orbit_frames.begin(), orbit_frames.end());
+  const int orbit_last = *std::max_element(orbit_frames.begin(), orbit_frames.end());
   if (frames.size() > 1 && !io::has_frame_token(o.output)) {
     fail_usage("output-pattern",
                "rendering " + std::to_string(frames.size()) + " frames to one file name '" +
@@ -307,6 +319,19 @@ int run_render(const Options& o) {
   int done = 0;
   Image image;  // reused from frame to frame
   for (const int frame : frames) {
+    const std::string path = io::expand_frame_pattern(o.output, frame);
+    if (o.skip_existing && std::filesystem::exists(path)) {
+      // Writes are atomic: a file that exists is whole. A resumed (requeued) task clears
+      // what its killed run left and renders only the rest.
+      io::remove_stale_temporaries(std::filesystem::path(path).parent_path());
+      ++done;
+      std::cerr << "inkpass: info[skip-existing]: frame " << frame << ": '" << path
+                << "' exists, skipped\n";
+      std::cout << "Progress: " << done << "/" << frames.size() << " frames ("
+                << (100 * done / int(frames.size())) << "%)\n"
+                << std::flush;
+      continue;
+    }
     const double seconds = double(frame - 1) / o.fps;  // frame 1 is the animation's start
     if (!scene || animated) {
       rays.reset();
@@ -342,8 +367,10 @@ int run_render(const Options& o) {
     }
     render::Camera camera = render::choose_camera(*scene, aspect, camera_override);
     if (o.turntable != 0) {
-      const float step = o.turntable / float(frames.size());
-      camera = render::orbit_camera(camera, *scene, step * float(done));
+      // From the frame's number, not its place in --frames: a farm chunk (--frames 9-12
+      // --turntable-frames 1-48) renders the frames a whole-shot render does.
+      const double turn = double(frame - orbit_first) / double(orbit_last - orbit_first + 1);
+      camera = render::orbit_camera(camera, *scene, float(o.turntable * turn));
     }
     settings.frame = frame;
     render::RenderStats stats;
@@ -352,7 +379,6 @@ int run_render(const Options& o) {
     const double seconds_taken =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     image.metadata().merge(frame_metadata(camera, aspect, o, settings));
-    const std::string path = io::expand_frame_pattern(o.output, frame);
     io::write_image(image, path, write);
     ++done;
     std::cout << "Saved: '" << path << "'\n";
@@ -409,8 +435,14 @@ Subcommand add_render_command(CLI::App& root) {
       ->check(coordinate);
   cli->add_option("--fov", o->fov, "Vertical field of view in degrees")
       ->check(CLI::Range(1.0f, 179.0f));
-  cli->add_option("--turntable", o->turntable, "Orbit the camera this many degrees over the frames")
-      ->check(number_in(-kMaxTurntableDegrees, kMaxTurntableDegrees, "DEGREES"));
+  auto* turntable =
+      cli->add_option("--turntable", o->turntable,
+                      "Orbit the camera this many degrees over the frames (by frame number)")
+          ->check(number_in(-kMaxTurntableDegrees, kMaxTurntableDegrees, "DEGREES"));
+  cli->add_option("--turntable-frames", o->turntable_frames,
+                  "The shot's frames the orbit spans, when --frames renders part of it (a farm "
+                  "chunk): default --frames' first to last")
+      ->needs(turntable);
   cli->add_option("--ambient", o->ambient, "Ambient light Lamb: one value or r,g,b")
       ->delimiter(',')
       ->check(non_negative);
@@ -447,6 +479,9 @@ Subcommand add_render_command(CLI::App& root) {
       ->check(CLI::IsMember({"single", "multipart"}))
       ->capture_default_str();
   cli->add_flag("--stats", o->stats, "Print time and rays per second for each frame");
+  cli->add_flag("--skip-existing", o->skip_existing,
+                "Skip frames whose output exists (writes are atomic, so it is complete): a "
+                "re-run or requeued farm task renders only what is missing");
   cli->add_flag("--any-scene-format", o->any_scene_format,
                 "Open every format Assimp reads (Collada, 3DS, ...), not only glTF/OBJ/PLY/FBX: "
                 "for files you trust, some of those readers are not robust to bad input");

@@ -5,9 +5,11 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 
 #include "core/metadata.h"
 #include "io/image_io.h"
@@ -157,6 +159,36 @@ TEST(RenderCli, FrameSequenceFollowsThePattern) {
   EXPECT_EQ(moved.exit_code, 2) << "the torus turns between frames 1 and 3: " << moved.out;
 }
 
+// --skip-existing (a requeued farm task): frames whose file exists are kept as they are, the
+// missing one is rendered, and the temporary a killed run left is removed.
+TEST(RenderCli, SkipExistingRendersOnlyTheMissingFrames) {
+  test::ScratchDir dir;
+  const std::vector<std::string> args = {"render", kSample, "-o",       dir.file("s.#.exr"),
+                                         "--size", "16x16", "--frames", "1-3",
+                                         "--aovs", "beauty"};
+  ASSERT_EQ(test::run_inkpass(args).exit_code, 0);
+  const std::string second = test::read_bytes(dir.file("s.0002.exr"));
+  std::filesystem::remove(dir.file("s.0002.exr"));
+  std::ofstream(dir.file("s.0001.exr")) << "kept, not rendered again";
+  // A killed run's temporary, from another host two hours ago: stale (atomic_file.h).
+  const std::string temporary = dir.file(".s.0002.exr.inkpass-otherhost-4242-1.tmp.exr");
+  std::ofstream(temporary) << "a killed run's temporary";
+  std::filesystem::last_write_time(
+      temporary, std::filesystem::file_time_type::clock::now() - std::chrono::hours(2));
+  std::vector<std::string> again = args;
+  again.push_back("--skip-existing");
+  const auto r = test::run_inkpass(again);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(
+      r.err.find("info[skip-existing]: frame 1: '" + dir.file("s.0001.exr") + "' exists, skipped"),
+      std::string::npos)
+      << r.err;
+  EXPECT_EQ(test::read_bytes(dir.file("s.0001.exr")), "kept, not rendered again");
+  EXPECT_EQ(test::read_bytes(dir.file("s.0002.exr")), second);
+  EXPECT_NE(r.out.find("Progress: 3/3 frames (100%)"), std::string::npos) << r.out;
+  EXPECT_EQ(dir.entries(), (std::vector<std::string>{"s.0001.exr", "s.0002.exr", "s.0003.exr"}));
+}
+
 TEST(RenderCli, AnimationMovesTheTorus) {
   test::ScratchDir dir;
   const auto r = test::run_inkpass({"render", kSample, "-o", dir.file("a.####.exr"), "--size",
@@ -227,6 +259,41 @@ TEST(RenderCli, TurntableOrbitsTheCamera) {
     EXPECT_GT(cosine, std::cos(5 * 3.14159265358979 / 180)) << "frame " << f + 1;
     EXPECT_NEAR(cosine, cosines.front(), 1e-5) << "frame " << f + 1;
   }
+}
+
+// The orbit's angle comes from the frame's number over the shot: a farm chunk that renders
+// frames 3-4 of a 1-4 turntable (--turntable-frames 1-4) writes the same frames, bit for bit;
+// without --turntable-frames, 3-4 is a shot of its own, and frame 4 starts half a turn later.
+TEST(RenderCli, TurntableChunksRenderTheFramesOfTheWholeShot) {
+  test::ScratchDir dir;
+  const std::vector<std::string> common = {"render", kSample,  "--size",      "16x16",
+                                           "--aovs", "beauty", "--turntable", "360"};
+  auto render = [&](const std::string& output, std::vector<std::string> extra) {
+    std::vector<std::string> args = common;
+    args.insert(args.end(), {"-o", dir.file(output)});
+    args.insert(args.end(), extra.begin(), extra.end());
+    const auto r = test::run_inkpass(args);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+  };
+  render("shot.#.exr", {"--frames", "1-4"});
+  render("chunk.#.exr", {"--frames", "3-4", "--turntable-frames", "1-4"});
+  render("alone.#.exr", {"--frames", "3-4"});
+  auto same = [&](const std::string& a, const std::string& b) {
+    return test::run_inkpass({"diff", dir.file(a), dir.file(b), "--fail", "0", "--warn", "0"})
+               .exit_code == 0;
+  };
+  EXPECT_TRUE(same("chunk.0003.exr", "shot.0003.exr"));
+  EXPECT_TRUE(same("chunk.0004.exr", "shot.0004.exr"));
+  // A shot of its own: frame 3 at 0 degrees, not the 180 of the whole shot's frame 3.
+  EXPECT_FALSE(same("alone.0003.exr", "shot.0003.exr"));
+  EXPECT_FALSE(same("alone.0004.exr", "shot.0004.exr"));
+
+  const auto lone = test::run_inkpass(
+      {"render", kSample, "-o", dir.file("x.exr"), "--size", "16x16", "--turntable-frames", "1-4"});
+  EXPECT_EQ(lone.exit_code, 2);
+  EXPECT_NE(lone.err.find("--turntable-frames requires --turntable"), std::string::npos)
+      << lone.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.file("x.exr")));
 }
 
 TEST(RenderCli, OutputIsIdenticalForAnyThreadCount) {
