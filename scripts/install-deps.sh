@@ -14,6 +14,7 @@ packages=(
   clang-14 libclang-rt-14-dev
   libcpp-httplib-dev
   chromium chromium-driver python3-selenium
+  slurm-wlm slurmctld slurmd slurm-client munge
 )
 
 missing=()

@@ -104,21 +104,34 @@ pid_alive() {
   kill -0 "$1" 2>/dev/null
 }
 
+# The last lines each daemon logged: its log file, or else its captured output
+# (munged logs to its output when in the foreground; a daemon that dies before
+# opening its log file leaves the reason there).
 log_tails() {
-  local f
-  for f in "$dir"/log/munged.log "$dir"/log/slurmctld.log "$dir"/log/slurmd.log; do
-    [ -f "$f" ] || continue
+  local name f
+  for name in munged slurmctld slurmd; do
+    f="$dir/log/$name.log"
+    [ -s "$f" ] || f="$dir/log/$name.out"
+    [ -s "$f" ] || continue
     echo "----- tail $f -----" >&2
     tail -n 30 "$f" >&2 || true
   done
 }
 
 # End exactly the PIDs listed in $dir/pids: TERM, wait up to 5 s, then KILL.
+# A PID whose process no longer has the recorded name (the daemon died and the
+# PID was reused) is left alone.
 stop_cluster() {
-  local pidfile="$dir/pids" pids=() pid name alive i jobs ctld=""
+  local pidfile="$dir/pids" pids=() pid name comm alive i jobs ctld=""
   [ -f "$pidfile" ] || return 0
   while read -r pid name; do
     [[ $pid =~ ^[0-9]+$ ]] || continue
+    pid_alive "$pid" || continue
+    comm=$(cat "/proc/$pid/comm" 2>/dev/null || true)
+    if [ -n "$name" ] && [ -n "$comm" ] && [ "$comm" != "${name:0:15}" ]; then
+      echo "$prog: pid $pid is now '$comm', not $name: left alone" >&2
+      continue
+    fi
     pids+=("$pid")
     if [ "$name" = slurmctld ] && pid_alive "$pid"; then ctld=$pid; fi
   done <"$pidfile"
@@ -171,7 +184,7 @@ spawn() {
 }
 
 start_cluster() {
-  local host cpus mem_kb real_mem def_mem topo="" i state="" deadline pid name f
+  local host cpus mem_kb real_mem def_mem topo="" i state="" deadline pid name
   case $dir in
     *[[:space:]]* | *'#'* | *'='*) die "DIR must not contain spaces, '#' or '=': $dir" ;;
   esac
@@ -218,7 +231,6 @@ start_cluster() {
   done
   if [ ! -S "$dir/munge/munge.socket" ]; then
     echo "$prog: munged did not create its socket" >&2
-    cat "$dir/log/munged.out" >&2 || true
     log_tails
     exit 1 # the caller's EXIT trap stops what was started
   fi
@@ -287,9 +299,6 @@ EOF
   done
   if [ "$state" != idle ]; then
     echo "$prog: node not idle after start (state: ${state:-none})" >&2
-    for f in "$dir"/log/*.out; do
-      [ -s "$f" ] && { echo "----- $f -----" >&2; tail -n 20 "$f" >&2; }
-    done
     log_tails
     exit 1 # the caller's EXIT trap stops what was started
   fi

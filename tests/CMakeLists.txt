@@ -10,6 +10,7 @@ add_executable(inkpass_tests
 
   core/aov_test.cpp
   core/byte_size_test.cpp
+  core/shell_words_test.cpp
   core/compare_test.cpp
   core/image_test.cpp
   core/parallel_test.cpp

@@ -9,6 +9,7 @@
 #include <iostream>
 
 #include "app/commands.h"
+#include "core/shell_words.h"
 #include "view/server.h"
 #include "view/session.h"
 
@@ -62,7 +63,7 @@ Subcommand add_view_command(CLI::App& root) {
         const bool desktop = std::getenv("DISPLAY") || std::getenv("WAYLAND_DISPLAY");
         if (!o->no_browser && desktop) {
           const std::string command =
-              "xdg-open " + view::shell_quote(server.url()) + " >/dev/null 2>&1 &";
+              "xdg-open " + shell_quote(server.url()) + " >/dev/null 2>&1 &";
           if (std::system(command.c_str()) != 0)
             std::cerr << "inkpass: warning[view-browser]: could not run xdg-open; open the "
                          "URL above\n";

@@ -5,6 +5,7 @@ add_library(inkpass_core STATIC
   diagnostics.cpp
   image.cpp
   parallel.cpp
+  shell_words.cpp
   simd.cpp
   vec.cpp
 )

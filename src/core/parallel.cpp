@@ -31,6 +31,11 @@ int thread_count() {
   return std::max(1, tbb::info::default_concurrency());
 }
 
+int requested_thread_count() {
+  std::lock_guard lock(g_control_mutex);
+  return g_threads;
+}
+
 void parallel_rows(int begin, int end, int rows_per_task,
                    const std::function<void(int y0, int y1)>& body) {
   if (end <= begin) return;

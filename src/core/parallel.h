@@ -12,6 +12,8 @@ namespace inkpass {
 void set_thread_count(int threads);
 // The limit in force: the value given to set_thread_count, or the core count.
 int thread_count();
+// The value given to set_thread_count (0: none, all cores): for a farm task's CPU request.
+int requested_thread_count();
 
 // Rows per task when a caller has no better figure. Design.md: strips of 16-32 rows are
 // the CPU schedule that usually wins; re-measure when kernels exist.

@@ -7,6 +7,7 @@
 #include <set>
 #include <sstream>
 
+#include "core/shell_words.h"
 #include "graph/graph_edit.h"
 #include "io/atomic_file.h"
 #include "io/checked_file.h"
@@ -49,17 +50,6 @@ Diagnostic error(std::string code, std::string message, std::string hint = {}) {
 
 std::string Session::ParamEdit::text() const {
   return node + "." + param + "=" + value.dump();
-}
-
-std::string shell_quote(const std::string& word) {
-  const bool plain = !word.empty() && std::all_of(word.begin(), word.end(), [](char c) {
-    return std::isalnum(static_cast<unsigned char>(c)) ||
-           std::string_view("_-.,/:=+@%").find(c) != std::string_view::npos;
-  });
-  if (plain) return word;
-  std::string quoted = "'";
-  for (char c : word) quoted += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return quoted + "'";
 }
 
 Session::Session(SessionOptions options)

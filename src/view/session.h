@@ -138,7 +138,5 @@ class Session {
   std::map<std::string, NodeRun> runs_;
 };
 
-// A word for a POSIX shell: as it is when it needs no quoting, else in single quotes.
-std::string shell_quote(const std::string& word);
 
 }  // namespace inkpass::view

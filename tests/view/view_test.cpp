@@ -288,9 +288,6 @@ TEST(ViewCli, RefusesABadCommandLine) {
   auto set = run_inkpass({"view", kSource + "/samples/graphs/toon.jsonc", "--set", "inkwidth"});
   EXPECT_EQ(set.exit_code, 2);
   EXPECT_NE(set.err.find("set-syntax"), std::string::npos) << set.err;
-  EXPECT_EQ(shell_quote("ink.width_px=3"), "ink.width_px=3");
-  EXPECT_EQ(shell_quote("paper_color=[1, 0.5, 0]"), "'paper_color=[1, 0.5, 0]'");
-  EXPECT_EQ(shell_quote("it's"), "'it'\\''s'");
 }
 
 }  // namespace
