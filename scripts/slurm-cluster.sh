@@ -259,6 +259,9 @@ SlurmctldDebug=info
 SlurmdDebug=info
 MailProg=/bin/true
 SchedulerType=sched/backfill
+# Requeued tasks become eligible after cred_expire; scheduling passes every few seconds
+# (not the default 60/30 s) start them without waiting for the next event.
+SchedulerParameters=sched_interval=2,bf_interval=2
 SelectType=select/cons_tres
 SelectTypeParameters=CR_Core_Memory
 ProctrackType=proctrack/linuxproc

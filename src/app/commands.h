@@ -42,5 +42,6 @@ Subcommand add_validate_command(CLI::App& root);
 Subcommand add_nodes_command(CLI::App& root);
 Subcommand add_tam_command(CLI::App& root);
 Subcommand add_view_command(CLI::App& root);
+Subcommand add_farm_command(CLI::App& root);
 
 }  // namespace inkpass::app

@@ -37,18 +37,6 @@ struct Options {
   std::string memory_limit;
 };
 
-// The files the graph's sinks write for a frame, from their "path" parameters (no compile,
-// so --skip-existing needs no input file of a frame it skips).
-std::vector<std::string> written_files(const graph::Graph& graph, int frame) {
-  std::vector<std::string> files;
-  for (const auto& n : graph.nodes) {
-    if (n.spec->kind != graph::NodeKind::sink || !n.params.contains("path")) continue;
-    graph::NodeSetup setup{n.id, graph::Params(n.params), graph.dir, frame, {}};
-    files.push_back(setup.resolve_path("path"));
-  }
-  return files;
-}
-
 bool all_exist(const std::vector<std::string>& files) {
   std::error_code ec;
   return std::all_of(files.begin(), files.end(),

@@ -53,6 +53,16 @@ size_t default_memory_limit() {
   return size_t(double(memory_available_to_process()) * 0.8);
 }
 
+std::vector<std::string> written_files(const graph::Graph& graph, int frame) {
+  std::vector<std::string> files;
+  for (const auto& n : graph.nodes) {
+    if (n.spec->kind != graph::NodeKind::sink || !n.params.contains("path")) continue;
+    graph::NodeSetup setup{n.id, graph::Params(n.params), graph.dir, frame, {}};
+    files.push_back(setup.resolve_path("path"));
+  }
+  return files;
+}
+
 std::vector<int> run_frames(const std::string& frames_option, const graph::Graph& graph) {
   if (!frames_option.empty()) return io::parse_frame_spec(frames_option);
   if (graph.frames) return io::parse_frame_spec(*graph.frames);

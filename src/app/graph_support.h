@@ -30,6 +30,11 @@ inline constexpr const char* kMemoryLimitHelp =
     "Refuse a graph whose images would not fit in this much memory, before any pixel: 16G, "
     "512M, 0 for none (default: 80% of the machine's memory or of the job's cgroup limit)";
 
+// The files the graph's sinks write for a frame, from their "path" parameters (no compile,
+// so --skip-existing needs no input file of a frame it skips, and the farm knows a
+// shot's outputs before its AOVs exist).
+std::vector<std::string> written_files(const graph::Graph& graph, int frame);
+
 // --frames when given, else the graph's "frames", else frame 1.
 std::vector<int> run_frames(const std::string& frames_option, const graph::Graph& graph);
 

@@ -101,6 +101,7 @@ int run(int argc, char** argv) {
   };
   commands.push_back(add_tam_command(root));
   commands.push_back(add_view_command(root));
+  commands.push_back(add_farm_command(root));
   for (auto& c : commands) {
     add_version_flag(*c.cli);
     // --threads also after the subcommand name, where users type it.

@@ -8,6 +8,7 @@
 #include <cstring>
 
 #include "core/diagnostics.h"
+#include "io/atomic_file.h"
 
 namespace inkpass::io {
 
@@ -98,6 +99,14 @@ void CheckedFile::finish() {
   fd_ = -1;
   if (::close(fd) != 0 && error_.empty()) record_error("cannot close the file", errno);
   if (!error_.empty()) fail_write(final_path_, error_);
+}
+
+void write_file_atomically(const std::string& path, const std::string& bytes) {
+  AtomicOutput output(path);
+  CheckedFile file(output.temp_path(), path);
+  file.write_at(bytes.data(), bytes.size(), 0);
+  file.finish();
+  output.commit();
 }
 
 }  // namespace inkpass::io

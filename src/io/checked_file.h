@@ -53,4 +53,8 @@ class CheckedFile {
   std::string error_;  // empty: no error so far
 };
 
+// Writes `bytes` to `path` through AtomicOutput and CheckedFile: the old file stays whole
+// until the new one is complete on disk. Throws Failure (frame_failed) naming `path`.
+void write_file_atomically(const std::string& path, const std::string& bytes);
+
 }  // namespace inkpass::io

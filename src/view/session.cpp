@@ -424,13 +424,7 @@ std::vector<std::string> Session::save() {
     changed.push_back(node + ".position");
   }
   const std::string text = graph::apply_graph_edits(text_, document, edits);
-  {
-    io::AtomicOutput output(path);
-    io::CheckedFile file(output.temp_path(), path);
-    file.write_at(text.data(), text.size(), 0);
-    file.finish();
-    output.commit();
-  }
+  io::write_file_atomically(path, text);
   edits_.clear();
   position_edits_.clear();
   load_locked();
