@@ -57,6 +57,9 @@ target_sources(inkpass_tests PRIVATE
   tam/tam_test.cpp
 )
 target_link_libraries(inkpass_tests PRIVATE inkpass_tam)
+# inkpass farm (src/farm): scripts, status and the command line without a cluster.
+target_sources(inkpass_tests PRIVATE farm/farm_test.cpp)
+target_link_libraries(inkpass_tests PRIVATE inkpass_farm)
 # inkpass view (src/view): its server through a real HTTP client.
 target_sources(inkpass_tests PRIVATE view/view_test.cpp)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)

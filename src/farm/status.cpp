@@ -232,7 +232,7 @@ std::vector<FrameReport> shot_status(const Shot& shot,
           if (out_of_memory)
             why = "out of memory (the task asked for --mem " +
                   std::to_string((plan.memory_bytes + (1 << 20) - 1) >> 20) + "M): " + why;
-          report.detail = task + " " + why + (line.empty() ? "" : ": " + line);
+          report.detail = task + ": " + why + (line.empty() ? "" : ": " + line);
         }
         break;
       }

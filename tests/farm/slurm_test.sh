@@ -97,7 +97,7 @@ cat status.txt
 [ "$code" -eq 1 ] || fail "status exit $code, not 1"
 grep -q "12 frames, 11 done, 1 failed" status.txt || fail "not 11 done and 1 failed"
 grep -q "frames 1-6,8-12: done" status.txt || fail "the other frames are not done"
-grep -q "frame 7: failed: comp task 1 FAILED, exit 1:0, after 2 attempts: .*still.0007.exr does not exist" \
+grep -q "frame 7: failed: comp task 1: FAILED, exit 1:0, after 2 attempts: .*still.0007.exr does not exist" \
   status.txt || fail "frame 7's failure is not named with its reason"
 grep -q "verify: 11 of 12 frames whole; not whole: 7" status.txt || fail "verify did not name frame 7"
 echo "PASS"
