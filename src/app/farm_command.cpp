@@ -39,6 +39,7 @@ constexpr int kDefaultTaskThreads = 4;
 // A task of about this long amortises the process start and the scene load, and a retry
 // loses little.
 constexpr double kTargetTaskSeconds = 300;
+constexpr double kMinTasks = 8;
 
 struct SubmitOptions {
   std::string name, dir, frames, render, comp;
@@ -306,9 +307,12 @@ int submit(const SubmitOptions& o) {
   if (!o.comp.empty()) plan_comp(o, shot, pixels, comp_seconds);
   shot.verify.enabled = true;
   const double frame_seconds = std::max(render_seconds, comp_seconds);
-  shot.chunk = o.chunk > 0 ? o.chunk
-                           : int(std::clamp(std::round(kTargetTaskSeconds / frame_seconds), 1.0,
-                                            double(shot.frames.size())));
+  // About kTargetTaskSeconds of work per task, and at least kMinTasks tasks, so a short shot
+  // of small frames still spreads over the farm.
+  const double most = std::max(1.0, std::ceil(double(shot.frames.size()) / kMinTasks));
+  shot.chunk = o.chunk > 0
+                   ? o.chunk
+                   : int(std::clamp(std::round(kTargetTaskSeconds / frame_seconds), 1.0, most));
   // Ten times the estimate, and at least half an hour: a limit that catches a hang, not a
   // slow node.
   for (Step s : {Step::render, Step::comp}) {

@@ -138,5 +138,4 @@ class Session {
   std::map<std::string, NodeRun> runs_;
 };
 
-
 }  // namespace inkpass::view

@@ -5,7 +5,8 @@
 #      frame is byte-identical to a local `inkpass render` + `inkpass comp`; status says all
 #      done (exit 0) and the verify job found 24 whole frames;
 #   2. a comp-only shot whose frame 7 has no AOV file, with --missing-frame error: status
-#      names frame 7 as failed, with the log line that says why, and the rest done (exit 1).
+#      names frame 7 as failed, with the log line that says why, and the rest done (exit 1);
+#   3. a render task over its --mem (64M): Slurm kills it, and status says out of memory.
 # Usage: slurm_test.sh INKPASS SOURCE_DIR WORK_DIR. Exit 77 (skip) without Slurm or munge.
 set -euo pipefail
 
@@ -100,4 +101,20 @@ grep -q "frames 1-6,8-12: done" status.txt || fail "the other frames are not don
 grep -q "frame 7: failed: comp task 1: FAILED, exit 1:0, after 2 attempts: .*still.0007.exr does not exist" \
   status.txt || fail "frame 7's failure is not named with its reason"
 grep -q "verify: 11 of 12 frames whole; not whole: 7" status.txt || fail "verify did not name frame 7"
+cd ..
+
+say "case 3: a render task over its --mem is reported as out of memory"
+mkdir -p oom/renders
+cd oom
+# shellcheck disable=SC2086
+"$inkpass" farm submit --dir farm --name oom --frames 1-8 --chunk 8 --threads 1 --retries 0 \
+  --render "$render_args" --render-mem 64M >/dev/null
+set +e
+timeout 600 "$inkpass" farm status farm --wait --poll 1 >status.txt
+code=$?
+set -e
+cat status.txt
+[ "$code" -eq 1 ] || fail "status exit $code, not 1"
+grep -q "render task 0: out of memory (the task asked for --mem 64M): .*exceeded memory limit" \
+  status.txt || fail "the task's memory kill is not reported as out of memory"
 echo "PASS"
