@@ -25,6 +25,13 @@ fail() {
   exit 1
 }
 say() { echo "== $*"; }
+# Waits for the shot in ./farm; its status goes to status.txt and must exit 1 (a failure).
+expect_failed_status() {
+  local code=0
+  timeout 600 "$inkpass" farm status farm --wait --poll 1 >status.txt || code=$?
+  cat status.txt
+  [ "$code" -eq 1 ] || fail "status exit $code, not 1"
+}
 
 cd "$work"
 mkdir -p shot/renders shot/comp local/renders local/comp
@@ -90,12 +97,7 @@ echo "$graph" >missing/graph.jsonc
 cd missing
 "$inkpass" farm submit --dir farm --name missing --frames 1-12 --chunk 4 --threads 1 --retries 1 \
   --comp "graph.jsonc --missing-frame error" >/dev/null
-set +e
-timeout 600 "$inkpass" farm status farm --wait --poll 1 >status.txt
-code=$?
-set -e
-cat status.txt
-[ "$code" -eq 1 ] || fail "status exit $code, not 1"
+expect_failed_status
 grep -q "12 frames, 11 done, 1 failed" status.txt || fail "not 11 done and 1 failed"
 grep -q "frames 1-6,8-12: done" status.txt || fail "the other frames are not done"
 grep -q "frame 7: failed: comp task 1: FAILED, exit 1:0, after 2 attempts: .*still.0007.exr does not exist" \
@@ -109,12 +111,7 @@ cd oom
 # shellcheck disable=SC2086
 "$inkpass" farm submit --dir farm --name oom --frames 1-8 --chunk 8 --threads 1 --retries 0 \
   --render "$render_args" --render-mem 64M >/dev/null
-set +e
-timeout 600 "$inkpass" farm status farm --wait --poll 1 >status.txt
-code=$?
-set -e
-cat status.txt
-[ "$code" -eq 1 ] || fail "status exit $code, not 1"
+expect_failed_status
 grep -q "render task 0: out of memory (the task asked for --mem 64M): .*exceeded memory limit" \
   status.txt || fail "the task's memory kill is not reported as out of memory"
 echo "PASS"
