@@ -3,8 +3,6 @@
 // and a verify job after them; `status` tells each frame's state from the outputs on disk
 // and from Slurm; `verify` checks that every output exists and decodes.
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -83,7 +81,8 @@ std::string first_positional(const std::vector<std::string>& words) {
   for (size_t i = 0; i < words.size(); ++i) {
     if (words[i].rfind("-", 0) != 0) return words[i];
     if (words[i].find('=') == std::string::npos && words[i] != "--stats" &&
-        words[i] != "--any-scene-format" && words[i] != "--no-shadows")
+        words[i] != "--any-scene-format" && words[i] != "--no-shadows" &&
+        words[i] != "--no-clobber")
       ++i;  // an option with a value
   }
   return {};
@@ -290,7 +289,9 @@ int submit(const SubmitOptions& o) {
   shot.name = o.name.empty() ? fs::path(shot.farm_dir).filename().string() : o.name;
   shot.work_dir = fs::current_path().string();
   std::error_code ec;
+  // The tasks run this very binary (by its absolute path), not whatever is on the nodes' PATH.
   shot.inkpass = fs::read_symlink("/proc/self/exe", ec).string();
+  if (ec) shot.inkpass = "inkpass";
   shot.frames = io::parse_frame_spec(o.frames);
   if (shot.frames.empty()) fail_usage("frame-spec", "--frames '" + o.frames + "' names no frames");
   shot.threads = requested_thread_count() > 0 ? requested_thread_count() : kDefaultTaskThreads;
@@ -344,6 +345,14 @@ int submit(const SubmitOptions& o) {
   }
 
   fs::create_directories(fs::path(shot.farm_dir) / "logs");
+  // The outputs' folders, as a wrangler expects of a submission (inkpass itself writes into
+  // existing folders only).
+  for (Step s : {Step::render, Step::comp})
+    for (const auto& [frame, files] : shot.step(s).files)
+      for (const auto& f : files)
+        if (fs::path folder = fs::path(shot.work_dir) / fs::path(f).parent_path();
+            !fs::exists(folder))
+          fs::create_directories(folder);
   for (Step s : steps) {
     io::write_file_atomically(farm::script_path(shot, s), farm::task_script(shot, s));
     fs::permissions(farm::script_path(shot, s), fs::perms::owner_exec | fs::perms::group_exec,

@@ -34,7 +34,7 @@ expect_failed_status() {
 }
 
 cd "$work"
-mkdir -p shot/renders shot/comp local/renders local/comp
+mkdir -p shot local/renders local/comp   # the farm makes its output folders
 # Slow enough (about 0.9 s a frame on one thread) that a task can be killed part way.
 render_args="$source_dir/samples/scenes/still_life.gltf -o renders/still.####.exr --size 128x96 --spp 128"
 graph='{"format": "inkpass-graph", "version": 1, "nodes": {
@@ -90,7 +90,7 @@ done
 echo "48 files byte-identical"
 
 say "case 2: comp only, frame 7's AOVs missing, --missing-frame error"
-mkdir -p missing/renders missing/comp
+mkdir -p missing/renders
 cp local/renders/*.exr missing/renders/
 rm missing/renders/still.0007.exr
 echo "$graph" >missing/graph.jsonc
@@ -106,7 +106,7 @@ grep -q "verify: 11 of 12 frames whole; not whole: 7" status.txt || fail "verify
 cd ..
 
 say "case 3: a render task over its --mem is reported as out of memory"
-mkdir -p oom/renders
+mkdir -p oom
 cd oom
 # shellcheck disable=SC2086
 "$inkpass" farm submit --dir farm --name oom --frames 1-8 --chunk 8 --threads 1 --retries 0 \
