@@ -197,10 +197,20 @@ void plan_comp(const SubmitOptions& o, Shot& shot, size_t render_pixels, double&
   frame_seconds = 0.5 + double(pixels) * double(graph.nodes.size()) * 2e-8 / shot.threads;
 }
 
-// Cancels what a failed submission had already queued: no half-submitted shot.
-void cancel_jobs(const Shot& shot) {
-  for (Step s : {Step::render, Step::comp, Step::verify})
-    if (!shot.step(s).job_id.empty()) farm::run_program({"scancel", shot.step(s).job_id});
+// Cancels what a failed submission had already queued, and forgets the shot, so that no
+// half-submitted shot is left and the same --dir can be submitted again. Returns the jobs
+// it cancelled ("render 12").
+std::string cancel_jobs(const Shot& shot) {
+  std::string cancelled;
+  for (Step s : {Step::render, Step::comp, Step::verify}) {
+    if (shot.step(s).job_id.empty()) continue;
+    farm::run_program({"scancel", shot.step(s).job_id});
+    cancelled += (cancelled.empty() ? "" : ", ") + std::string(farm::step_name(s)) + " " +
+                 shot.step(s).job_id;
+  }
+  std::error_code ec;
+  fs::remove(farm::manifest_path(shot.farm_dir), ec);
+  return cancelled;
 }
 
 std::string submit_step(Shot& shot, Step step) {
@@ -209,13 +219,15 @@ std::string submit_step(Shot& shot, Step step) {
   std::string id = r.out.substr(0, r.out.find_first_of(";\n"));
   if (r.exit_code != 0 || id.empty() ||
       !std::all_of(id.begin(), id.end(), [](char c) { return c >= '0' && c <= '9'; })) {
-    cancel_jobs(shot);
+    const std::string cancelled = cancel_jobs(shot);
     std::string why = !r.error.empty() ? r.error : r.err.substr(0, r.err.find('\n'));
     throw Failure({Severity::error,
                    "farm-submit",
                    std::string("sbatch refused the ") + farm::step_name(step) + " step: " + why,
                    {farm::script_path(shot, step)},
-                   "the jobs already submitted were cancelled; fix and submit again"},
+                   (cancelled.empty() ? std::string("nothing was submitted")
+                                      : "cancelled what was submitted (" + cancelled + ")") +
+                       "; fix it and submit again"},
                   ExitCode::frame_failed);
   }
   return id;

@@ -6,7 +6,9 @@
 #      done (exit 0) and the verify job found 24 whole frames;
 #   2. a comp-only shot whose frame 7 has no AOV file, with --missing-frame error: status
 #      names frame 7 as failed, with the log line that says why, and the rest done (exit 1);
-#   3. a render task over its --mem (64M): Slurm kills it, and status says out of memory.
+#   3. a render task over its --mem (64M): Slurm kills it, and status says out of memory;
+#   4. sbatch refusing the comp step: submit exits 1 naming it, and the render job it had
+#      already submitted is cancelled.
 # Usage: slurm_test.sh INKPASS SOURCE_DIR WORK_DIR. Exit 77 (skip) without Slurm or munge.
 set -euo pipefail
 
@@ -114,4 +116,22 @@ cd oom
 expect_failed_status
 grep -q "render task 0: out of memory (the task asked for --mem 64M): .*exceeded memory limit" \
   status.txt || fail "the task's memory kill is not reported as out of memory"
+cd ..
+
+say "case 4: sbatch refusing the comp step (a --mem no node has) cancels the render job"
+mkdir -p refused
+cd refused
+code=0
+"$inkpass" farm submit --dir farm --name refused --frames 1-4 --chunk 4 --threads 1 \
+  --render "$render_args" --comp "../shot/graph.jsonc" --comp-mem 100000G >/dev/null 2>err.txt ||
+  code=$?
+cat err.txt
+[ "$code" -eq 1 ] || fail "submit exit $code, not 1"
+grep -q "comp.sbatch: error\[farm-submit\]: sbatch refused the comp step: " err.txt ||
+  fail "the refusal does not name the step and its script"
+render_job=$(sed -n 's/.*cancelled what was submitted (render \([0-9]*\)).*/\1/p' err.txt)
+[ -n "$render_job" ] || fail "the hint does not name the cancelled render job"
+scontrol -o show job "$render_job" | grep -q "JobState=CANCELLED" ||
+  fail "render job $render_job was left queued: $(scontrol -o show job "$render_job")"
+[ ! -e farm/shot.json ] || fail "the refused shot's manifest is left behind"
 echo "PASS"
