@@ -104,15 +104,16 @@ if(NOT INKPASS_SANITIZE)
             ${PROJECT_SOURCE_DIR}/tests/view/browser_test.py $<TARGET_FILE:inkpass>
             ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/view-browser-test)
   set_tests_properties(ViewBrowser.EndToEndInHeadlessChromium PROPERTIES
-    SKIP_RETURN_CODE 77 TIMEOUT 240 ENVIRONMENT "INKPASS_TAM_CACHE=off")
+    SKIP_RETURN_CODE 77 TIMEOUT 240 ENVIRONMENT "INKPASS_TAM_CACHE=off" COST 500)
 
   # inkpass farm on a real single-node Slurm cluster (tests/farm/slurm_test.sh, about 70 s),
   # once, in the release build: it skips (77) without slurm-wlm and munge, except under
-  # INKPASS_REQUIRE_OPTIONAL_TESTS=1 (CI installs them).
+  # INKPASS_REQUIRE_OPTIONAL_TESTS=1 (CI installs them). COST: a clean clone's ctest has no
+  # timings yet and would start it last, alone, adding its 90 s to the suite's wall time.
   add_test(NAME FarmSlurm.ShotOnASingleNodeCluster
     COMMAND sh -c "\"$0\" \"$1\" \"$2\" \"$3\"; rc=$?; if [ $rc -eq 77 ] && [ \"$INKPASS_REQUIRE_OPTIONAL_TESTS\" = 1 ]; then echo 'INKPASS_REQUIRE_OPTIONAL_TESTS=1, but the Slurm test skipped'; exit 1; fi; exit $rc"
             ${PROJECT_SOURCE_DIR}/tests/farm/slurm_test.sh $<TARGET_FILE:inkpass>
             ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/farm-slurm-test)
   set_tests_properties(FarmSlurm.ShotOnASingleNodeCluster PROPERTIES
-    SKIP_RETURN_CODE 77 TIMEOUT 900 LABELS slurm)
+    SKIP_RETURN_CODE 77 TIMEOUT 900 LABELS slurm COST 1000)
 endif()
