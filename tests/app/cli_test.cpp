@@ -11,7 +11,7 @@ namespace inkpass {
 namespace {
 
 const std::vector<std::string> kCommands = {"diff",     "info",  "convert", "render", "comp",
-                                            "validate", "nodes", "tam",     "view"};
+                                            "validate", "nodes", "tam",     "view",   "farm"};
 
 // Each subcommand on a line of its own under "Subcommands:" (a word found anywhere in the
 // help, such as "render" in an option's text, would not do).
