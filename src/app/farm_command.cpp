@@ -172,9 +172,8 @@ void plan_comp(const SubmitOptions& o, Shot& shot, size_t render_pixels, double&
   ExitCode code = ExitCode::ok;
   graph::CompileOptions options;
   options.frames = shot.frames;
-  options.missing_frame = option_value(p.args, "--missing-frame").empty()
-                              ? "error"
-                              : option_value(p.args, "--missing-frame");
+  const std::string missing_frame = option_value(p.args, "--missing-frame");
+  if (!missing_frame.empty()) options.missing_frame = missing_frame;
   size_t pixels = render_pixels;
   if (graph::compile(graph, shot.frames.front(), options, plan, diagnostics, code)) {
     estimate = graph::estimate_memory(plan).peak_bytes;

@@ -66,6 +66,10 @@ std::string log_path(const Shot& shot, Step step, int index) {
          (step == Step::verify ? std::string() : "." + std::to_string(index)) + ".log";
 }
 
+std::string mem_request(size_t bytes) {
+  return std::to_string((bytes + (size_t(1) << 20) - 1) >> 20) + "M";
+}
+
 std::string script_path(const Shot& shot, Step step) {
   return shot.farm_dir + "/" + step_name(step) + ".sbatch";
 }
@@ -76,11 +80,6 @@ std::string quoted_command(const std::vector<std::string>& words) {
   std::string line;
   for (const auto& w : words) line += (line.empty() ? "" : " ") + shell_quote(w);
   return line;
-}
-
-// "--mem" in whole MiB, rounded up.
-std::string mebibytes(size_t bytes) {
-  return std::to_string((bytes + (size_t(1) << 20) - 1) >> 20) + "M";
 }
 
 nlohmann::json files_json(const std::map<int, std::vector<std::string>>& files) {
@@ -111,7 +110,7 @@ std::string task_script(const Shot& shot, Step step) {
     << "\n"
     << "#SBATCH --open-mode=append\n"
     << "#SBATCH --cpus-per-task=" << (step == Step::verify ? 1 : shot.threads) << "\n";
-  if (plan.memory_bytes > 0) s << "#SBATCH --mem=" << mebibytes(plan.memory_bytes) << "\n";
+  if (plan.memory_bytes > 0) s << "#SBATCH --mem=" << mem_request(plan.memory_bytes) << "\n";
   if (plan.time_limit_minutes > 0) s << "#SBATCH --time=" << plan.time_limit_minutes << "\n";
   s << "#SBATCH --requeue\n";
   if (step != Step::render) s << "#SBATCH --kill-on-invalid-dep=yes\n";

@@ -62,6 +62,8 @@ std::string log_path(const Shot& shot, Step step, int index);
 // `farm status` reads ("inkpass-farm: ...").
 std::string task_script(const Shot& shot, Step step);
 std::string script_path(const Shot& shot, Step step);
+// A --mem value: whole MiB, rounded up ("601M").
+std::string mem_request(size_t bytes);
 
 // The sbatch command line that submits a step's script: --parsable, and the dependency
 // (comp task i after render task i succeeded: aftercorr; verify after every comp task).

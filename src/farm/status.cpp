@@ -230,8 +230,8 @@ std::vector<FrameReport> shot_status(const Shot& shot,
           const bool out_of_memory =
               record->state == "OUT_OF_MEMORY" || line.find("xceeded") != std::string::npos;
           if (out_of_memory)
-            why = "out of memory (the task asked for --mem " +
-                  std::to_string((plan.memory_bytes + (1 << 20) - 1) >> 20) + "M): " + why;
+            why = "out of memory (the task asked for --mem " + mem_request(plan.memory_bytes) +
+                  "): " + why;
           report.detail = task + ": " + why + (line.empty() ? "" : ": " + line);
         }
         break;
