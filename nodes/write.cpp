@@ -2,8 +2,7 @@
 // chosen pixel type and compression; PNG/JPEG/TIFF go through the OCIO display transform
 // (design.md, colour), or unconverted with `data`. Every write is atomic (io/atomic_file.h).
 
-#include <filesystem>
-
+#include "io/atomic_file.h"
 #include "io/frames.h"
 #include "io/image_io.h"
 #include "nodes/node_support.h"
@@ -55,15 +54,7 @@ class WriteNode : public graph::SinkNode {
   std::vector<std::string> files_written() const override { return {path_}; }
 
   void run(const RunArgs& args) const override {
-    // Missing folders are made, as Blender's and Nuke's writers make them.
-    std::filesystem::path folder = std::filesystem::path(path_).parent_path();
-    std::error_code ec;
-    if (!folder.empty() && !std::filesystem::exists(folder, ec)) {
-      std::filesystem::create_directories(folder, ec);
-      if (ec)
-        fail_usage("write-failed",
-                   "cannot create folder '" + folder.string() + "': " + ec.message());
-    }
+    io::make_parent_folders(path_);
     size_t non_finite = 0;
     io::WriteOptions options = options_;
     options.non_finite_pixels = &non_finite;

@@ -6,6 +6,7 @@ add_executable(inkpass
   render_command.cpp
   comp_command.cpp
   graph_support.cpp
+  progress.cpp
   nodes_command.cpp
   validate_command.cpp
 )

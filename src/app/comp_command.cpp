@@ -1,5 +1,6 @@
 // inkpass comp: runs a graph file over a frame range (design.md, command line): one
-// "Saved: 'path'" line per written file and a "Progress:" line per frame on stdout, all else
+// "Saved: 'path'" line per written file and farm-parsable progress lines (app/progress.h)
+// after each frame on stdout, all else
 // on stderr with a level. Exit codes: 0 all frames done, 1 a frame failed, 2 a graph or
 // usage problem found before any frame ran, 3 a malformed input file, 130 interrupted.
 
@@ -16,6 +17,7 @@
 
 #include "app/commands.h"
 #include "app/graph_support.h"
+#include "app/progress.h"
 #include "graph/engine.h"
 #include "io/atomic_file.h"
 
@@ -123,9 +125,7 @@ int run_comp(const Options& o) {
       std::lock_guard lock(output_mutex);
       ++done;
       std::cerr << "inkpass: info[skip-existing]: frame " << frame << ": output exists, skipped\n";
-      std::cout << "Progress: " << done << "/" << frames.size() << " frames ("
-                << 100 * done / int(frames.size()) << "%)\n"
-                << std::flush;
+      print_progress(std::cout, done + failed, int(frames.size()));
       return ExitCode::ok;
     }
     graph::Plan plan;
@@ -150,13 +150,14 @@ int run_comp(const Options& o) {
     print_diagnostics(frame_stats.warnings);
     if (!ok) {
       std::cerr << "inkpass: error[frame-failed]: frame " << frame << " failed\n";
+      if (first && code == ExitCode::usage) return code;  // the run ends before it starts
+      ++failed;  // a failed frame is finished too: --skip-bad-frames ends at 100%
+      print_progress(std::cout, done + failed, int(frames.size()));
       return code;
     }
     ++done;
     for (const auto& f : outputs) std::cout << "Saved: '" << f << "'\n";
-    std::cout << "Progress: " << done << "/" << frames.size() << " frames ("
-              << 100 * done / int(frames.size()) << "%)\n"
-              << std::flush;
+    print_progress(std::cout, done + failed, int(frames.size()));
     if (total_stats.nodes.empty()) {
       total_stats = frame_stats;
     } else {
@@ -173,8 +174,7 @@ int run_comp(const Options& o) {
 
   auto record = [&](ExitCode code) {
     if (code == ExitCode::ok) return;
-    std::lock_guard lock(output_mutex);
-    ++failed;
+    std::lock_guard lock(output_mutex);  // run_frame counted it in `failed`
     if (first_failure == ExitCode::ok) first_failure = code;
     if (!o.skip_bad_frames) stop = true;
   };

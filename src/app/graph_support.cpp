@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 
@@ -27,7 +28,10 @@ bool has_errors(const std::vector<Diagnostic>& diagnostics) {
 bool load_graph_for_run(const std::string& path, const std::vector<std::string>& set_options,
                         graph::Graph& graph) {
   std::vector<graph::ParamOverride> overrides;
-  for (const auto& s : set_options) overrides.push_back(graph::parse_param_override(s));
+  for (const auto& s : set_options) {
+    overrides.push_back(graph::parse_param_override(s));
+    overrides.back().base_dir = std::filesystem::current_path().string();
+  }
   std::vector<Diagnostic> diagnostics;
   bool ok = graph::load_graph(path, nodes::registry(), overrides, graph, diagnostics);
   print_diagnostics(diagnostics);

@@ -60,6 +60,16 @@ void print_text(const NodeSpec& s) {
   std::cout << "\n";
 }
 
+// A Markdown table cell: GitHub's tables split at every unescaped '|', in code spans too.
+std::string cell(const std::string& text) {
+  std::string out;
+  for (char c : text) {
+    if (c == '|') out += '\\';
+    out += c == '\n' ? ' ' : c;
+  }
+  return out;
+}
+
 void print_markdown(const NodeSpec& s) {
   std::cout << "## " << s.type << "\n\n*" << s.category << ", " << graph::to_string(s.kind)
             << " node.* " << s.doc << "\n\n";
@@ -67,19 +77,20 @@ void print_markdown(const NodeSpec& s) {
     std::cout << "| input | | |\n|---|---|---|\n";
     for (const auto& i : s.inputs)
       std::cout << "| `" << i.name << "` | " << (i.optional ? "optional" : "required") << " | "
-                << i.doc << " |\n";
+                << cell(i.doc) << " |\n";
     std::cout << "\n";
   }
   if (!s.outputs.empty()) {
     std::cout << "| output | |\n|---|---|\n";
-    for (const auto& o : s.outputs) std::cout << "| `" << o.name << "` | " << o.doc << " |\n";
+    for (const auto& o : s.outputs) std::cout << "| `" << o.name << "` | " << cell(o.doc) << " |\n";
     std::cout << "\n";
   }
   if (!s.params.empty()) {
     std::cout << "| param | type | default | range | |\n|---|---|---|---|---|\n";
     for (const auto& p : s.params)
-      std::cout << "| `" << p.name << "` | " << type_text(p) << " | `" << default_text(p) << "` | "
-                << range_text(p) << " | " << p.doc << " |\n";
+      std::cout << "| `" << p.name << "` | " << cell(type_text(p)) << " | `"
+                << cell(default_text(p)) << "` | " << range_text(p) << " | " << cell(p.doc)
+                << " |\n";
     std::cout << "\n";
   }
 }

@@ -14,6 +14,7 @@
 #include <type_traits>
 
 #include "app/commands.h"
+#include "app/progress.h"
 #include "core/diagnostics.h"
 #include "io/atomic_file.h"
 #include "io/frames.h"
@@ -327,9 +328,7 @@ int run_render(const Options& o) {
       ++done;
       std::cerr << "inkpass: info[skip-existing]: frame " << frame << ": '" << path
                 << "' exists, skipped\n";
-      std::cout << "Progress: " << done << "/" << frames.size() << " frames ("
-                << (100 * done / int(frames.size())) << "%)\n"
-                << std::flush;
+      print_progress(std::cout, done, int(frames.size()));
       continue;
     }
     const double seconds = double(frame - 1) / o.fps;  // frame 1 is the animation's start
@@ -373,6 +372,7 @@ int run_render(const Options& o) {
       camera = render::orbit_camera(camera, *scene, float(o.turntable * turn));
     }
     settings.frame = frame;
+    io::make_parent_folders(path);  // as the Write node does: before the frame's work
     render::RenderStats stats;
     const auto start = std::chrono::steady_clock::now();
     render::render_frame(*rays, camera, settings, image, &stats);
@@ -382,9 +382,7 @@ int run_render(const Options& o) {
     io::write_image(image, path, write);
     ++done;
     std::cout << "Saved: '" << path << "'\n";
-    std::cout << "Progress: " << done << "/" << frames.size() << " frames ("
-              << (100 * done / int(frames.size())) << "%)\n"
-              << std::flush;
+    print_progress(std::cout, done, int(frames.size()));
     if (o.stats) {
       const double rays_total = double(stats.primary_rays + stats.shadow_rays + stats.hull_rays);
       std::cerr << "inkpass: info[render-stats]: frame " << frame << ": " << seconds_taken * 1000

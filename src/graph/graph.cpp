@@ -412,7 +412,15 @@ class Loader {
         error("set-node-unknown", "the graph has no node " + quote(o.node), where, hint);
         continue;
       }
-      set_param(graph_.nodes[size_t(index)], o.param, o.value, where, where);
+      GraphNode& node = graph_.nodes[size_t(index)];
+      Json value = o.value;
+      const ParamSpec* spec = node.spec->find_param(o.param);
+      if (!o.base_dir.empty() && spec && spec->type == ParamType::path && value.is_string()) {
+        const std::filesystem::path path(value.get<std::string>());
+        if (!path.empty() && path.is_relative())
+          value = (std::filesystem::path(o.base_dir) / path).lexically_normal().string();
+      }
+      set_param(node, o.param, value, where, where);
     }
   }
 

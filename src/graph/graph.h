@@ -47,6 +47,10 @@ struct ParamOverride {
   std::string param;
   Json value;
   std::string text;  // as given
+  // Where a relative path value resolves from. Empty: the graph file's folder, as a path in
+  // the file does (the viewer's panel). A path typed on a command line is relative to the
+  // current folder, as oiiotool and Nuke's -F read one: comp and validate set it to that.
+  std::string base_dir;
 };
 // Throws Failure (usage, "set-syntax") when `text` is not node.param=value.
 ParamOverride parse_param_override(const std::string& text);

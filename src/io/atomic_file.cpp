@@ -162,6 +162,20 @@ void refuse_writing_over_inputs(const std::string& output, const std::vector<std
   }
 }
 
+void make_parent_folders(const fs::path& path) {
+  const fs::path folder = path.parent_path();
+  std::error_code ec;
+  if (folder.empty() || fs::is_directory(folder, ec)) return;
+  fs::create_directories(folder, ec);
+  if (ec)
+    throw Failure({Severity::error,
+                   "write-failed",
+                   "cannot create folder '" + folder.string() + "': " + ec.message(),
+                   {path.string()},
+                   {}},
+                  ExitCode::usage);
+}
+
 AtomicOutput::AtomicOutput(fs::path final_path) : final_path_(std::move(final_path)) {
   const fs::path folder = final_path_.has_parent_path() ? final_path_.parent_path() : fs::path(".");
   std::error_code ec;

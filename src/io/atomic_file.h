@@ -49,6 +49,12 @@ bool same_file(const std::filesystem::path& a, const std::filesystem::path& b);
 // replaces a file it reads (issue 18: `convert a.exr a.exr`, `diff A B -o A`).
 void refuse_writing_over_inputs(const std::string& output, const std::vector<std::string>& inputs);
 
+// Makes the folders above `path` that do not exist yet, as Nuke's and Blender's writers
+// do (the Write node, `inkpass render`). AtomicOutput itself never makes folders: `convert`
+// and `diff -o` write where oiiotool would. Throws Failure (usage, "write-failed") naming
+// the folder it could not make.
+void make_parent_folders(const std::filesystem::path& path);
+
 // Removes every temporary file of a live AtomicOutput. Async-signal-safe: the interrupt
 // handler calls it before the process exits.
 void remove_pending_outputs_signal_safe() noexcept;

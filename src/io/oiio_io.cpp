@@ -283,10 +283,16 @@ void write_oiio(const Image& image, CheckedFile& file, const std::string& final_
       planes.push_back(image.find(n));
       names.emplace_back(n);
     }
-  } else if (image.channels().size() == 1 || (image.channels().size() == 2 && alpha)) {
-    const Channel& only =
-        image.channels()[0].name == "A" && alpha ? image.channels()[1] : image.channels()[0];
-    planes.push_back(&only.plane);
+  } else if (image.channels().size() == 1) {
+    // One channel of any name is the grey picture: a lone A (a layer such as hull.A) is a
+    // mask to look at, not the coverage of nothing.
+    planes.push_back(&image.channels()[0].plane);
+    names.emplace_back("Y");
+    alpha = nullptr;
+  } else if (image.channels().size() == 2 && alpha) {
+    const Channel& grey =
+        image.channels()[0].name == "A" ? image.channels()[1] : image.channels()[0];
+    planes.push_back(&grey.plane);
     names.emplace_back("Y");
   } else {
     fail("write-channels",

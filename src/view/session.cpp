@@ -56,7 +56,7 @@ Session::Session(SessionOptions options)
     : options_(std::move(options)), cache_(options_.cache_bytes) {
   for (const auto& s : options_.set) {
     graph::ParamOverride o = graph::parse_param_override(s);
-    edits_.push_back({o.node, o.param, o.value});
+    edits_.push_back({o.node, o.param, o.value, std::filesystem::current_path().string()});
   }
   if (!options_.frames.empty()) io::parse_frame_spec(options_.frames);  // throws when bad
   std::lock_guard lock(mutex_);
@@ -66,7 +66,7 @@ Session::Session(SessionOptions options)
 bool Session::load_text_with(const std::vector<ParamEdit>& edits, graph::Graph& graph,
                              std::vector<Diagnostic>& diagnostics) const {
   std::vector<graph::ParamOverride> overrides;
-  for (const auto& e : edits) overrides.push_back({e.node, e.param, e.value, e.text()});
+  for (const auto& e : edits) overrides.push_back({e.node, e.param, e.value, e.text(), e.base_dir});
   return graph::load_graph_text(text_, options_.graph_path, nodes::registry(), overrides, graph,
                                 diagnostics);
 }
@@ -334,8 +334,26 @@ std::string Session::command() const {
 std::string Session::command_locked() const {
   std::string command = "inkpass comp " + shell_quote(options_.graph_path);
   if (!options_.frames.empty()) command += " --frames " + shell_quote(options_.frames);
-  for (const auto& e : edits_) command += " --set " + shell_quote(e.text());
+  // The command runs from this folder, as the graph's path in it does: a panel edit's path
+  // (relative to the graph file) is given from here.
+  const std::filesystem::path graph_folder =
+      std::filesystem::path(options_.graph_path).parent_path();
+  for (const auto& e : edits_) {
+    ParamEdit shown = e;
+    if (e.base_dir.empty()) shown.value = path_seen_from_locked(e, graph_folder);
+    command += " --set " + shell_quote(shown.text());
+  }
   return command;
+}
+
+Json Session::path_seen_from_locked(const ParamEdit& edit,
+                                    const std::filesystem::path& folder) const {
+  const graph::GraphNode* node = graph_ ? graph_->find(edit.node) : nullptr;
+  const graph::ParamSpec* spec = node ? node->spec->find_param(edit.param) : nullptr;
+  if (!spec || spec->type != graph::ParamType::path || !edit.value.is_string()) return edit.value;
+  const std::filesystem::path path(edit.value.get<std::string>());
+  if (path.empty() || path.is_absolute()) return edit.value;
+  return (folder / path).lexically_normal().string();
 }
 
 EditResult Session::set_param(const std::string& node, const std::string& param,
@@ -345,7 +363,7 @@ EditResult Session::set_param(const std::string& node, const std::string& param,
     return {false, {error("view-graph-invalid", "the graph has errors: fix the file first")}};
   std::vector<ParamEdit> edits = edits_;
   std::erase_if(edits, [&](const ParamEdit& e) { return e.node == node && e.param == param; });
-  if (!value.is_null()) edits.push_back({node, param, value});
+  if (!value.is_null()) edits.push_back({node, param, value, {}});
   auto graph = std::make_unique<graph::Graph>();
   std::vector<Diagnostic> diagnostics;
   if (!load_text_with(edits, *graph, diagnostics)) return {false, errors_of(diagnostics)};
@@ -436,7 +454,19 @@ std::vector<std::string> Session::save() {
   std::vector<graph::GraphEdit> edits;
   std::vector<std::string> changed;
   for (const auto& e : edits_) {
-    edits.push_back({e.node, "params", e.param, e.value});
+    // A --set path of the command line, relative to where the viewer started, goes into the
+    // file relative to the file's folder, where the file's paths resolve from.
+    Json value = e.value;
+    if (!e.base_dir.empty()) {
+      const std::filesystem::path file_folder =
+          std::filesystem::absolute(std::filesystem::path(path).parent_path());
+      value = path_seen_from_locked(e, std::filesystem::path(e.base_dir));
+      if (value.is_string() && value != e.value)
+        value = std::filesystem::path(value.get<std::string>())
+                    .lexically_relative(file_folder)
+                    .string();
+    }
+    edits.push_back({e.node, "params", e.param, value});
     changed.push_back(e.node + "." + e.param);
   }
   for (const auto& [node, position] : position_edits_) {

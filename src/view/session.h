@@ -99,6 +99,9 @@ class Session {
   struct ParamEdit {
     std::string node, param;
     Json value;
+    // A relative path value's folder (graph::ParamOverride::base_dir): the current folder
+    // for a --set of the command line; empty for a panel edit (the graph file's folder).
+    std::string base_dir;
     std::string text() const;  // "node.param=value", as --set takes it
   };
   struct NodeRun {
@@ -123,6 +126,8 @@ class Session {
   std::pair<std::string, std::string> display_view_locked() const;
   Json diagnostic_json(const Diagnostic& d) const;
   std::string command_locked() const;
+  // A relative path edit's value seen from `folder` ("" for none: the value unchanged).
+  Json path_seen_from_locked(const ParamEdit& edit, const std::filesystem::path& folder) const;
 
   SessionOptions options_;
   mutable std::mutex mutex_;

@@ -94,6 +94,41 @@ TEST(Cli, ConvertWritesAViewablePngOfALayer) {
   EXPECT_NE(bad.err.find("no layer 'albedo'"), std::string::npos) << bad.err;
 }
 
+// A one-channel layer is a grey picture whatever its channel is called: hull.A (which had
+// crashed, reading a second channel that is not there), and Z with --data.
+TEST(Cli, ConvertWritesAOneChannelLayerAsAGreyPng) {
+  test::ScratchDir dir;
+  const auto in = dir.file("aov.exr");
+  {
+    Image image(6, 4);
+    Plane& hull = image.add_channel("hull.A");
+    for (int y = 0; y < 4; ++y)
+      for (int x = 0; x < 6; ++x) hull.at(x, y) = x < 3 ? 1.0f : 0.0f;
+    image.add_channel("depth.Z").fill(0.5f);
+    io::write_image(image, in);
+  }
+  io::ReadOptions raw;
+  raw.input_colorspace = "Raw";
+  for (const char* layer : {"hull", "depth"}) {
+    const std::string out = dir.file(std::string(layer) + ".png");
+    const auto r = test::run_inkpass({"convert", in, out, "--layer", layer, "--data"});
+    ASSERT_EQ(r.exit_code, 0) << layer << ": " << r.err;
+    const Image png = io::read_image(out, raw);
+    EXPECT_EQ(png.channel_names(), (std::vector<std::string>{"Y"})) << layer;
+    ASSERT_EQ(png.width(), 6);
+    if (std::string(layer) == "hull") {
+      EXPECT_EQ(png.plane("Y").at(1, 2), 1.0f);
+      EXPECT_EQ(png.plane("Y").at(4, 2), 0.0f);
+    } else {
+      EXPECT_FLOAT_EQ(png.plane("Y").at(2, 2) * 255.0f, 128.0f);
+    }
+  }
+  // Through the display transform too: white stays white.
+  const auto r = test::run_inkpass({"convert", in, dir.file("shown.png"), "--layer", "hull"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(io::read_image(dir.file("shown.png"), raw).plane("Y").at(0, 0), 1.0f);
+}
+
 TEST(Cli, ColorConfigLookupOrder) {
   test::ScratchDir dir;
   const auto in = dir.file("grey.exr");

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <regex>
 #include <sstream>
 
 #include "graph/graph.h"
@@ -65,8 +66,9 @@ TEST_F(CompCli, RunsTheGraphsFramesAndPrintsOneSavedLinePerFile) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   std::string expected;
   for (int f = 1; f <= 4; ++f)
-    expected += "Saved: '" + out(f) + "'\nProgress: " + std::to_string(f) + "/4 frames (" +
-                std::to_string(25 * f) + "%)\n";
+    expected += "Saved: '" + out(f) + "'\nProgress: " + std::to_string(25 * f) + "% (" +
+                std::to_string(f) + "/4 frames)\nALF_PROGRESS " + std::to_string(25 * f) +
+                "%\nopenjd_progress: " + std::to_string(25 * f) + "\n";
   EXPECT_EQ(r.out, expected);
   Image result = io::read_image(out(2));
   Image input = io::read_image(dir.file("in/shot.0002.exr"));
@@ -159,6 +161,20 @@ TEST_F(CompCli, SetChangesAParameterAndFramesOverrideTheGraph) {
   Image result = io::read_image(out(3));
   Image input = io::read_image(dir.file("in/shot.0003.exr"));
   EXPECT_NEAR(result.plane("G").at(7, 3), 0.25f * input.plane("G").at(7, 3), 1e-3);
+}
+
+// Paths in the graph file are relative to the file; a path typed on the command line with
+// --set is relative to the current folder, as oiiotool and Nuke's -F take it.
+TEST_F(CompCli, SetPathsAreRelativeToTheCurrentFolder) {
+  const std::filesystem::path started_in = std::filesystem::current_path();
+  std::filesystem::current_path(dir.path() / "in");
+  auto r = run_inkpass({"comp", dir.file("g.jsonc"), "--frames", "2", "--set",
+                        "r.path=shot.####.exr", "--set", "out.path=here.####.exr"});
+  std::filesystem::current_path(started_in);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out.substr(0, r.out.find('\n')), "Saved: '" + dir.file("in/here.0002.exr") + "'");
+  EXPECT_TRUE(exists(dir.file("in/here.0002.exr")));
+  EXPECT_FALSE(exists(dir.file("here.0002.exr")));
 }
 
 TEST_F(CompCli, SkipExistingAfterAnInterruptedRunGivesTheSameFiles) {
@@ -310,6 +326,34 @@ TEST_F(CompCli, AMissingFileWithoutAFrameNumberIsMissingForEveryFrame) {
       << hold.err;
 }
 
+// Each scheduler's stock progress parser reads inkpass's lines with no wrapper: Deadline's
+// CommandLine plugin regex, Tractor's ALF_PROGRESS and Open Job Description's
+// openjd_progress. A skipped and a failed frame are finished frames, so the run ends at
+// 100% although it exits 1.
+TEST_F(CompCli, ProgressLinesParseForDeadlineTractorAndOpenJobDescription) {
+  ASSERT_EQ(run_inkpass({"comp", dir.file("g.jsonc"), "--frames", "1"}).exit_code, 0);
+  std::filesystem::remove(dir.file("in/shot.0003.exr"));
+  auto r = run_inkpass({"comp", dir.file("g.jsonc"), "--skip-bad-frames", "--skip-existing"});
+  EXPECT_EQ(r.exit_code, 1);
+  const std::regex deadline(R"(Progress: (\d+)%)");  // searched anywhere in the line
+  const std::regex alf(R"(^ALF_PROGRESS (\d+)%)");
+  const std::regex openjd(R"(^openjd_progress: (.+)$)");
+  std::vector<int> seen_deadline, seen_alf;
+  std::vector<double> seen_openjd;
+  std::istringstream lines(r.out);
+  std::string line;
+  std::smatch m;
+  while (std::getline(lines, line)) {
+    if (std::regex_search(line, m, deadline)) seen_deadline.push_back(std::stoi(m[1]));
+    if (std::regex_search(line, m, alf)) seen_alf.push_back(std::stoi(m[1]));
+    if (std::regex_search(line, m, openjd)) seen_openjd.push_back(std::stod(m[1]));
+  }
+  // Frame 1 skipped, 2 written, 3 failed, 4 written: four lines each, the last at 100%.
+  EXPECT_EQ(seen_deadline, (std::vector<int>{25, 50, 75, 100})) << r.out;
+  EXPECT_EQ(seen_alf, seen_deadline) << r.out;
+  EXPECT_EQ(seen_openjd, (std::vector<double>{25, 50, 75, 100})) << r.out;
+}
+
 TEST_F(CompCli, SkipBadFramesGoesOnAndStillExitsOne) {
   std::filesystem::remove(dir.file("in/shot.0002.exr"));
   auto r = run_inkpass({"comp", dir.file("g.jsonc"), "--skip-bad-frames"});
@@ -445,6 +489,26 @@ TEST(NodeReference, CommandPrintsTextMarkdownAndSchema) {
   ASSERT_EQ(markdown.exit_code, 0);
   for (const auto* s : nodes::registry().specs())
     EXPECT_NE(markdown.out.find("## " + s->type + "\n"), std::string::npos) << s->type;
+  // Every table row has its header's cells: a '|' inside a cell (a choice "hsl | rgb") is
+  // escaped, or GitHub's Markdown splits the row.
+  {
+    std::istringstream lines(markdown.out);
+    std::string line;
+    int header_cells = -1;
+    auto cells = [](const std::string& row) {
+      int n = 0;
+      for (size_t i = 0; i < row.size(); ++i) n += row[i] == '|' && (i == 0 || row[i - 1] != '\\');
+      return n;
+    };
+    while (std::getline(lines, line)) {
+      if (line.empty() || line[0] != '|') {
+        header_cells = -1;
+        continue;
+      }
+      if (header_cells < 0) header_cells = cells(line);
+      EXPECT_EQ(cells(line), header_cells) << line;
+    }
+  }
   // docs/nodes.md is this output, kept in the repo; regenerate it with
   // `inkpass nodes --markdown > docs/nodes.md` when a spec changes.
   EXPECT_EQ(markdown.out, test::read_bytes(std::string(INKPASS_SOURCE_DIR) + "/docs/nodes.md"))
@@ -456,6 +520,63 @@ TEST(NodeReference, CommandPrintsTextMarkdownAndSchema) {
   EXPECT_EQ(json["properties"]["format"]["const"], "inkpass-graph");
   EXPECT_EQ(json["properties"]["nodes"]["additionalProperties"]["allOf"].size(),
             nodes::registry().specs().size());
+}
+
+// Docs must run: every ```jsonc block of the README and of docs/ that holds a graph
+// validates, with each Read pointed at a render of the sample scene (the docs' own render
+// paths are examples).
+TEST(Docs, EveryGraphInTheReadmeAndDocsValidates) {
+  test::ScratchDir dir;
+  const std::string aovs = dir.file("aovs.exr");
+  const auto render =
+      run_inkpass({"render", std::string(INKPASS_SOURCE_DIR) + "/samples/scenes/still_life.gltf",
+                   "-o", aovs, "--size", "32x24"});
+  ASSERT_EQ(render.exit_code, 0) << render.err;
+  std::vector<std::filesystem::path> pages = {std::filesystem::path(INKPASS_SOURCE_DIR) /
+                                              "README.md"};
+  for (const auto& e :
+       std::filesystem::directory_iterator(std::filesystem::path(INKPASS_SOURCE_DIR) / "docs"))
+    if (e.path().extension() == ".md") pages.push_back(e.path());
+  int graphs = 0;
+  for (const auto& page : pages) {
+    std::istringstream lines(test::read_bytes(page.string()));
+    std::string line, block;
+    int line_number = 0, block_start = 0;
+    bool in_block = false;
+    while (std::getline(lines, line)) {
+      ++line_number;
+      if (!in_block && line.rfind("```jsonc", 0) == 0) {
+        in_block = true;
+        block.clear();
+        block_start = line_number + 1;
+        continue;
+      }
+      if (!in_block) continue;
+      if (line.rfind("```", 0) != 0) {
+        block += line + "\n";
+        continue;
+      }
+      in_block = false;
+      if (block.find("\"inkpass-graph\"") == std::string::npos) continue;
+      ++graphs;
+      const std::string where = page.filename().string() + ":" + std::to_string(block_start);
+      const std::string file = dir.file("doc" + std::to_string(graphs) + ".jsonc");
+      test::write_bytes(file, block);
+      const auto json = nlohmann::json::parse(block, nullptr, /*allow_exceptions=*/false,
+                                              /*ignore_comments=*/true);
+      ASSERT_TRUE(json.is_object()) << where << " is not JSON with comments";
+      std::vector<std::string> args = {"validate", file, "--frames", "1"};
+      for (const auto& [id, node] : json["nodes"].items())
+        if (node.value("type", "") == "Read") {
+          args.push_back("--set");
+          args.push_back(id + ".path=" + aovs);
+        }
+      const auto r = run_inkpass(args);
+      EXPECT_EQ(r.exit_code, 0) << where << ":\n" << r.err << block;
+    }
+  }
+  // The README's example and design.md's toon graph, at least.
+  EXPECT_GE(graphs, 2);
 }
 
 }  // namespace

@@ -144,7 +144,9 @@ TEST(RenderCli, FrameSequenceFollowsThePattern) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(dir.entries(),
             (std::vector<std::string>{"shot.0001.exr", "shot.0003.exr", "shot.0005.exr"}));
-  EXPECT_NE(r.out.find("Progress: 3/3 frames (100%)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("Progress: 100% (3/3 frames)\nALF_PROGRESS 100%\nopenjd_progress: 100\n"),
+            std::string::npos)
+      << r.out;
   const auto h = io::read_header(dir.file("shot.0003.exr"));
   EXPECT_EQ(h.channels.size(), 5u);  // R G B A Z
   // A frame's time is its number's, not its place in the list: frame 3 rendered alone (as a
@@ -157,6 +159,24 @@ TEST(RenderCli, FrameSequenceFollowsThePattern) {
   EXPECT_EQ(same.exit_code, 0) << same.out;
   const auto moved = test::run_inkpass({"diff", dir.file("alone.exr"), dir.file("shot.0001.exr")});
   EXPECT_EQ(moved.exit_code, 2) << "the torus turns between frames 1 and 3: " << moved.out;
+}
+
+// Missing output folders are made, as the Write node (and Nuke's and Blender's writers)
+// make them; a folder that cannot be made is named, with nothing written.
+TEST(RenderCli, MissingOutputFoldersAreMade) {
+  test::ScratchDir dir;
+  auto r = test::run_inkpass({"render", kSample, "-o", dir.file("renders/a/shot.####.exr"),
+                              "--size", "8x8", "--aovs", "beauty"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(std::filesystem::is_regular_file(dir.file("renders/a/shot.0001.exr")));
+  test::write_bytes(dir.file("plain"), "a file, not a folder");
+  r = test::run_inkpass(
+      {"render", kSample, "-o", dir.file("plain/b/shot.exr"), "--size", "8x8", "--aovs", "beauty"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("error[write-failed]: cannot create folder '" + dir.file("plain/b") + "'"),
+            std::string::npos)
+      << r.err;
+  EXPECT_EQ(r.out.find("Saved"), std::string::npos) << r.out;
 }
 
 // --skip-existing (a requeued farm task): frames whose file exists are kept as they are, the
@@ -185,7 +205,9 @@ TEST(RenderCli, SkipExistingRendersOnlyTheMissingFrames) {
       << r.err;
   EXPECT_EQ(test::read_bytes(dir.file("s.0001.exr")), "kept, not rendered again");
   EXPECT_EQ(test::read_bytes(dir.file("s.0002.exr")), second);
-  EXPECT_NE(r.out.find("Progress: 3/3 frames (100%)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("Progress: 100% (3/3 frames)\nALF_PROGRESS 100%\nopenjd_progress: 100\n"),
+            std::string::npos)
+      << r.out;
   EXPECT_EQ(dir.entries(), (std::vector<std::string>{"s.0001.exr", "s.0002.exr", "s.0003.exr"}));
 }
 

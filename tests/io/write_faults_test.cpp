@@ -66,9 +66,10 @@ std::string frame_file(const fs::path& folder, int frame) {
 
 // The batch run undisturbed into ref/: the bytes every faulted or killed run must end with.
 void write_reference(const test::ScratchDir& dir) {
-  ASSERT_EQ(
-      run_inkpass({"comp", dir.file("g.jsonc"), "--set", "out.path=ref/comp.####.png"}).exit_code,
-      0);
+  ASSERT_EQ(run_inkpass(
+                {"comp", dir.file("g.jsonc"), "--set", "out.path=" + dir.file("ref/comp.####.png")})
+                .exit_code,
+            0);
 }
 
 // Every frame of the batch in `folder` is the reference's, and no temporary is left there.
@@ -106,9 +107,9 @@ TEST(FileSizeLimit, BatchFailsAtTheFirstFrameAndSkipBadFramesGoesOn) {
   EXPECT_NE(r.err.find("error[frame-failed]: frame 1 failed"), std::string::npos) << r.err;
   EXPECT_TRUE(fs::is_empty(dir.path() / "out"));
   // JPEG used to exit(1) inside libjpeg here; every format now reports and goes on.
-  auto go_on = run_inkpass(
-      {"comp", dir.file("g.jsonc"), "--skip-bad-frames", "--set", "out.path=out/comp.####.jpg"},
-      {.file_size_bytes = 8192});
+  auto go_on = run_inkpass({"comp", dir.file("g.jsonc"), "--skip-bad-frames", "--set",
+                            "out.path=" + dir.file("out/comp.####.jpg")},
+                           {.file_size_bytes = 8192});
   EXPECT_EQ(go_on.exit_code, 1) << go_on.err;
   EXPECT_NE(go_on.err.find("12 of 12 frames failed"), std::string::npos) << go_on.err;
   EXPECT_TRUE(fs::is_empty(dir.path() / "out"));

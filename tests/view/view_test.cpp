@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <httplib.h>
 
+#include <filesystem>
 #include <fstream>
 #include <regex>
 #include <thread>
@@ -365,6 +366,33 @@ TEST_F(View, SaveChangesOnlyTheEditedValueAndReloadFollowsTheFile) {
   ASSERT_FALSE(broken["diagnostics"].empty());
   EXPECT_EQ(broken["diagnostics"][0]["code"], "syntax");
   EXPECT_EQ(get("/api/image?node=out")->status, 422);
+}
+
+// A path of a --set on the command line is relative to the folder the viewer started in;
+// a path typed in the panel is relative to the graph file, as the file's own paths are.
+// "Copy as command" gives both from the current folder, and Save writes both from the file.
+TEST(ViewPaths, CommandLinePathsAreFromTheCurrentFolderAndPanelPathsFromTheFile) {
+  test::ScratchDir dir;
+  std::filesystem::create_directories(dir.path() / "shots");
+  test::write_bytes(dir.file("shots/paper.jsonc"), R"({"format": "inkpass-graph", "version": 1,
+  "nodes": {
+    "paper": {"type": "Constant", "params": {"size": [8, 8]}},
+    "one": {"type": "Write", "inputs": {"image": "paper"}, "params": {"path": "one.png"}},
+    "two": {"type": "Write", "inputs": {"image": "paper"}, "params": {"path": "two.png"}}}})");
+  const std::filesystem::path started_in = std::filesystem::current_path();
+  std::filesystem::current_path(dir.path());
+  {
+    Session session(SessionOptions{"shots/paper.jsonc", "", {"one.path=renders/one.png"}});
+    ASSERT_TRUE(session.set_param("two", "path", "more/two.png").applied);
+    EXPECT_EQ(session.command(),
+              "inkpass comp shots/paper.jsonc --set 'one.path=\"renders/one.png\"' --set "
+              "'two.path=\"shots/more/two.png\"'");
+    EXPECT_EQ(session.save(), (std::vector<std::string>{"one.path", "two.path"}));
+  }
+  std::filesystem::current_path(started_in);
+  const std::string saved = test::read_bytes(dir.file("shots/paper.jsonc"));
+  EXPECT_NE(saved.find(R"("path": "../renders/one.png")"), std::string::npos) << saved;
+  EXPECT_NE(saved.find(R"("path": "more/two.png")"), std::string::npos) << saved;
 }
 
 TEST(ViewCli, RefusesABadCommandLine) {
