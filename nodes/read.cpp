@@ -6,8 +6,10 @@
 #include <algorithm>
 #include <filesystem>
 #include <map>
+#include <optional>
 
 #include "core/aov.h"
+#include "io/color.h"
 #include "io/frames.h"
 #include "io/image_io.h"
 #include "nodes/node_support.h"
@@ -21,6 +23,7 @@ struct PortChannels {
   std::vector<std::pair<std::string, std::string>> channels;  // (port channel, file channel)
   std::vector<std::string> optional;                          // port channels that may be absent
   const char* doc;
+  bool colour;  // R,G,B colour, converted into the config's scene_linear; else data
 };
 
 // One output port per AOV of the table (core/aov.h) that has one, in its order.
@@ -29,7 +32,7 @@ const std::vector<PortChannels>& aov_ports() {
     std::vector<PortChannels> out;
     for (const AovSpec& spec : kAovTable) {
       if (!spec.port) continue;
-      PortChannels port{spec.port, {}, {}, spec.port_doc};
+      PortChannels port{spec.port, {}, {}, spec.port_doc, !spec.data};
       for (int c = 0; c < spec.channel_count; ++c)
         port.channels.emplace_back(spec.channels[size_t(c)].port, spec.channels[size_t(c)].file);
       if (spec.optional_channel) port.optional.push_back(spec.optional_channel);
@@ -56,6 +59,26 @@ class ReadNode : public graph::SourceNode {
       return result;
     }
     io::ImageHeader header = io::read_header(path_);
+    const std::string& chosen = setup_.params.string("colorspace");
+    if (!chosen.empty() && !io::is_known_colorspace(chosen))
+      result.problems.push_back(NodeProblem{
+          "param-range",
+          "colorspace: the OCIO config has no colour space, alias or role '" + chosen + "'",
+          "colorspace",
+          {},
+          "list the config's colour spaces with 'ociocheck', or leave it empty to take the "
+          "file's own"});
+    // An EXR's colour is converted here, port by port, so data layers never are; other
+    // formats are converted as they are decoded (io/oiio_io.cpp).
+    exr_colour_.reset();
+    if (header.format == "openexr") {
+      io::FileColour file{path_, {}, std::nullopt, true};
+      if (auto it = header.metadata.find("oiio:ColorSpace"); it != header.metadata.end())
+        if (auto* name = std::get_if<std::string>(&it->second)) file.declared = *name;
+      if (auto it = header.metadata.find("chromaticities"); it != header.metadata.end())
+        if (auto* c = std::get_if<Chromaticities>(&it->second)) file.primaries = *c;
+      exr_colour_ = file;
+    }
     std::map<std::string, bool, std::less<>> in_file;
     for (const auto& c : header.channels) in_file[c.name] = true;
 
@@ -149,6 +172,8 @@ class ReadNode : public graph::SourceNode {
 
   void run(const RunArgs& args) const override {
     io::ReadOptions options;
+    const std::string& chosen = setup_.params.string("colorspace");
+    if (!exr_colour_) options.input_colorspace = chosen;
     for (size_t p = 0; p < plan_.size(); ++p)
       if (args.outputs[p])
         for (const auto& [name, file_name] : plan_[p])
@@ -171,12 +196,23 @@ class ReadNode : public graph::SourceNode {
         args.outputs[p]->plane(name) = --uses[file_name] == 0 ? std::move(source) : Plane(source);
       }
     }
+    if (!exr_colour_) return;
+    const io::ColorTransform to_linear = io::file_to_scene_linear(chosen, *exr_colour_);
+    if (to_linear.is_noop()) return;
+    const auto& ports = aov_ports();
+    for (size_t p = 0; p < ports.size(); ++p) {
+      Image* out = args.outputs[p];
+      if (!out || !ports[p].colour) continue;
+      Plane *r = out->find("R"), *g = out->find("G"), *b = out->find("B");
+      if (r && g && b) to_linear.apply(*r, *g, *b);
+    }
   }
 
  private:
   NodeSetup setup_;
   std::string path_;
   std::vector<std::vector<std::pair<std::string, std::string>>> plan_;  // per port
+  std::optional<io::FileColour> exr_colour_;  // what an EXR says of its colour
 
   static size_t first_used(const RunArgs& args) {
     for (size_t p = 0; p < args.outputs.size(); ++p)
@@ -215,6 +251,15 @@ const NodeSpec& read_spec() {
                  Json::object(),
                  "\"<port>.<channel>\": \"<file channel>\" for files from other renderers, e.g. "
                  "{\"depth.Z\": \"ViewLayer.Depth.Z\"}.",
+                 0,
+                 0,
+                 {}},
+       ParamSpec{"colorspace",
+                 ParamType::string,
+                 "",
+                 "The OCIO colour space of the file's colour (beauty, albedo, light), converted "
+                 "to the config's scene_linear. Empty: the file's own oiio:ColorSpace or EXR "
+                 "chromaticities, then the config's file rules, then its roles.",
                  0,
                  0,
                  {}}},

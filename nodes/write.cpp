@@ -2,7 +2,11 @@
 // chosen pixel type and compression; PNG/JPEG/TIFF go through the OCIO display transform
 // (design.md, colour), or unconverted with `data`. Every write is atomic (io/atomic_file.h).
 
+#include <filesystem>
+
+#include "core/text.h"
 #include "io/atomic_file.h"
+#include "io/color.h"
 #include "io/frames.h"
 #include "io/image_io.h"
 #include "nodes/node_support.h"
@@ -58,6 +62,11 @@ class WriteNode : public graph::SinkNode {
     size_t non_finite = 0;
     io::WriteOptions options = options_;
     options.non_finite_pixels = &non_finite;
+    // A scene-linear EXR says which config's scene_linear its colour is (a PNG records its
+    // display and view as it is encoded, io/oiio_io.cpp).
+    const std::string ext = to_lower(std::filesystem::path(path_).extension().string());
+    if (ext == ".exr" && !options.data && args.inputs[0]->has_channel("R"))
+      options.metadata.merge(io::scene_linear_record());
     io::write_image(*args.inputs[0], path_, options);
     if (non_finite > 0 && args.warnings)
       args.warnings->push_back(NodeProblem{

@@ -4,7 +4,11 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
+#include <cctype>
+#include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <functional>
 #include <map>
@@ -215,6 +219,206 @@ ColorTransform colorspace_transform(const std::string& from, const std::string& 
 
 ColorTransform to_scene_linear(const std::string& colorspace) {
   return colorspace_transform(colorspace, OCIO::ROLE_SCENE_LINEAR);
+}
+
+namespace {
+std::string config_text_locked() {
+  const char* name = config_locked()->getName();
+  return (name && *name ? std::string(name) + " (" + g_info.path + ")" : g_info.path);
+}
+}  // namespace
+
+Metadata display_record(const std::string& display, const std::string& view) {
+  display_transform(display, view);  // the same checks and errors
+  std::lock_guard lock(g_mutex);
+  const auto& config = config_locked();
+  const std::string d = display.empty() ? config->getDefaultDisplay() : display;
+  const std::string v = view.empty() ? config->getDefaultView(d.c_str()) : view;
+  return {{"inkpass/ocio:config", config_text_locked()},
+          {"inkpass/ocio:display", d},
+          {"inkpass/ocio:view", v}};
+}
+
+Metadata scene_linear_record() {
+  std::lock_guard lock(g_mutex);
+  const auto& config = config_locked();
+  auto space = config->getColorSpace(OCIO::ROLE_SCENE_LINEAR);
+  Metadata m{{"inkpass/ocio:config", config_text_locked()}};
+  if (space) m["oiio:ColorSpace"] = std::string(space->getName());
+  return m;
+}
+
+namespace {
+
+using Matrix3 = std::array<std::array<double, 3>, 3>;
+
+Matrix3 multiply(const Matrix3& a, const Matrix3& b) {
+  Matrix3 m{};
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j)
+      for (int k = 0; k < 3; ++k) m[i][j] += a[i][k] * b[k][j];
+  return m;
+}
+
+Matrix3 inverse(const Matrix3& m) {
+  const double det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) -
+                     m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
+                     m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+  Matrix3 r{};
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) {
+      const int a = (j + 1) % 3, b = (j + 2) % 3, c = (i + 1) % 3, d = (i + 2) % 3;
+      r[i][j] = (m[a][c] * m[b][d] - m[a][d] * m[b][c]) / det;
+    }
+  return r;
+}
+
+std::array<double, 3> xyz_of(double x, double y) {
+  return {x / y, 1.0, (1.0 - x - y) / y};
+}
+
+// RGB -> XYZ of a set of primaries and white (SMPTE RP 177).
+Matrix3 rgb_to_xyz(const std::array<float, 8>& xy) {
+  Matrix3 p{};
+  for (int c = 0; c < 3; ++c) {
+    const auto v = xyz_of(xy[size_t(2 * c)], xy[size_t(2 * c + 1)]);
+    for (int i = 0; i < 3; ++i) p[i][c] = v[size_t(i)];
+  }
+  const auto w = xyz_of(xy[6], xy[7]);
+  const Matrix3 pi = inverse(p);
+  for (int c = 0; c < 3; ++c) {
+    const double s = pi[c][0] * w[0] + pi[c][1] * w[1] + pi[c][2] * w[2];
+    for (int i = 0; i < 3; ++i) p[i][c] *= s;
+  }
+  return p;
+}
+
+// Bradford chromatic adaptation from one white (x, y) to another.
+Matrix3 bradford(double xs, double ys, double xd, double yd) {
+  const Matrix3 b{
+      {{0.8951, 0.2664, -0.1614}, {-0.7502, 1.7135, 0.0367}, {0.0389, -0.0685, 1.0296}}};
+  const auto ws = xyz_of(xs, ys), wd = xyz_of(xd, yd);
+  Matrix3 scale{};
+  for (int i = 0; i < 3; ++i) {
+    const double s = b[i][0] * ws[0] + b[i][1] * ws[1] + b[i][2] * ws[2];
+    const double d = b[i][0] * wd[0] + b[i][1] * wd[1] + b[i][2] * wd[2];
+    scale[i][i] = d / s;
+  }
+  return multiply(inverse(b), multiply(scale, b));
+}
+
+// ACES2065-1 (AP0, the ACES white): what the aces_interchange role names in every OCIO 2
+// config (OCIO's own definition of the role).
+constexpr std::array<float, 8> kAp0{0.7347f, 0.2653f,  0.0f,     1.0f,
+                                    0.0001f, -0.0770f, 0.32168f, 0.33767f};
+
+Matrix3 to_ap0(const std::array<float, 8>& xy) {
+  return multiply(inverse(rgb_to_xyz(kAp0)),
+                  multiply(bradford(xy[6], xy[7], kAp0[6], kAp0[7]), rgb_to_xyz(xy)));
+}
+
+// The encoding a file's oiio:ColorSpace names, when it names one inkpass can build.
+struct Encoding {
+  enum Kind { unknown, linear, srgb, power } kind = unknown;
+  double exponent = 1.0;
+};
+
+Encoding encoding_of(const std::string& declared, bool is_float) {
+  std::string d;
+  for (char c : declared) d += char(std::tolower(static_cast<unsigned char>(c)));
+  if (d.empty()) return {is_float ? Encoding::linear : Encoding::srgb};
+  if (d == "linear" || d == "lin_srgb" || d == "lin_rec709" || d == "scene_linear")
+    return {Encoding::linear};
+  if (d == "srgb" || d == "srgb_tx" || d == "srgb_texture") return {Encoding::srgb};
+  for (const char* prefix : {"gammacorrected", "gamma"})
+    if (d.rfind(prefix, 0) == 0) {
+      const double g = std::atof(d.c_str() + std::strlen(prefix));
+      if (g > 0.1 && g < 10) return {Encoding::power, g};
+    }
+  return {};
+}
+
+}  // namespace
+
+ColorTransform file_to_scene_linear(const std::string& chosen, const FileColour& file,
+                                    std::string* used) {
+  auto say = [&](const std::string& what) {
+    if (used) *used = what;
+  };
+  bool declared_known = false, has_interchange = false;
+  std::string rule, integer_role;
+  {
+    std::lock_guard lock(g_mutex);
+    const auto& config = config_locked();
+    if (!chosen.empty()) require_colorspace(config, chosen);
+    declared_known = !file.declared.empty() && config->getColorSpace(file.declared.c_str());
+    has_interchange = config->hasRole(OCIO::ROLE_INTERCHANGE_SCENE);
+    if (!file.path.empty() && !config->filepathOnlyMatchesDefaultRule(file.path.c_str()))
+      rule = config->getColorSpaceFromFilepath(file.path.c_str());
+    for (const char* role : {OCIO::ROLE_MATTE_PAINT, OCIO::ROLE_COLOR_PICKING})
+      if (integer_role.empty() && config->hasRole(role)) integer_role = role;
+  }
+  if (!chosen.empty()) {
+    say("the colorspace '" + chosen + "'");
+    return to_scene_linear(chosen);
+  }
+  if (declared_known) {
+    say("the file's colour space '" + file.declared + "'");
+    return to_scene_linear(file.declared);
+  }
+  const Encoding encoding = encoding_of(file.declared, file.is_float);
+  if (encoding.kind != Encoding::unknown && has_interchange) {
+    const Chromaticities primaries = file.primaries.value_or(Chromaticities{});
+    std::string key =
+        "file:" + std::to_string(int(encoding.kind)) + ":" + std::to_string(encoding.exponent);
+    for (float v : primaries.xy) key += ":" + std::to_string(v);
+    say(file.primaries ? "the file's primaries" : "Rec.709 primaries");
+    return make_color_transform(compile(key, [&](const OCIO::ConstConfigRcPtr& config) {
+      auto group = OCIO::GroupTransform::Create();
+      if (encoding.kind == Encoding::srgb) {
+        auto decode = OCIO::ExponentWithLinearTransform::Create();
+        decode->setGamma({2.4, 2.4, 2.4, 1.0});
+        decode->setOffset({0.055, 0.055, 0.055, 0.0});
+        group->appendTransform(decode);
+      } else if (encoding.kind == Encoding::power) {
+        auto decode = OCIO::ExponentTransform::Create();
+        decode->setValue({encoding.exponent, encoding.exponent, encoding.exponent, 1.0});
+        group->appendTransform(decode);
+      }
+      // The primaries into the config: file RGB -> ACES2065-1 -> scene_linear. Where the
+      // whole is the identity (the config's scene_linear has these primaries), it is left
+      // out, so such files are read exactly as they are.
+      const Matrix3 m = to_ap0(primaries.xy);
+      auto matrix = OCIO::MatrixTransform::Create();
+      double m44[16] = {m[0][0], m[0][1], m[0][2], 0, m[1][0], m[1][1], m[1][2], 0,
+                        m[2][0], m[2][1], m[2][2], 0, 0,       0,       0,       1};
+      matrix->setMatrix(m44);
+      auto into = OCIO::ColorSpaceTransform::Create();
+      into->setSrc(OCIO::ROLE_INTERCHANGE_SCENE);
+      into->setDst(OCIO::ROLE_SCENE_LINEAR);
+      auto primaries_group = OCIO::GroupTransform::Create();
+      primaries_group->appendTransform(matrix);
+      primaries_group->appendTransform(into);
+      const auto cpu = config->getProcessor(primaries_group)->getDefaultCPUProcessor();
+      bool identity = true;
+      for (int c = 0; c < 3; ++c) {
+        float rgb[3] = {0, 0, 0};
+        rgb[c] = 1;
+        cpu->applyRGB(rgb);
+        for (int i = 0; i < 3; ++i) identity = identity && std::fabs(rgb[i] - (i == c)) < 1e-4f;
+      }
+      if (!identity) group->appendTransform(primaries_group);
+      return config->getProcessor(group);
+    }));
+  }
+  if (!rule.empty()) {
+    say("the config's file rule, '" + rule + "'");
+    return to_scene_linear(rule);
+  }
+  const std::string role =
+      file.is_float || integer_role.empty() ? OCIO::ROLE_SCENE_LINEAR : integer_role;
+  say("the config's role '" + role + "'");
+  return to_scene_linear(role);
 }
 
 }  // namespace inkpass::io

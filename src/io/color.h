@@ -5,10 +5,12 @@
 
 #include <cstddef>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "core/image.h"
+#include "core/metadata.h"
 
 namespace inkpass::io {
 
@@ -53,5 +55,35 @@ ColorTransform display_transform(const std::string& display, const std::string& 
 ColorTransform to_scene_linear(const std::string& colorspace);
 // Any two colour spaces.
 ColorTransform colorspace_transform(const std::string& from, const std::string& to);
+
+// What a written file records of the colour management that made it (docs/conventions.md):
+// "inkpass/ocio:config" (the config's name and file) always; for a file through a display
+// transform its "inkpass/ocio:display" and "inkpass/ocio:view" (defaults resolved); for a
+// scene-linear EXR, "oiio:ColorSpace" naming the config's scene_linear colour space, which
+// Read and OIIO take back. Throws as display_transform does for unknown names.
+Metadata display_record(const std::string& display, const std::string& view);
+Metadata scene_linear_record();
+
+// What a file says of its colour values, for file_to_scene_linear.
+struct FileColour {
+  std::string path;                         // for the config's file rules
+  std::string declared;                     // its oiio:ColorSpace ("" when it does not say)
+  std::optional<Chromaticities> primaries;  // an EXR's chromaticities attribute
+  bool is_float = true;                     // float or half, else integer codes
+};
+// The transform from a file's colour values to the config's scene_linear, never by a
+// hard-coded colour-space name (docs/conventions.md, "colour spaces of inputs"):
+//  1. `chosen` (Read's colorspace parameter) when given: a colour space, alias or role;
+//  2. the file's oiio:ColorSpace, when the config knows the name;
+//  3. the file's own description: its primaries (Rec.709 when it gives none) and its
+//     encoding (sRGB or a pure gamma when it says so or holds integer codes, else linear),
+//     carried into the config through its aces_interchange role (nothing at all where that
+//     is the scene_linear already);
+//  4. the config's file rules for the path, when a rule other than Default matches;
+//  5. its roles: scene_linear for float files, matte_paint (then color_picking) for integer.
+// `used`, when given, receives which it was, for messages. Throws Failure (usage,
+// "color-space") naming an unknown `chosen`.
+ColorTransform file_to_scene_linear(const std::string& chosen, const FileColour& file,
+                                    std::string* used = nullptr);
 
 }  // namespace inkpass::io

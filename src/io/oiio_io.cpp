@@ -119,13 +119,6 @@ bool is_colour_name(const std::string& name) {
   return name == "R" || name == "G" || name == "B" || name == "Y";
 }
 
-// The format's conventional encoding when the file does not say.
-std::string default_colorspace(const OIIO::ImageSpec& spec) {
-  const bool is_float =
-      spec.format.basetype == OIIO::TypeDesc::FLOAT || spec.format.basetype == OIIO::TypeDesc::HALF;
-  return is_float ? "scene_linear" : "sRGB";
-}
-
 }  // namespace
 
 void check_limits(const std::string& path, int width, int height, size_t channels,
@@ -200,21 +193,20 @@ Image decode_oiio(const std::string& path, std::unique_ptr<OIIO::ImageInput> in,
   // Linearise the colour channels, then premultiply by alpha (the graph's convention).
   if (options.stored_values) return pick_channels(std::move(all), header, path, options);
 
-  std::string space = options.input_colorspace;
-  if (space.empty()) {
-    space = spec.get_string_attribute("oiio:ColorSpace");
-    if (space.empty() || !is_known_colorspace(space)) space = default_colorspace(spec);
-  }
+  FileColour file{path, spec.get_string_attribute("oiio:ColorSpace"), std::nullopt,
+                  spec.format.basetype == OIIO::TypeDesc::FLOAT ||
+                      spec.format.basetype == OIIO::TypeDesc::HALF};
+  const ColorTransform to_linear = file_to_scene_linear(options.input_colorspace, file);
   Plane* r = all.find("R");
   Plane* g = all.find("G");
   Plane* b = all.find("B");
   Plane* y = all.find("Y");
   Plane* a = all.find("A");
   if (r && g && b) {
-    to_scene_linear(space).apply(*r, *g, *b);
+    to_linear.apply(*r, *g, *b);
   } else if (y) {
     Plane g2 = *y, b2 = *y;
-    to_scene_linear(space).apply(*y, g2, b2);
+    to_linear.apply(*y, g2, b2);
   }
   if (a) {
     for (Channel& ch : all.channels()) {
@@ -341,7 +333,13 @@ void write_oiio(const Image& image, CheckedFile& file, const std::string& final_
   if (!options.data) spec.attribute("oiio:ColorSpace", "sRGB");
 
   ColorTransform display;
-  if (!options.data) display = display_transform(options.display, options.view);
+  Metadata record_built;  // the config, display and view the pixels went through
+  const Metadata& record = record_built;
+  if (!options.data) {
+    display = display_transform(options.display, options.view);
+    record_built = display_record(options.display, options.view);
+    for (const auto& [name, value] : record) spec.attribute(name, std::get<std::string>(value));
+  }
   const bool colour_rgb = !options.data && names[0] == "R";
   const float max_code = bits == 16 ? 65535.0f : 255.0f;
 
@@ -424,7 +422,7 @@ void write_oiio(const Image& image, CheckedFile& file, const std::string& final_
     layout.srgb = !options.data;
     layout.zlib_level = options.png_compression;
     std::map<std::string, std::string, std::less<>> text;
-    for (const Metadata* m : {&image.metadata(), &options.metadata})
+    for (const Metadata* m : {&image.metadata(), &options.metadata, &record})
       for (const auto& [name, value] : *m)
         if (auto* str = std::get_if<std::string>(&value)) text[name] = *str;
     if (!options.data) text["oiio:ColorSpace"] = "sRGB";

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "graph/graph.h"
+#include "io/color.h"
 #include "io/image_io.h"
 #include "nodes/all_nodes.h"
 #include "support/test_support.h"
@@ -175,6 +176,58 @@ TEST_F(CompCli, SetPathsAreRelativeToTheCurrentFolder) {
   EXPECT_EQ(r.out.substr(0, r.out.find('\n')), "Saved: '" + dir.file("in/here.0002.exr") + "'");
   EXPECT_TRUE(exists(dir.file("in/here.0002.exr")));
   EXPECT_FALSE(exists(dir.file("here.0002.exr")));
+}
+
+// Read takes an EXR's colour as the file says it is (its chromaticities), into the config's
+// scene_linear: under the ACES studio config a Rec.709 render becomes ACEScg; a colorspace
+// parameter overrides it; data layers are never touched; under the bundled config (Rec.709
+// scene_linear) nothing changes.
+TEST_F(CompCli, ReadConvertsAnExrsColourFromItsPrimaries) {
+  const std::string studio = std::string(INKPASS_SOURCE_DIR) +
+                             "/tests/data/ocio/studio-config-v1.0.0_aces-v1.3_ocio-v2.1.ocio";
+  Image image(4, 4);
+  image.add_channel("R").fill(0.5f);
+  image.add_channel("G").fill(0.1f);
+  image.add_channel("B").fill(0.02f);
+  image.add_channel("A").fill(1.0f);
+  image.add_channel("Z").fill(0.5f);
+  image.metadata()["chromaticities"] = Chromaticities{};
+  io::write_image(image, dir.file("in/rec709.exr"));
+  std::ofstream(dir.file("c.jsonc")) << R"({"format": "inkpass-graph", "version": 1, "nodes": {
+    "r": {"type": "Read", "params": {"path": "in/rec709.exr"}},
+    "out": {"type": "Write", "inputs": {"image": "r"}, "params": {"path": "out/c.exr", "type": "float"}},
+    "z": {"type": "Write", "inputs": {"image": "r.depth"}, "params": {"path": "out/z.exr", "type": "float"}}}})";
+  auto r = run_inkpass({"comp", dir.file("c.jsonc"), "--colorconfig", studio});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  Image acescg = io::read_image(dir.file("out/c.exr"));
+  // The studio config's own "Linear Rec.709 (sRGB)" -> ACEScg.
+  Image want(1, 1);
+  for (const auto& [c, v] :
+       std::vector<std::pair<const char*, float>>{{"R", 0.5f}, {"G", 0.1f}, {"B", 0.02f}})
+    want.add_channel(c).fill(v);
+  io::set_color_config_override(studio);
+  io::colorspace_transform("Linear Rec.709 (sRGB)", "ACEScg")
+      .apply(want.plane("R"), want.plane("G"), want.plane("B"));
+  io::set_color_config_override("");
+  for (const char* c : {"R", "G", "B"})
+    EXPECT_NEAR(acescg.plane(c).at(2, 2), want.plane(c).at(0, 0), 2e-4f) << c;
+  EXPECT_NE(acescg.plane("R").at(2, 2), 0.5f);
+  EXPECT_EQ(io::read_image(dir.file("out/z.exr")).plane("Z").at(2, 2), 0.5f);  // data
+  // The parameter says the file is ACEScg already: nothing is converted.
+  r = run_inkpass(
+      {"comp", dir.file("c.jsonc"), "--colorconfig", studio, "--set", "r.colorspace=ACEScg"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(io::read_image(dir.file("out/c.exr")).plane("R").at(2, 2), 0.5f);
+  r = run_inkpass({"validate", dir.file("c.jsonc"), "--set", "r.colorspace=ACEScgg"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("colorspace: the OCIO config has no colour space, alias or role 'ACEScgg'"),
+            std::string::npos)
+      << r.err;
+  // The bundled config's scene_linear is Rec.709: the values stay as they are.
+  r = run_inkpass({"comp", dir.file("c.jsonc")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(io::read_image(dir.file("out/c.exr")).plane("G").at(2, 2),
+            io::read_image(dir.file("in/rec709.exr")).plane("G").at(2, 2));
 }
 
 TEST_F(CompCli, SkipExistingAfterAnInterruptedRunGivesTheSameFiles) {

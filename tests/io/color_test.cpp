@@ -218,5 +218,79 @@ TEST(ColorIo, ColorspaceTransformRoundTrips) {
   EXPECT_THROW(io::to_scene_linear("ACEScg-nope"), Failure);
 }
 
+// The ACES studio config (OCIO's, BSD-3-Clause, tests/data/ocio): scene_linear is ACEScg and
+// no colour space is named "sRGB". A file's colour still comes in as what the file says it
+// is: an 8-bit sRGB PNG and a Rec.709-primaries EXR each equal the config's own named
+// colour space for that encoding, converted to ACEScg; under the bundled config (Rec.709
+// scene_linear) the EXR's primaries change nothing, bit for bit.
+TEST(ColorIo, FileColourComesFromTheFileUnderTheAcesStudioConfig) {
+  struct RestoreConfig {
+    ~RestoreConfig() { io::set_color_config_override(""); }
+  } restore;
+  io::set_color_config_override(std::string(INKPASS_SOURCE_DIR) +
+                                "/tests/data/ocio/studio-config-v1.0.0_aces-v1.3_ocio-v2.1.ocio");
+  auto expect = [](const std::string& space, float r, float g, float b, const Image& got) {
+    Image want = flat_rgb(r, g, b, got.width(), got.height());
+    io::to_scene_linear(space).apply(want.plane("R"), want.plane("G"), want.plane("B"));
+    for (const char* c : {"R", "G", "B"})
+      EXPECT_NEAR(got.plane(c).at(1, 1), want.plane(c).at(1, 1), 2e-4f) << space << " " << c;
+  };
+  // Rec.709 linear (0.5, 0.1, 0.02) as an EXR says it: chromaticities.
+  const io::ColorTransform exr =
+      io::file_to_scene_linear("", {"shot.exr", "", Chromaticities{}, true});
+  Image linear = flat_rgb(0.5f, 0.1f, 0.02f);
+  exr.apply(linear.plane("R"), linear.plane("G"), linear.plane("B"));
+  expect("Linear Rec.709 (sRGB)", 0.5f, 0.1f, 0.02f, linear);
+  EXPECT_GT(linear.plane("R").at(1, 1) - linear.plane("B").at(1, 1), 0.3f);  // still orange
+  // The file's name for its space is used when the config knows it.
+  std::string used;
+  io::file_to_scene_linear("", {"shot.exr", "ACEScg", Chromaticities{}, true}, &used);
+  EXPECT_EQ(used, "the file's colour space 'ACEScg'");
+  // An 8-bit sRGB PNG loads (it had failed: "unknown OCIO colour space 'sRGB'").
+  test::ScratchDir dir;
+  io::set_color_config_override("");
+  io::WriteOptions raw;
+  raw.data = true;
+  io::write_image(flat_rgb(0.8f, 0.4f, 0.2f), dir.file("codes.png"), raw);
+  io::set_color_config_override(std::string(INKPASS_SOURCE_DIR) +
+                                "/tests/data/ocio/studio-config-v1.0.0_aces-v1.3_ocio-v2.1.ocio");
+  const Image png = io::read_image(dir.file("codes.png"));
+  expect("sRGB - Texture", std::nearbyint(0.8f * 255) / 255, std::nearbyint(0.4f * 255) / 255,
+         std::nearbyint(0.2f * 255) / 255, png);
+  // A colour space chosen by name wins; an unknown one is an error that says so.
+  used.clear();
+  io::file_to_scene_linear("ACEScct", {"shot.exr", "", Chromaticities{}, true}, &used);
+  EXPECT_EQ(used, "the colorspace 'ACEScct'");
+  EXPECT_THROW(io::file_to_scene_linear("ACEScg-nope", {"shot.exr", "", std::nullopt, true}),
+               Failure);
+
+  io::set_color_config_override("");
+  const io::ColorTransform bundled =
+      io::file_to_scene_linear("", {"shot.exr", "", Chromaticities{}, true});
+  EXPECT_TRUE(bundled.is_noop());
+}
+
+// A file says what colour management made it: a PNG its config, display and view (the
+// defaults resolved), a data PNG nothing of the kind.
+TEST(ColorIo, WrittenFilesRecordTheirColourManagement) {
+  test::ScratchDir dir;
+  io::write_image(flat_rgb(0.18f, 0.18f, 0.18f), dir.file("shown.png"));
+  const io::ImageHeader shown = io::read_header(dir.file("shown.png"));
+  auto text = [](const io::ImageHeader& h, const std::string& key) {
+    auto it = h.metadata.find(key);
+    return it == h.metadata.end() ? std::string("(none)") : std::get<std::string>(it->second);
+  };
+  EXPECT_EQ(text(shown, "inkpass/ocio:display"), "sRGB");
+  EXPECT_EQ(text(shown, "inkpass/ocio:view"), "Standard");
+  EXPECT_NE(text(shown, "inkpass/ocio:config").find("inkpass-default ("), std::string::npos)
+      << text(shown, "inkpass/ocio:config");
+  io::WriteOptions raw;
+  raw.data = true;
+  io::write_image(flat_rgb(0.18f, 0.18f, 0.18f), dir.file("data.png"), raw);
+  EXPECT_EQ(text(io::read_header(dir.file("data.png")), "inkpass/ocio:view"), "(none)");
+  const Metadata exr = io::scene_linear_record();
+  EXPECT_EQ(std::get<std::string>(exr.at("oiio:ColorSpace")), "Linear Rec.709 (sRGB)");
+}
+
 }  // namespace
 }  // namespace inkpass
