@@ -9,6 +9,7 @@
 #include <optional>
 
 #include "core/aov.h"
+#include "core/text.h"
 #include "io/color.h"
 #include "io/frames.h"
 #include "io/image_io.h"
@@ -41,6 +42,38 @@ const std::vector<PortChannels>& aov_ports() {
     return out;
   }();
   return ports;
+}
+
+// Whose names the file's channels have (Read's `preset`).
+enum class Preset { inkpass, blender };
+
+Preset preset_of(const std::string& name) {
+  return name == "blender" ? Preset::blender : Preset::inkpass;
+}
+
+const char* preset_name(Preset preset) {
+  return preset == Preset::blender ? "Blender's Cycles" : "inkpass";
+}
+
+// The file channels a port channel is read from: inkpass's own name, or Blender 3.4 Cycles'
+// multilayer EXR passes in the view layer (Combined, DiffCol, Depth, Normal, Position, UV,
+// CryptoObject00; light is Cbright as Cycles splits it, DiffDir + DiffInd: the diffuse
+// light before the surface colour, method.md 1). Empty: the renderer has no such pass
+// (Cycles has none for uvd and hull).
+std::vector<std::string> preset_channels(Preset preset, const std::string& layer,
+                                         std::string_view port, const std::string& channel,
+                                         const std::string& inkpass_name) {
+  if (preset == Preset::inkpass) return {inkpass_name};
+  const std::string in = layer + ".";
+  if (port == "beauty") return {in + "Combined." + channel};
+  if (port == "albedo") return {in + "DiffCol." + channel};
+  if (port == "light") return {in + "DiffDir." + channel, in + "DiffInd." + channel};
+  if (port == "depth") return {in + "Depth.Z"};
+  if (port == "normal") return {in + "Normal." + channel};
+  if (port == "position") return {in + "Position." + channel};
+  if (port == "uv") return {in + "UV." + channel};
+  if (port == "id") return {in + "CryptoObject00.R"};
+  return {};
 }
 
 class ReadNode : public graph::SourceNode {
@@ -82,7 +115,10 @@ class ReadNode : public graph::SourceNode {
     std::map<std::string, bool, std::less<>> in_file;
     for (const auto& c : header.channels) in_file[c.name] = true;
 
-    // channel_map: "port.channel" -> the file's name for it.
+    // channel_map: "port.channel" -> the file's name for it, or "port" -> a whole layer
+    // ("beauty": "ViewLayer.Combined" is ViewLayer.Combined.R, .G, .B, .A).
+    std::vector<std::string> file_names;
+    for (const auto& c : header.channels) file_names.push_back(c.name);
     std::map<std::string, std::string> mapped;
     for (const auto& [key, value] : setup_.params.json("channel_map").items()) {
       size_t dot = key.find('.');
@@ -90,62 +126,88 @@ class ReadNode : public graph::SourceNode {
       auto it =
           std::find_if(ports.begin(), ports.end(), [&](const auto& p) { return p.port == port; });
       const std::string channel = dot == std::string::npos ? std::string() : key.substr(dot + 1);
-      bool known = it != ports.end() && dot != std::string::npos &&
-                   std::any_of(it->channels.begin(), it->channels.end(),
-                               [&](const auto& c) { return c.first == channel; });
+      bool known =
+          it != ports.end() && (dot == std::string::npos ||
+                                std::any_of(it->channels.begin(), it->channels.end(),
+                                            [&](const auto& c) { return c.first == channel; }));
       if (!known || !value.is_string()) {
-        result.problems.push_back(
-            NodeProblem{"param-range",
-                        "channel_map: '" + key +
-                            "' must be \"<port>.<channel>\" of an AOV port (such as \"depth.Z\", "
-                            "\"normal.X\") mapped to a channel name string",
-                        "channel_map",
-                        {},
-                        {}});
+        result.problems.push_back(NodeProblem{
+            "param-range",
+            "channel_map: '" + key +
+                "' must be \"<port>.<channel>\" of an AOV port (such as \"depth.Z\", "
+                "\"normal.X\") mapped to a channel name, or \"<port>\" mapped to a layer "
+                "(\"beauty\": \"ViewLayer.Combined\")",
+            "channel_map",
+            {},
+            {}});
         continue;
       }
-      if (!in_file.count(value.get<std::string>()))
-        result.problems.push_back(NodeProblem{"channel-missing",
-                                              "channel_map: '" + key + "' maps to '" +
-                                                  value.get<std::string>() + "', which " + path_ +
-                                                  " does not have",
-                                              "channel_map",
-                                              {},
-                                              {}});
-      mapped[key] = value.get<std::string>();
+      std::vector<std::pair<std::string, std::string>> entries;  // (port.channel, file channel)
+      if (dot == std::string::npos) {
+        for (const auto& c : it->channels)
+          entries.emplace_back(port + "." + c.first, value.get<std::string>() + "." + c.first);
+      } else {
+        entries.emplace_back(key, value.get<std::string>());
+      }
+      for (const auto& [entry, file_name] : entries) {
+        if (!in_file.count(file_name)) {
+          std::string hint;
+          if (auto m = graph::did_you_mean(file_name, file_names))
+            hint = "did you mean '" + *m + "'?";
+          result.problems.push_back(NodeProblem{"channel-missing",
+                                                "channel_map: '" + key + "' maps to '" + file_name +
+                                                    "', which " + path_ + " does not have",
+                                                "channel_map",
+                                                {},
+                                                hint});
+        }
+        mapped[entry] = file_name;
+      }
     }
 
+    const Preset preset = preset_of(setup_.params.string("preset"));
+    const std::string& layer = setup_.params.string("view_layer");
     plan_.assign(ports.size() + 1, {});
     for (size_t p = 0; p < ports.size(); ++p) {
       ImageFormat& format = result.outputs[p];
       format.width = header.width;
       format.height = header.height;
       std::vector<std::string> missing;
-      for (const auto& [name, default_file_name] : ports[p].channels) {
+      bool no_pass = false;  // the preset's renderer writes nothing for this port
+      for (const auto& [name, inkpass_name] : ports[p].channels) {
         auto m = mapped.find(std::string(ports[p].port) + "." + name);
-        std::string file_name = m != mapped.end() ? m->second : default_file_name;
-        if (in_file.count(file_name)) {
+        std::vector<std::string> sources =
+            m != mapped.end() ? std::vector<std::string>{m->second}
+                              : preset_channels(preset, layer, ports[p].port, name, inkpass_name);
+        const bool present =
+            !sources.empty() && std::all_of(sources.begin(), sources.end(),
+                                            [&](const std::string& f) { return in_file.count(f); });
+        if (present) {
           format.channels.push_back(name);
-          plan_[p].emplace_back(name, file_name);
+          plan_[p].push_back({name, sources});
         } else if (std::find(ports[p].optional.begin(), ports[p].optional.end(), name) ==
                    ports[p].optional.end()) {
-          missing.push_back(file_name);
+          no_pass = no_pass || sources.empty();
+          if (!sources.empty()) missing.push_back(join(sources, " + "));
         }
       }
+      if (no_pass) missing = {"pass for it (" + std::string(preset_name(preset)) + " writes none)"};
       if (!missing.empty()) {
         format.channels.clear();
         plan_[p].clear();
         if (args.outputs_used[p]) {
-          std::string looked;
-          for (const auto& m : missing) looked += (looked.empty() ? "" : ", ") + m;
-          result.problems.push_back(NodeProblem{
-              "channel-missing",
-              "output '" + std::string(ports[p].port) + "' is linked, but " + path_ + " has no " +
-                  looked,
-              "path",
-              {},
-              "name the file's channels with \"channel_map\": { \"" + std::string(ports[p].port) +
-                  "." + ports[p].channels.front().first + "\": \"<file channel>\" }"});
+          // Not an error here: an optional input linked to this port reads as unlinked (the
+          // engine says so, with what the node does instead); a required one fails there.
+          result.unfed.push_back(
+              {p, NodeProblem{"channel-missing",
+                              "output '" + std::string(ports[p].port) + "' is linked, but " +
+                                  path_ + " has no " + join(missing, ", "),
+                              "path",
+                              {},
+                              "name the file's channels with \"channel_map\": { \"" +
+                                  std::string(ports[p].port) + "\": \"<layer>\" } or { \"" +
+                                  std::string(ports[p].port) + "." +
+                                  ports[p].channels.front().first + "\": \"<file channel>\" }"}});
         }
       }
     }
@@ -155,7 +217,7 @@ class ReadNode : public graph::SourceNode {
     all.height = header.height;
     for (const auto& c : header.channels) {
       all.channels.push_back(c.name);
-      plan_.back().emplace_back(c.name, c.name);
+      plan_.back().push_back({c.name, {c.name}});
     }
     return result;
   }
@@ -174,26 +236,35 @@ class ReadNode : public graph::SourceNode {
     io::ReadOptions options;
     const std::string& chosen = setup_.params.string("colorspace");
     if (!exr_colour_) options.input_colorspace = chosen;
+    std::map<std::string, int> uses;  // readers of each file channel
     for (size_t p = 0; p < plan_.size(); ++p)
       if (args.outputs[p])
-        for (const auto& [name, file_name] : plan_[p])
-          if (std::find(options.channels.begin(), options.channels.end(), file_name) ==
-              options.channels.end())
-            options.channels.push_back(file_name);
+        for (const auto& entry : plan_[p])
+          for (const auto& file_name : entry.files)
+            if (uses[file_name]++ == 0) options.channels.push_back(file_name);
     Image decoded = io::read_image(path_, options);
     if (decoded.width() != args.outputs[first_used(args)]->width() ||
         decoded.height() != args.outputs[first_used(args)]->height())
       fail_malformed(path_, "file-changed", "the file changed size between compile and read");
-    std::map<std::string, int> uses;
-    for (size_t p = 0; p < plan_.size(); ++p)
-      if (args.outputs[p])
-        for (const auto& entry : plan_[p]) ++uses[entry.second];
     for (size_t p = 0; p < plan_.size(); ++p) {
       if (!args.outputs[p]) continue;
-      for (const auto& [name, file_name] : plan_[p]) {
-        Plane& source = decoded.plane(file_name);
-        // The last reader of a file channel takes its plane; earlier ones copy it.
-        args.outputs[p]->plane(name) = --uses[file_name] == 0 ? std::move(source) : Plane(source);
+      for (const auto& entry : plan_[p]) {
+        // The last reader of a file channel takes its plane; earlier ones copy it. A channel
+        // of several passes (Cycles' DiffDir + DiffInd) is their sum.
+        auto take = [&](const std::string& file_name) {
+          Plane& source = decoded.plane(file_name);
+          return --uses[file_name] == 0 ? std::move(source) : Plane(source);
+        };
+        Plane sum = take(entry.files.front());
+        for (size_t f = 1; f < entry.files.size(); ++f) {
+          const Plane more = take(entry.files[f]);
+          for (int y = 0; y < sum.height(); ++y) {
+            float* row = sum.row(y);
+            const float* add = more.row(y);
+            for (int x = 0; x < sum.width(); ++x) row[x] += add[x];
+          }
+        }
+        args.outputs[p]->plane(entry.name) = std::move(sum);
       }
     }
     if (!exr_colour_) return;
@@ -211,8 +282,12 @@ class ReadNode : public graph::SourceNode {
  private:
   NodeSetup setup_;
   std::string path_;
-  std::vector<std::vector<std::pair<std::string, std::string>>> plan_;  // per port
-  std::optional<io::FileColour> exr_colour_;  // what an EXR says of its colour
+  struct PortChannel {
+    std::string name;                // on the port
+    std::vector<std::string> files;  // the file channels it is (their sum when several)
+  };
+  std::vector<std::vector<PortChannel>> plan_;  // per port
+  std::optional<io::FileColour> exr_colour_;    // what an EXR says of its colour
 
   static size_t first_used(const RunArgs& args) {
     for (size_t p = 0; p < args.outputs.size(); ++p)
@@ -251,6 +326,23 @@ const NodeSpec& read_spec() {
                  Json::object(),
                  "\"<port>.<channel>\": \"<file channel>\" for files from other renderers, e.g. "
                  "{\"depth.Z\": \"ViewLayer.Depth.Z\"}.",
+                 0,
+                 0,
+                 {}},
+       ParamSpec{"preset",
+                 ParamType::choice,
+                 "inkpass",
+                 "Whose channel names the file has: inkpass (its own render) or blender (a "
+                 "Cycles multilayer EXR: Combined, DiffCol, DiffDir + DiffInd as light, Depth, "
+                 "Normal, Position, UV, CryptoObject00; no uvd or hull). channel_map overrides "
+                 "single channels.",
+                 0,
+                 0,
+                 {"inkpass", "blender"}},
+       ParamSpec{"view_layer",
+                 ParamType::string,
+                 "ViewLayer",
+                 "The Blender view layer whose passes preset blender reads.",
                  0,
                  0,
                  {}},

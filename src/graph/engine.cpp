@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <optional>
 #include <stdexcept>
 
@@ -167,6 +168,8 @@ bool compile(const Graph& graph, int frame, const CompileOptions& options, Plan&
   // Make the nodes. A source whose file for this frame is absent follows
   // --missing-frame here, once for every kind of source (design.md, frames).
   std::vector<bool> broken(plan.nodes.size(), false);
+  // (plan index, output port) -> why a linked output cannot be given (InferResult::unfed).
+  std::map<std::pair<int, int>, NodeProblem> unfed;
   for (size_t p = 0; p < plan.nodes.size(); ++p) {
     PlanNode& n = plan.nodes[p];
     auto make = [&](int for_frame) {
@@ -228,6 +231,7 @@ bool compile(const Graph& graph, int frame, const CompileOptions& options, Plan&
              warning.param.empty() ? graph.where_node(g) : graph.where_param(g, warning.param),
              warning.hint, ExitCode::ok);
     if (!result.problems.empty()) return false;
+    for (auto& [port, why] : result.unfed) unfed[{int(p), int(port)}] = std::move(why);
     result.outputs.resize(n.output_formats.size());
     n.output_formats = std::move(result.outputs);
     return true;
@@ -257,7 +261,7 @@ bool compile(const Graph& graph, int frame, const CompileOptions& options, Plan&
     const ImageFormat* first_input = nullptr;
     size_t first_input_port = 0;
     for (size_t i = 0; i < n.inputs.size(); ++i) {
-      const auto& in = n.inputs[i];
+      auto& in = n.inputs[i];
       if (in.node < 0) continue;
       if (broken[size_t(in.node)]) {
         inputs_ok = false;  // reported at the producer; do not cascade
@@ -267,6 +271,26 @@ bool compile(const Graph& graph, int frame, const CompileOptions& options, Plan&
       const ImageFormat& f = plan.nodes[size_t(in.node)].output_formats[size_t(in.port)];
       const std::string& link = g.inputs[i]->text;
       SourceLocation where = graph.where_input(g, spec.name);
+      if (auto why = unfed.find({in.node, in.port}); f.empty() && why != unfed.end()) {
+        const GraphNode& producer = *plan.nodes[size_t(in.node)].source;
+        if (spec.optional) {
+          // Read as unlinked, and said: the node does what its doc says it does then.
+          report(Severity::warning, "input-unfed",
+                 node_name(g) + ": input " + quote(spec.name) + " links to " + quote(link) +
+                     ", which " + node_name(producer) + " cannot give (" + why->second.message +
+                     "), so it is read as unlinked: " + spec.doc,
+                 where, why->second.hint, ExitCode::ok);
+          --plan.nodes[size_t(in.node)].readers[size_t(in.port)];
+          in = PlanInput{};
+          continue;
+        }
+        report(Severity::error, why->second.code, node_name(producer) + ": " + why->second.message,
+               why->second.param.empty() ? graph.where_node(producer)
+                                         : graph.where_param(producer, why->second.param),
+               why->second.hint, ExitCode::usage);
+        inputs_ok = false;
+        continue;
+      }
       if (f.empty()) {
         report(Severity::error, "channel-missing",
                node_name(g) + ": input " + quote(spec.name) + " links to " + quote(link) +

@@ -145,6 +145,10 @@ struct InferResult {
   std::vector<ImageFormat> outputs;  // per output port; empty channels: not available
   std::vector<NodeProblem> problems;
   std::vector<NodeProblem> warnings;  // reported, but the node still runs
+  // Linked outputs the node cannot give (a file without the channels), with why: an
+  // optional input linked to one is read as unlinked, with a warning that says so; a
+  // required input linked to one is this problem, as an error.
+  std::vector<std::pair<size_t, NodeProblem>> unfed;
 };
 
 // One row of a pixel node: inputs[port][channel] and outputs[channel] point at `width`

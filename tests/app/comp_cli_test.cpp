@@ -327,6 +327,82 @@ TEST_F(CompCli, ReadsOtherRenderersThroughAChannelMap) {
       << unmapped.err;
 }
 
+// preset blender reads a Cycles multilayer EXR with no channel_map: light is Cbright as
+// Cycles splits it (DiffDir + DiffInd); ports Cycles has no pass for (uvd, hull) read as
+// unlinked where the input is optional, with a warning that says what the node does instead,
+// and are an error where it is required. A whole layer maps at once, and a misspelt file
+// channel gets a did-you-mean.
+TEST_F(CompCli, ReadsABlenderCyclesFileWithThePreset) {
+  std::vector<std::string> names;
+  for (const char* pass : {"Combined.R", "Combined.G", "Combined.B", "Combined.A", "Depth.Z",
+                           "Normal.X",   "Normal.Y",   "Normal.Z",   "UV.U",       "UV.V",
+                           "UV.A",       "DiffCol.R",  "DiffCol.G",  "DiffCol.B",  "DiffDir.R",
+                           "DiffDir.G",  "DiffDir.B",  "DiffInd.R",  "DiffInd.G",  "DiffInd.B"})
+    names.push_back(std::string("Shot.") + pass);
+  Image cycles = test::make_gradient_image(24, 16, names);
+  io::WriteOptions float_exr;
+  float_exr.default_type = io::PixelType::float32;
+  io::write_image(cycles, dir.file("cycles.exr"), float_exr);
+  std::ofstream(dir.file("blender.jsonc"))
+      << R"({"format": "inkpass-graph", "version": 1, "nodes": {
+    "aovs": {"type": "Read", "params": {"path": "cycles.exr", "preset": "blender", "view_layer": "Shot"}},
+    "hatch": {"type": "Hatch", "inputs": {"light": "aovs.light", "uv": "aovs.uv", "uvd": "aovs.uvd", "alpha": "aovs.beauty"},
+              "params": {"space": "uv"}},
+    "ink": {"type": "Outline", "inputs": {"depth": "aovs.depth", "normal": "aovs.normal", "hull": "aovs.hull"}},
+    "comp": {"type": "Over", "inputs": {"fg": "ink", "bg": "hatch"}},
+    "out": {"type": "Write", "inputs": {"image": "comp"}, "params": {"path": "toon.png"}},
+    "light": {"type": "Write", "inputs": {"image": "aovs.light"}, "params": {"path": "light.exr", "type": "float"}}}})";
+  auto r = run_inkpass({"comp", dir.file("blender.jsonc")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("warning[input-unfed]: node 'hatch' (Hatch): input 'uvd' links to "
+                       "'aovs.uvd', which node 'aovs' (Read) cannot give (output 'uvd' is linked, "
+                       "but " +
+                       dir.file("cycles.exr") +
+                       " has no pass for it (Blender's Cycles writes none)), so it is read as "
+                       "unlinked: UV derivatives"),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("warning[input-unfed]: node 'ink' (Outline): input 'hull'"),
+            std::string::npos)
+      << r.err;
+  const Image light = io::read_image(dir.file("light.exr"));
+  for (const char* c : {"R", "G", "B"})
+    EXPECT_EQ(light.plane(c).at(7, 5), cycles.plane(std::string("Shot.DiffDir.") + c).at(7, 5) +
+                                           cycles.plane(std::string("Shot.DiffInd.") + c).at(7, 5))
+        << c;
+  EXPECT_TRUE(exists(dir.file("toon.png")));
+
+  // A required input on a port the file cannot feed is an error, at the Read.
+  std::ofstream(dir.file("hull.jsonc")) << R"({"format": "inkpass-graph", "version": 1, "nodes": {
+    "aovs": {"type": "Read", "params": {"path": "cycles.exr", "preset": "blender", "view_layer": "Shot"}},
+    "out": {"type": "Write", "inputs": {"image": "aovs.hull"}, "params": {"path": "hull.png"}}}})";
+  r = run_inkpass({"validate", dir.file("hull.jsonc")});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("error[channel-missing]: node 'aovs' (Read): output 'hull' is linked"),
+            std::string::npos)
+      << r.err;
+
+  // Whole layers, and a misspelt channel.
+  std::ofstream(dir.file("layers.jsonc")) << R"({"format": "inkpass-graph", "version": 1, "nodes": {
+    "aovs": {"type": "Read", "params": {"path": "cycles.exr", "channel_map": {
+      "beauty": "Shot.Combined", "albedo": "Shot.DiffCol", "depth.Z": "Shot.Deph.Z"}}},
+    "out": {"type": "Write", "inputs": {"image": "aovs.albedo"}, "params": {"path": "albedo.exr", "type": "float"}}}})";
+  r = run_inkpass({"validate", dir.file("layers.jsonc")});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(
+      r.err.find("channel_map: 'depth.Z' maps to 'Shot.Deph.Z', which " + dir.file("cycles.exr") +
+                 " does not have\n  hint: did you mean "
+                 "'Shot.Depth.Z'?"),
+      std::string::npos)
+      << r.err;
+  r = run_inkpass({"comp", dir.file("layers.jsonc"), "--set",
+                   "aovs.channel_map={\"beauty\": "
+                   "\"Shot.Combined\", \"albedo\": \"Shot.DiffCol\"}"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(io::read_image(dir.file("albedo.exr")).plane("G").at(3, 3),
+            cycles.plane("Shot.DiffCol.G").at(3, 3));
+}
+
 TEST_F(CompCli, MissingFrameModes) {
   std::filesystem::remove(dir.file("in/shot.0003.exr"));
   auto error = run_inkpass({"comp", dir.file("g.jsonc")});
@@ -585,6 +661,34 @@ TEST(Docs, EveryGraphInTheReadmeAndDocsValidates) {
       run_inkpass({"render", std::string(INKPASS_SOURCE_DIR) + "/samples/scenes/still_life.gltf",
                    "-o", aovs, "--size", "32x24"});
   ASSERT_EQ(render.exit_code, 0) << render.err;
+  // The same render under Blender Cycles' names, for graphs that read with preset blender.
+  const std::string cycles = dir.file("cycles.exr");
+  {
+    const Image ours = io::read_image(aovs);
+    Image theirs(ours.width(), ours.height());
+    for (const auto& [from, to] :
+         std::vector<std::pair<std::string, std::string>>{{"R", "Combined.R"},
+                                                          {"G", "Combined.G"},
+                                                          {"B", "Combined.B"},
+                                                          {"A", "Combined.A"},
+                                                          {"Z", "Depth.Z"},
+                                                          {"N.X", "Normal.X"},
+                                                          {"N.Y", "Normal.Y"},
+                                                          {"N.Z", "Normal.Z"},
+                                                          {"UV.U", "UV.U"},
+                                                          {"UV.V", "UV.V"},
+                                                          {"albedo.R", "DiffCol.R"},
+                                                          {"albedo.G", "DiffCol.G"},
+                                                          {"albedo.B", "DiffCol.B"},
+                                                          {"light.R", "DiffDir.R"},
+                                                          {"light.G", "DiffDir.G"},
+                                                          {"light.B", "DiffDir.B"},
+                                                          {"light.R", "DiffInd.R"},
+                                                          {"light.G", "DiffInd.G"},
+                                                          {"light.B", "DiffInd.B"}})
+      theirs.add_channel("ViewLayer." + to) = ours.plane(from);
+    io::write_image(theirs, cycles);
+  }
   std::vector<std::filesystem::path> pages = {std::filesystem::path(INKPASS_SOURCE_DIR) /
                                               "README.md"};
   for (const auto& e :
@@ -621,15 +725,17 @@ TEST(Docs, EveryGraphInTheReadmeAndDocsValidates) {
       std::vector<std::string> args = {"validate", file, "--frames", "1"};
       for (const auto& [id, node] : json["nodes"].items())
         if (node.value("type", "") == "Read") {
+          const bool blender =
+              node.contains("params") && node["params"].value("preset", "") == "blender";
           args.push_back("--set");
-          args.push_back(id + ".path=" + aovs);
+          args.push_back(id + ".path=" + (blender ? cycles : aovs));
         }
       const auto r = run_inkpass(args);
       EXPECT_EQ(r.exit_code, 0) << where << ":\n" << r.err << block;
     }
   }
-  // The README's example and design.md's toon graph, at least.
-  EXPECT_GE(graphs, 2);
+  // The README's two examples and design.md's toon graph, at least.
+  EXPECT_GE(graphs, 3);
 }
 
 }  // namespace

@@ -368,7 +368,7 @@ namespace {
 // registered type goes through that check in determinism_cli_test, which compiles them all.)
 class MisdeclaredNode : public StencilNode {
  public:
-  InferResult infer(const InferArgs&) override { return {{ImageFormat{4, 4, {"Y"}}}, {}, {}}; }
+  InferResult infer(const InferArgs&) override { return {{ImageFormat{4, 4, {"Y"}}}, {}, {}, {}}; }
   int halo_px() const override { return 0; }
   void run_rows(const RunArgs&, int, int) const override {}
 };
