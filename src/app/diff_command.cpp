@@ -4,8 +4,10 @@
 
 #include <algorithm>
 #include <cctype>
+#include <charconv>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <iomanip>
 #include <iostream>
 #include <limits>
@@ -47,6 +49,7 @@ struct DiffOptions {
   bool absolute = false;
   float scale = 1;
   bool quiet = false;
+  bool idiff_compat = false;
 };
 
 // CLI11's own ranges let NaN through (every comparison with it is false), and a NaN
@@ -205,8 +208,121 @@ std::string report(const DiffOptions& o, const Image& a, const Image& b, const C
   return out.str();
 }
 
+// fmt's "{}" of a float, as idiff prints values and thresholds: the shortest text that
+// reads back as the same float ("1e-06", "0.99607843").
+std::string shortest(float v) {
+  if (std::isnan(v)) return "nan";
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  char text[32];
+  const auto end = std::to_chars(text, text + sizeof text, v).ptr;
+  return std::string(text, end);
+}
+
+std::string printf_g(const char* format, double v) {
+  if (std::isnan(v)) return "nan";  // fmt's spelling; printf's can be "-nan"
+  char text[64];
+  std::snprintf(text, sizeof text, format, v);
+  return text;
+}
+
+// --idiff-compat: idiff 2.4.7's reading, comparison, report and verdict (core/compare.h's
+// compare_like_idiff), for golden tests written against idiff's verdicts.
+int run_diff_idiff_compat(const DiffOptions& o) {
+  if (!o.channels.empty())
+    fail_usage("diff-idiff-compat",
+               "--channels cannot be used with --idiff-compat: idiff compares every channel, by "
+               "index",
+               "drop --channels, or drop --idiff-compat to compare channels by name");
+  if (!o.quiet) std::cout << "Comparing \"" << o.a << "\" and \"" << o.b << "\"\n";
+  io::StoredImage a, b;
+  try {
+    a = io::read_image_as_idiff_does(o.a);
+    b = io::read_image_as_idiff_does(o.b);
+  } catch (const Failure& f) {
+    print_error(f.diagnostic());
+    return kExitFile;
+  }
+  const CompareThresholds& t = o.thresholds;
+  const IdiffResult r = compare_like_idiff({&a.pixels, a.x, a.y}, {&b.pixels, b.x, b.y}, t);
+  auto channel_name = [&](int c) {
+    const auto& ca = a.pixels.channels();
+    const auto& cb = b.pixels.channels();
+    return c < int(ca.size()) ? ca[size_t(c)].name : cb[size_t(c)].name;
+  };
+  auto values_at = [](const io::StoredImage& im, int x, int y) {
+    std::string out;
+    for (const auto& c : im.pixels.channels()) {
+      const int px = x - im.x, py = y - im.y;
+      const bool inside = px >= 0 && py >= 0 && px < im.pixels.width() && py < im.pixels.height();
+      out += (out.empty() ? "" : ", ") + shortest(inside ? c.plane.at(px, py) : 0.0f);
+    }
+    return out;
+  };
+  if (r.verdict != Verdict::pass && !o.quiet) {
+    std::cout << "  Mean error = " << printf_g("%g", r.mean_error) << "\n"
+              << "  RMS error = " << printf_g("%g", r.rms_error) << "\n"
+              << "  Peak SNR = " << printf_g("%g", r.psnr) << "\n"
+              << "  Max error  = " << printf_g("%g", r.max_error);
+    if (r.max_error != 0)
+      std::cout << " @ (" << r.max_x << ", " << r.max_y << ", " << channel_name(r.max_channel)
+                << ")  values are " << values_at(a, r.max_x, r.max_y) << " vs "
+                << values_at(b, r.max_x, r.max_y);
+    std::cout << "\n";
+    const double pixels = double(r.pixel_count);
+    std::cout << "  " << r.warn_pixels << " pixels ("
+              << printf_g("%1.3g", 100.0 * double(r.warn_pixels) / pixels) << "%) over "
+              << shortest(float(t.warn)) << "\n"
+              << "  " << r.fail_pixels << " pixels ("
+              << printf_g("%1.3g", 100.0 * double(r.fail_pixels) / pixels) << "%) over "
+              << shortest(float(t.fail)) << "\n";
+  }
+  bool wrote = true;
+  if (!o.out.empty() && !(o.out_only_if_different && r.verdict == Verdict::pass)) {
+    // The difference over the union of the two windows, channels by index, as idiff's.
+    const int x0 = std::min(a.x, b.x), y0 = std::min(a.y, b.y);
+    const int x1 = std::max(a.x + a.pixels.width(), b.x + b.pixels.width());
+    const int y1 = std::max(a.y + a.pixels.height(), b.y + b.pixels.height());
+    const int channels = int(std::max(a.pixels.channels().size(), b.pixels.channels().size()));
+    Image difference(x1 - x0, y1 - y0);
+    auto value = [](const io::StoredImage& im, int c, int x, int y) {
+      x -= im.x;
+      y -= im.y;
+      if (c >= int(im.pixels.channels().size()) || x < 0 || y < 0 || x >= im.pixels.width() ||
+          y >= im.pixels.height())
+        return 0.0f;
+      return im.pixels.channels()[size_t(c)].plane.at(x, y);
+    };
+    for (int c = 0; c < channels; ++c) {
+      Plane& p = difference.add_channel(channel_name(c));
+      for (int y = y0; y < y1; ++y)
+        for (int x = x0; x < x1; ++x) {
+          const float d = (value(a, c, x, y) - value(b, c, x, y)) * o.scale;
+          p.at(x - x0, y - y0) = o.absolute ? std::fabs(d) : d;
+        }
+    }
+    try {
+      io::WriteOptions write;
+      write.default_type = io::PixelType::float32;
+      io::write_image(difference, o.out, write);
+    } catch (const Failure& f) {
+      print_error(f.diagnostic());
+      wrote = false;
+    }
+  }
+  // idiff -q says FAILURE on stderr, and nothing else.
+  if (!o.quiet)
+    std::cout << to_string(r.verdict) << "\n";
+  else if (r.verdict == Verdict::failure)
+    std::cerr << to_string(r.verdict) << "\n";
+  if (!wrote) return kExitFile;
+  return r.verdict == Verdict::pass      ? kExitPass
+         : r.verdict == Verdict::warning ? kExitWarning
+                                         : kExitFailure;
+}
+
 int run_diff(const DiffOptions& o) {
   if (!o.out.empty()) io::refuse_writing_over_inputs(o.out, {o.a, o.b});  // exit 2
+  if (o.idiff_compat) return run_diff_idiff_compat(o);
   if (!o.quiet) std::cout << "Comparing \"" << o.a << "\" and \"" << o.b << "\"\n";
 
   // Headers first: a size or channel mismatch is reported without decoding any pixels, and
@@ -353,6 +469,10 @@ Subcommand add_diff_command(CLI::App& root) {
       ->check(CLI::Number)
       ->capture_default_str();
   cmd->add_flag("-q,--quiet", o->quiet, "Print only the verdict");
+  cmd->add_flag("--idiff-compat", o->idiff_compat,
+                "Read, compare, report and judge exactly as OIIO idiff 2.4.7 does: channels by "
+                "index, no size check, 8-bit values as stored, warnings alone PASS, NaN as "
+                "idiff counts it (docs/conventions.md)");
 
   return {cmd, [o] {
             o->channels = split_channels(o->channels_arg);

@@ -252,4 +252,78 @@ Image difference_image(const Image& a, const Image& b, const std::vector<std::st
   return out;
 }
 
+IdiffResult compare_like_idiff(const IdiffImage& a, const IdiffImage& b,
+                               const CompareThresholds& t) {
+  const Image& ia = *a.pixels;
+  const Image& ib = *b.pixels;
+  const int x0 = std::min(a.x, b.x), y0 = std::min(a.y, b.y);
+  const int x1 = std::max(a.x + ia.width(), b.x + ib.width());
+  const int y1 = std::max(a.y + ia.height(), b.y + ib.height());
+  const int channels = int(std::max(ia.channels().size(), ib.channels().size()));
+  auto value = [](const IdiffImage& im, int c, int x, int y) {
+    const Image& i = *im.pixels;
+    x -= im.x;
+    y -= im.y;
+    if (c >= int(i.channels().size()) || x < 0 || y < 0 || x >= i.width() || y >= i.height())
+      return 0.0f;
+    return i.channels()[size_t(c)].plane.at(x, y);
+  };
+  // idiff keeps its thresholds in float, and its counts compare as unsigned.
+  const float fail = float(t.fail), warn = float(t.warn);
+  const float fail_relative = float(t.fail_relative), warn_relative = float(t.warn_relative);
+  IdiffResult r;
+  double sum = 0, sum_squares = 0;
+  float peak = 1.0f;
+  for (int y = y0; y < y1; ++y)
+    for (int x = x0; x < x1; ++x) {
+      bool warned = false, failed = false;
+      for (int c = 0; c < channels; ++c) {
+        const float va = value(a, c, x, y), vb = value(b, c, x, y);
+        if (!std::isfinite(va) || !std::isfinite(vb)) {
+          if (std::isnan(va) == std::isnan(vb) && std::isinf(va) == std::isinf(vb)) continue;
+          if (std::isfinite(r.max_error)) {
+            r.max_error = std::numeric_limits<double>::infinity();
+            r.max_x = x, r.max_y = y, r.max_channel = c;
+            continue;
+          }
+        }
+        const float abs_a = std::fabs(va), abs_b = std::fabs(vb);
+        const float mean_abs = float(double(abs_a) * 0.5 + double(abs_b) * 0.5);
+        peak = std::max(peak, std::max(abs_a, abs_b));
+        const double f = std::fabs(va - vb);
+        const double relative = mean_abs > 0 ? f / mean_abs : 0;
+        sum += f;
+        sum_squares += f * f;
+        if (!(f <= r.max_error)) {
+          r.max_error = f;
+          r.max_x = x, r.max_y = y, r.max_channel = c;
+        }
+        if (!warned && !(f <= warn) && !(relative <= warn_relative)) {
+          ++r.warn_pixels;
+          warned = true;
+        }
+        if (!failed && !(f <= fail) && !(relative <= fail_relative)) {
+          ++r.fail_pixels;
+          failed = true;
+        }
+      }
+    }
+  const double values = double(int64_t(x1 - x0) * int64_t(y1 - y0)) * double(channels);
+  r.mean_error = values > 0 ? sum / values : 0;
+  r.rms_error = values > 0 ? std::sqrt(sum_squares / values) : 0;
+  r.psnr = 20.0 * std::log10(double(peak) / r.rms_error);
+  r.pixel_count = std::max<int64_t>(1, int64_t(ia.width()) * int64_t(ia.height()));
+  const double pixels = double(r.pixel_count);
+  if (uint64_t(r.fail_pixels) <= uint64_t(t.allow_failures)) {
+    r.verdict = Verdict::pass;
+  } else if (double(r.fail_pixels) > t.fail_percent / 100.0 * pixels ||
+             r.max_error > float(t.hard_fail)) {
+    r.verdict = Verdict::failure;
+  } else if (double(r.warn_pixels) > t.warn_percent / 100.0 * pixels ||
+             r.max_error > float(t.hard_warn)) {
+    r.verdict = Verdict::warning;
+  }
+  return r;
+}
+
 }  // namespace inkpass

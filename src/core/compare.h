@@ -83,6 +83,35 @@ CompareResult compare_images(const Image& a, const Image& b,
                              const std::vector<std::string>& channels,
                              const CompareThresholds& thresholds);
 
+// idiff 2.4.7's own comparison and verdict, for `inkpass diff --idiff-compat`
+// (docs/conventions.md; read from OIIO v2.4.7.1's idiff.cpp and compare_value, and tested
+// against the idiff binary). Where it differs from compare_images:
+//  - channels are matched by index, not name; one an image lacks is 0;
+//  - the union of the two data windows is compared, in display coordinates; a pixel outside
+//    one image's window is 0 there (no size check); percentages are of A's window;
+//  - |a-b| is taken in float; a value is over a threshold when it is over the absolute one
+//    and its relative error is over the relative one (0: any);
+//  - NaN against NaN and an infinity against an infinity (either sign) are equal; another
+//    non-finite pair sets the max error to +inf once and is not counted; after that such
+//    pairs are counted as their IEEE difference says;
+//  - the verdict is PASS whenever at most allow_failures pixels fail (warnings alone, and
+//    the hard thresholds, included); else FAILURE when the failing pixels are over
+//    fail_percent or the max error over hard_fail; else WARNING when the warning pixels are
+//    over warn_percent or the max error over hard_warn; else PASS.
+struct IdiffImage {
+  const Image* pixels = nullptr;  // the data window
+  int x = 0, y = 0;               // its place in display coordinates
+};
+struct IdiffResult {
+  double mean_error = 0, rms_error = 0, psnr = 0, max_error = 0;
+  int max_x = 0, max_y = 0, max_channel = 0;  // display coordinates, channel index
+  int64_t warn_pixels = 0, fail_pixels = 0;
+  int64_t pixel_count = 1;  // of A's data window (at least 1), as idiff's percentages use
+  Verdict verdict = Verdict::pass;
+};
+IdiffResult compare_like_idiff(const IdiffImage& a, const IdiffImage& b,
+                               const CompareThresholds& thresholds);
+
 struct DifferenceOptions {
   bool absolute = false;  // |a-b| instead of the signed a-b
   float scale = 1;

@@ -86,6 +86,17 @@ ImageHeader read_header(const std::string& path, const ReadLimits& limits = {});
 // attributes become the image's metadata.
 Image read_image(const std::string& path, const ReadOptions& options = {});
 
+// A file as OIIO 2.4's idiff sees it, for `inkpass diff --idiff-compat`: subimage 0, the
+// channels in OIIO's order, the values as stored (8-bit codes times 1/255; a PNG's colour
+// premultiplied by its alpha in integers, as OIIO's reader does), never colour-converted;
+// only the data window, at its place in display coordinates. The header is checked against
+// `limits` first, as read_image checks it.
+struct StoredImage {
+  Image pixels;  // the data window's size
+  int x = 0, y = 0;
+};
+StoredImage read_image_as_idiff_does(const std::string& path, const ReadLimits& limits = {});
+
 // The same for a PNG, JPEG or TIFF file held in memory (a texture embedded in a .glb), with
 // the same limits and errors; `name_for_errors` stands for the file in messages.
 Image read_image_from_memory(const void* data, size_t size, const std::string& name_for_errors,

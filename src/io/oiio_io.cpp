@@ -175,7 +175,7 @@ Image decode_oiio(const std::string& path, std::unique_ptr<OIIO::ImageInput> in,
   }
   std::vector<float> pixels(size_t(spec.width) * size_t(spec.height) * size_t(nch));
   if (!in->read_image(0, 0, 0, nch, OIIO::TypeDesc::FLOAT, pixels.data())) {
-    fail_read(path, "cannot decode the pixels (truncated or corrupt): " + in->geterror());
+    detail::fail_read(path, "cannot decode the pixels (truncated or corrupt): " + in->geterror());
   }
   in->close();
 
@@ -486,6 +486,32 @@ Image read_image_from_memory(const void* data, size_t size, const std::string& n
       name_for_errors,
       detail::open_input(name_for_errors, options.limits, &memory, options.texture_formats),
       options);
+}
+
+StoredImage read_image_as_idiff_does(const std::string& path, const ReadLimits& limits) {
+  read_header(path, limits);  // inkpass's checks of the header, before OIIO decodes anything
+  OIIO::ImageSpec config;
+  config.attribute("limits:imagesize_MB", int(limits.max_bytes >> 20));
+  auto in = OIIO::ImageInput::open(path, &config);
+  if (!in) detail::fail_read(path, "cannot read the image: " + OIIO::geterror());
+  const OIIO::ImageSpec spec = in->spec();
+  const size_t values = size_t(spec.width) * size_t(spec.height) * size_t(spec.nchannels);
+  if (values * sizeof(float) > limits.max_bytes)
+    fail_malformed(path, "image-too-large",
+                   "decoding needs " + std::to_string((values * sizeof(float)) >> 20) +
+                       " MiB, over the limit");
+  std::vector<float> pixels(values);
+  if (!in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, pixels.data()))
+    detail::fail_read(path, "cannot decode the pixels (truncated or corrupt): " + in->geterror());
+  StoredImage out{Image(spec.width, spec.height), spec.x, spec.y};
+  for (int c = 0; c < spec.nchannels; ++c) {
+    Plane& p = out.pixels.add_channel(spec.channel_name(c));
+    for (int y = 0; y < spec.height; ++y)
+      for (int x = 0; x < spec.width; ++x)
+        p.at(x, y) = pixels[(size_t(y) * size_t(spec.width) + size_t(x)) * size_t(spec.nchannels) +
+                            size_t(c)];
+  }
+  return out;
 }
 
 }  // namespace inkpass::io

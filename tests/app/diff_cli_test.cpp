@@ -1,8 +1,12 @@
 // `inkpass diff` end to end: the built binary on EXRs written here.
 
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
+#include <functional>
 #include <limits>
 #include <random>
 #include <sstream>
@@ -402,6 +406,129 @@ TEST(DiffCli, OdWritesTheDifferenceOnlyWhenNotPass) {
   EXPECT_FALSE(std::filesystem::exists(out));
   EXPECT_EQ(diff(files.a, files.b, {"--fail", "1", "--od", "-o", out}).exit_code, 1);
   EXPECT_TRUE(std::filesystem::exists(out));
+}
+
+// --idiff-compat against idiff itself (openimageio-tools, 2.4.7 on Debian 12): on pairs made
+// to hit each place idiff's verdict departs from inkpass's, the same exit code and the same
+// stdout, report included. The default mode's verdicts on the same pairs are the ones
+// docs/conventions.md gives.
+CliResult run_idiff(const std::vector<std::string>& args, const ScratchDir& dir) {
+  std::string command = "idiff";
+  for (const auto& a : args) command += " '" + a + "'";
+  command += " 2>" + dir.file("idiff.err");
+  CliResult r;
+  FILE* pipe = ::popen(command.c_str(), "r");
+  if (!pipe) return r;
+  char buffer[4096];
+  for (size_t n; (n = std::fread(buffer, 1, sizeof buffer, pipe)) > 0;) r.out.append(buffer, n);
+  const int status = ::pclose(pipe);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.err = test::read_bytes(dir.file("idiff.err"));
+  return r;
+}
+
+TEST(DiffIdiffCompat, VerdictsAndReportsEqualIdiffs) {
+  if (std::system("idiff --help >/dev/null 2>&1") != 0) {
+    if (const char* require = std::getenv("INKPASS_REQUIRE_OPTIONAL_TESTS");
+        require && std::string(require) == "1")
+      FAIL() << "idiff is not installed (openimageio-tools), and optional tests are required";
+    GTEST_SKIP() << "idiff is not installed (openimageio-tools): install it to compare";
+  }
+  ScratchDir dir;
+  const Image base = constant_image(4, 4, {"R", "G", "B"}, 0.5f);
+  write_exr(base, dir.file("base.exr"));
+  auto variant = [&](const std::string& name, const std::function<void(Image&)>& change,
+                     const Image& from) {
+    Image image = from;
+    change(image);
+    write_exr(image, dir.file(name));
+    return dir.file(name);
+  };
+  const std::string one_off = variant(
+      "one_off.exr", [](Image& i) { i.plane("R").at(1, 2) = 0.6f; }, base);
+  const std::string three_off = variant(
+      "three_off.exr",
+      [](Image& i) {
+        for (int x = 0; x < 3; ++x) i.plane("G").at(x, 1) = 0.6f;
+      },
+      base);
+  const std::string nan_pixel = variant(
+      "nan.exr", [](Image& i) { i.plane("B").at(2, 2) = std::numeric_limits<float>::quiet_NaN(); },
+      base);
+  const std::string two_inf = variant(
+      "inf.exr",
+      [](Image& i) {
+        i.plane("B").at(0, 0) = std::numeric_limits<float>::infinity();
+        i.plane("B").at(3, 3) = std::numeric_limits<float>::infinity();
+      },
+      base);
+  write_exr(constant_image(8, 4, {"R", "G", "B"}, 0.0f), dir.file("wide.exr"));
+  write_exr(constant_image(4, 4, {"R", "G", "B"}, 0.0f), dir.file("black.exr"));
+  write_exr(constant_image(4, 4, {"R", "G", "B", "A"}, 0.0f), dir.file("black_alpha.exr"));
+  // An 8-bit PNG of code values, and a float EXR holding code / 255 as OIIO reads it.
+  Image codes(4, 4);
+  for (const char* c : {"R", "G", "B"}) {
+    Plane& p = codes.add_channel(c);
+    for (int y = 0; y < 4; ++y)
+      for (int x = 0; x < 4; ++x) p.at(x, y) = float(40 * x + 10 * y + 7) * (1.0f / 255);
+  }
+  io::WriteOptions raw_png;
+  raw_png.data = true;
+  io::write_image(codes, dir.file("codes.png"), raw_png);
+  write_exr(codes, dir.file("codes.exr"));
+
+  struct Case {
+    std::string a, b;
+    std::vector<std::string> options;
+    int idiff_exit;    // what idiff 2.4.7 gives (checked here against the binary)
+    int inkpass_exit;  // inkpass's own mode on the same pair
+  };
+  const std::string b = dir.file("base.exr");
+  const std::vector<Case> cases = {
+      {b, b, {}, 0, 0},
+      {b, one_off, {}, 2, 2},
+      // Warnings with no failure: idiff passes; inkpass warns.
+      {b, three_off, {"-fail", "0.3", "-warn", "0.03"}, 0, 1},
+      // Failures failpercent tolerates, and warnings at the default threshold.
+      {b, three_off, {"-fail", "0.03", "-failpercent", "25"}, 1, 1},
+      // A hard threshold is not looked at while allowfailures covers the failures.
+      {b, one_off, {"-hardfail", "0.05", "-allowfailures", "1"}, 0, 2},
+      {b, one_off, {"-fail", "0.01", "-failrelative", "0.5"}, 0, 1},
+      // No size check: black 4x4 against black 8x4; RGB against RGBA with A = 0.
+      {dir.file("black.exr"), dir.file("wide.exr"), {}, 0, 3},
+      {dir.file("black.exr"), dir.file("black_alpha.exr"), {}, 0, 3},
+      // One NaN is no failure to idiff; two infinities are.
+      {b, nan_pixel, {}, 0, 2},
+      {b, two_inf, {}, 2, 2},
+      // 8-bit values as stored: the PNG equals code / 255 to idiff; inkpass linearises it.
+      {dir.file("codes.png"), dir.file("codes.exr"), {}, 0, 2},
+  };
+  for (const auto& c : cases) {
+    std::vector<std::string> args = c.options;
+    args.push_back(c.a);
+    args.push_back(c.b);
+    const CliResult idiff = run_idiff(args, dir);
+    std::vector<std::string> compat = {"diff", "--idiff-compat"};
+    compat.insert(compat.end(), args.begin(), args.end());
+    const CliResult ours = run_inkpass(compat);
+    const std::string what = c.a + " vs " + c.b;
+    EXPECT_EQ(idiff.exit_code, c.idiff_exit) << what << "\n" << idiff.out << idiff.err;
+    EXPECT_EQ(ours.exit_code, idiff.exit_code) << what << "\n" << ours.out << ours.err;
+    EXPECT_EQ(ours.out, idiff.out) << what;
+    std::vector<std::string> own = {"diff"};
+    own.insert(own.end(), args.begin(), args.end());
+    EXPECT_EQ(run_inkpass(own).exit_code, c.inkpass_exit) << what;
+  }
+  // -q: nothing on stdout, FAILURE on stderr, as idiff.
+  const CliResult quiet = run_inkpass({"diff", "--idiff-compat", "-q", b, one_off});
+  EXPECT_EQ(quiet.exit_code, 2);
+  EXPECT_EQ(quiet.out, "");
+  EXPECT_EQ(quiet.err, "FAILURE\n");
+  EXPECT_EQ(run_idiff({"-q", b, one_off}, dir).err, "FAILURE\n");
+  const CliResult channels = run_inkpass({"diff", "--idiff-compat", "--channels", "R", b, one_off});
+  EXPECT_EQ(channels.exit_code, 64);
+  EXPECT_NE(channels.err.find("--channels cannot be used with --idiff-compat"), std::string::npos)
+      << channels.err;
 }
 
 }  // namespace
