@@ -243,19 +243,17 @@ int run_diff_idiff_compat(const DiffOptions& o) {
     return kExitFile;
   }
   const CompareThresholds& t = o.thresholds;
-  const IdiffResult r = compare_like_idiff({&a.pixels, a.x, a.y}, {&b.pixels, b.x, b.y}, t);
+  const IdiffImage ia{&a.pixels, a.x, a.y}, ib{&b.pixels, b.x, b.y};
+  const IdiffResult r = compare_like_idiff(ia, ib, t);
   auto channel_name = [&](int c) {
     const auto& ca = a.pixels.channels();
     const auto& cb = b.pixels.channels();
     return c < int(ca.size()) ? ca[size_t(c)].name : cb[size_t(c)].name;
   };
-  auto values_at = [](const io::StoredImage& im, int x, int y) {
+  auto values_at = [](const IdiffImage& im, int x, int y) {
     std::string out;
-    for (const auto& c : im.pixels.channels()) {
-      const int px = x - im.x, py = y - im.y;
-      const bool inside = px >= 0 && py >= 0 && px < im.pixels.width() && py < im.pixels.height();
-      out += (out.empty() ? "" : ", ") + shortest(inside ? c.plane.at(px, py) : 0.0f);
-    }
+    for (size_t c = 0; c < im.pixels->channels().size(); ++c)
+      out += (out.empty() ? "" : ", ") + shortest(idiff_value(im, int(c), x, y));
     return out;
   };
   if (r.verdict != Verdict::pass && !o.quiet) {
@@ -265,8 +263,8 @@ int run_diff_idiff_compat(const DiffOptions& o) {
               << "  Max error  = " << printf_g("%g", r.max_error);
     if (r.max_error != 0)
       std::cout << " @ (" << r.max_x << ", " << r.max_y << ", " << channel_name(r.max_channel)
-                << ")  values are " << values_at(a, r.max_x, r.max_y) << " vs "
-                << values_at(b, r.max_x, r.max_y);
+                << ")  values are " << values_at(ia, r.max_x, r.max_y) << " vs "
+                << values_at(ib, r.max_x, r.max_y);
     std::cout << "\n";
     const double pixels = double(r.pixel_count);
     std::cout << "  " << r.warn_pixels << " pixels ("
@@ -284,19 +282,11 @@ int run_diff_idiff_compat(const DiffOptions& o) {
     const int y1 = std::max(a.y + a.pixels.height(), b.y + b.pixels.height());
     const int channels = int(std::max(a.pixels.channels().size(), b.pixels.channels().size()));
     Image difference(x1 - x0, y1 - y0);
-    auto value = [](const io::StoredImage& im, int c, int x, int y) {
-      x -= im.x;
-      y -= im.y;
-      if (c >= int(im.pixels.channels().size()) || x < 0 || y < 0 || x >= im.pixels.width() ||
-          y >= im.pixels.height())
-        return 0.0f;
-      return im.pixels.channels()[size_t(c)].plane.at(x, y);
-    };
     for (int c = 0; c < channels; ++c) {
       Plane& p = difference.add_channel(channel_name(c));
       for (int y = y0; y < y1; ++y)
         for (int x = x0; x < x1; ++x) {
-          const float d = (value(a, c, x, y) - value(b, c, x, y)) * o.scale;
+          const float d = (idiff_value(ia, c, x, y) - idiff_value(ib, c, x, y)) * o.scale;
           p.at(x - x0, y - y0) = o.absolute ? std::fabs(d) : d;
         }
     }

@@ -252,6 +252,15 @@ Image difference_image(const Image& a, const Image& b, const std::vector<std::st
   return out;
 }
 
+float idiff_value(const IdiffImage& image, int c, int x, int y) {
+  const Image& i = *image.pixels;
+  x -= image.x;
+  y -= image.y;
+  if (c >= int(i.channels().size()) || x < 0 || y < 0 || x >= i.width() || y >= i.height())
+    return 0.0f;
+  return i.channels()[size_t(c)].plane.at(x, y);
+}
+
 IdiffResult compare_like_idiff(const IdiffImage& a, const IdiffImage& b,
                                const CompareThresholds& t) {
   const Image& ia = *a.pixels;
@@ -260,14 +269,6 @@ IdiffResult compare_like_idiff(const IdiffImage& a, const IdiffImage& b,
   const int x1 = std::max(a.x + ia.width(), b.x + ib.width());
   const int y1 = std::max(a.y + ia.height(), b.y + ib.height());
   const int channels = int(std::max(ia.channels().size(), ib.channels().size()));
-  auto value = [](const IdiffImage& im, int c, int x, int y) {
-    const Image& i = *im.pixels;
-    x -= im.x;
-    y -= im.y;
-    if (c >= int(i.channels().size()) || x < 0 || y < 0 || x >= i.width() || y >= i.height())
-      return 0.0f;
-    return i.channels()[size_t(c)].plane.at(x, y);
-  };
   // idiff keeps its thresholds in float, and its counts compare as unsigned.
   const float fail = float(t.fail), warn = float(t.warn);
   const float fail_relative = float(t.fail_relative), warn_relative = float(t.warn_relative);
@@ -278,7 +279,7 @@ IdiffResult compare_like_idiff(const IdiffImage& a, const IdiffImage& b,
     for (int x = x0; x < x1; ++x) {
       bool warned = false, failed = false;
       for (int c = 0; c < channels; ++c) {
-        const float va = value(a, c, x, y), vb = value(b, c, x, y);
+        const float va = idiff_value(a, c, x, y), vb = idiff_value(b, c, x, y);
         if (!std::isfinite(va) || !std::isfinite(vb)) {
           if (std::isnan(va) == std::isnan(vb) && std::isinf(va) == std::isinf(vb)) continue;
           if (std::isfinite(r.max_error)) {

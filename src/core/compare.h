@@ -102,6 +102,9 @@ struct IdiffImage {
   const Image* pixels = nullptr;  // the data window
   int x = 0, y = 0;               // its place in display coordinates
 };
+// Channel c at (x, y) in display coordinates, 0 outside the image's window or channels, as
+// idiff reads a pixel.
+float idiff_value(const IdiffImage& image, int c, int x, int y);
 struct IdiffResult {
   double mean_error = 0, rms_error = 0, psnr = 0, max_error = 0;
   int max_x = 0, max_y = 0, max_channel = 0;  // display coordinates, channel index

@@ -259,8 +259,7 @@ TEST_F(GraphDiagnostics, ChannelMissing) {
       Lines{at(2, 52) + "error[channel-missing]: node 'r' (Read): output 'uv' is linked, but " +
             dir.file("aov.exr") +
             " has no UV.U, UV.V\n  hint: name the file's channels with \"channel_map\": { "
-            "\"uv.U\": \"<file "
-            "channel>\" }"});
+            "\"uv\": \"<layer>\" } or { \"uv.U\": \"<file channel>\" }"});
 }
 
 TEST_F(GraphDiagnostics, ResolutionMismatch) {
