@@ -1,5 +1,5 @@
 // Read: one EXR (or PNG/TIFF) per frame into the graph, split into AOV ports by the
-// AOV table (core/aov.h: R,G,B,A; albedo.*; light.*; Z; N.*; P.*; UV.*; UVd.*;
+// AOV table (core/aov.h: R,G,B,A; albedo.*; light.*; Z; N.*; P.*; UV.U,V; UVd.*;
 // CryptoObject00.R; hull.A). `channel_map` feeds the same ports from other renderers'
 // names, e.g. Blender's "ViewLayer.Depth.Z". Only the channels of linked ports are decoded.
 
@@ -23,6 +23,7 @@ struct PortChannels {
   const char* port;
   std::vector<std::pair<std::string, std::string>> channels;  // (port channel, file channel)
   std::vector<std::string> optional;                          // port channels that may be absent
+  std::vector<std::string> legacy;  // per channel: an earlier inkpass's file name, or ""
   const char* doc;
   bool colour;  // R,G,B colour, converted into the config's scene_linear; else data
 };
@@ -33,9 +34,13 @@ const std::vector<PortChannels>& aov_ports() {
     std::vector<PortChannels> out;
     for (const AovSpec& spec : kAovTable) {
       if (!spec.port) continue;
-      PortChannels port{spec.port, {}, {}, spec.port_doc, !spec.data};
-      for (int c = 0; c < spec.channel_count; ++c)
+      PortChannels port{spec.port, {}, {}, {}, spec.port_doc, !spec.data};
+      const int count = spec.port_channel_count < 0 ? spec.channel_count : spec.port_channel_count;
+      for (int c = 0; c < count; ++c) {
         port.channels.emplace_back(spec.channels[size_t(c)].port, spec.channels[size_t(c)].file);
+        port.legacy.push_back(spec.channels[size_t(c)].legacy ? spec.channels[size_t(c)].legacy
+                                                              : "");
+      }
       if (spec.optional_channel) port.optional.push_back(spec.optional_channel);
       out.push_back(std::move(port));
     }
@@ -174,11 +179,17 @@ class ReadNode : public graph::SourceNode {
       format.height = header.height;
       std::vector<std::string> missing;
       bool no_pass = false;  // the preset's renderer writes nothing for this port
-      for (const auto& [name, inkpass_name] : ports[p].channels) {
+      for (size_t c = 0; c < ports[p].channels.size(); ++c) {
+        const auto& [name, inkpass_name] = ports[p].channels[c];
         auto m = mapped.find(std::string(ports[p].port) + "." + name);
         std::vector<std::string> sources =
             m != mapped.end() ? std::vector<std::string>{m->second}
                               : preset_channels(preset, layer, ports[p].port, name, inkpass_name);
+        // A file an earlier inkpass wrote ("UVd.dUdx" before Blender's names, "UVd.X").
+        const std::string& legacy = ports[p].legacy[c];
+        if (m == mapped.end() && preset == Preset::inkpass && !legacy.empty() &&
+            !in_file.count(inkpass_name) && in_file.count(legacy))
+          sources = {legacy};
         const bool present =
             !sources.empty() && std::all_of(sources.begin(), sources.end(),
                                             [&](const std::string& f) { return in_file.count(f); });

@@ -15,6 +15,7 @@ packages=(
   libcpp-httplib-dev
   chromium chromium-driver python3-selenium
   slurm-wlm slurmctld slurmd slurm-client munge
+  blender
 )
 
 missing=()

@@ -138,6 +138,16 @@ if(NOT INKPASS_SANITIZE)
   set_tests_properties(GoldenReportBrowser.FlipAndZoomInHeadlessChromium PROPERTIES
     SKIP_RETURN_CODE 77 TIMEOUT 240 COST 300)
 
+  # inkpass's AOV file in Blender 3.4's compositor (tests/blender/blender_test.sh): every
+  # layer loads, none is dropped, and the UV pass holds inkpass's UVs. Skips (77) without
+  # blender or oiiotool, except under INKPASS_REQUIRE_OPTIONAL_TESTS=1 (CI installs them).
+  add_test(NAME Blender.LoadsEveryAovLayer
+    COMMAND sh -c "\"$0\" \"$1\" \"$2\" \"$3\"; rc=$?; if [ $rc -eq 77 ] && [ \"$INKPASS_REQUIRE_OPTIONAL_TESTS\" = 1 ]; then echo 'INKPASS_REQUIRE_OPTIONAL_TESTS=1, but the Blender test skipped'; exit 1; fi; exit $rc"
+            ${PROJECT_SOURCE_DIR}/tests/blender/blender_test.sh $<TARGET_FILE:inkpass>
+            ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/blender-test)
+  set_tests_properties(Blender.LoadsEveryAovLayer PROPERTIES
+    SKIP_RETURN_CODE 77 TIMEOUT 300 COST 300)
+
   # inkpass farm on a real single-node Slurm cluster (tests/farm/slurm_test.sh, about 70 s),
   # once, in the release build: it skips (77) without slurm-wlm and munge, except under
   # INKPASS_REQUIRE_OPTIONAL_TESTS=1 (CI installs them). COST: a clean clone's ctest has no

@@ -43,8 +43,9 @@ enum class AovComparison {
 };
 
 struct AovChannel {
-  const char* file;  // the channel's name in the EXR ("N.X")
-  const char* port;  // its name on Read's port ("X")
+  const char* file;              // the channel's name in the EXR ("N.X")
+  const char* port;              // its name on Read's port ("X")
+  const char* legacy = nullptr;  // the name earlier inkpass versions wrote, which Read takes
 };
 
 struct AovSpec {
@@ -67,6 +68,9 @@ struct AovSpec {
   int channel_count;
   std::array<AovChannel, 9> channels;
   bool in_default_set;  // rendered when --aovs is not given
+  // How many of the channels Read's port has (-1: all). The rest are written for other
+  // tools: UV's A, the coverage, as Cycles writes it (Blender takes no 2-channel pass).
+  int port_channel_count = -1;
 };
 
 // clang-format off
@@ -100,14 +104,15 @@ inline constexpr std::array<AovSpec, 11> kAovTable = {{
     {Aov::position, "position", "P", "world-space position, closest sample", true, true, 0, "0",
      AovComparison::scene_units, "position", "World-space position X,Y,Z (P.*).", nullptr,
      3, {{{"P.X", "X"}, {"P.Y", "Y"}, {"P.Z", "Z"}}}, true},
-    {Aov::uv, "uv", "UV", "first texture coordinates, closest sample", true, true, 0, "0",
-     AovComparison::scene_units, "uv", "Texture coordinates U,V (UV.*).", nullptr,
-     2, {{{"UV.U", "U"}, {"UV.V", "V"}}}, true},
-    {Aov::uvd, "uvd", "UVd", "UV change per pixel step in x and y (ray differentials)", true,
-     true, 0, "0", AovComparison::derivative, "uvd",
-     "UV derivatives per pixel dUdx,dUdy,dVdx,dVdy (UVd.*).", nullptr,
-     4, {{{"UVd.dUdx", "dUdx"}, {"UVd.dUdy", "dUdy"}, {"UVd.dVdx", "dVdx"},
-          {"UVd.dVdy", "dVdy"}}}, true},
+    {Aov::uv, "uv", "UV", "first texture coordinates, closest sample; A: coverage", true, true,
+     0, "0", AovComparison::scene_units, "uv", "Texture coordinates U,V (UV.U, UV.V).", nullptr,
+     3, {{{"UV.U", "U"}, {"UV.V", "V"}, {"UV.A", "A"}}}, true, 2},
+    {Aov::uvd, "uvd", "UVd",
+     "UV change per pixel step in x and y (ray differentials): X dU/dx, Y dU/dy, Z dV/dx, "
+     "W dV/dy", true, true, 0, "0", AovComparison::derivative, "uvd",
+     "UV derivatives per pixel dUdx,dUdy,dVdx,dVdy (UVd.X,Y,Z,W).", nullptr,
+     4, {{{"UVd.X", "dUdx", "UVd.dUdx"}, {"UVd.Y", "dUdy", "UVd.dUdy"},
+          {"UVd.Z", "dVdx", "UVd.dVdx"}, {"UVd.W", "dVdy", "UVd.dVdy"}}}, true},
     {Aov::id, "id", "CryptoObject", "Cryptomatte 1.2 object IDs (node names), 6 ranks", true,
      true, 0, "0", AovComparison::exact, "id",
      "The top-ranked Cryptomatte object ID (as a float).", nullptr,

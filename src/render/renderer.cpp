@@ -471,6 +471,7 @@ void render_frame(const RayScene& rays, const Camera& camera, const RenderSettin
             put3(kPosition, n.position);
             put(kUv, n.uv.x);
             put(kUv + 1, n.uv.y);
+            put(kUv + 2, a.coverage * inv);  // UV.A, as Cycles writes its UV pass
             for (int d = 0; d < 4; ++d) put(kUvd + d, n.uvd[size_t(d)]);
             if (want_id)
               write_cryptomatte_ranks(ids[size_t(k)], crypto_layers.levels, t + kCrypto * kTileArea,

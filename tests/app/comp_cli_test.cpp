@@ -403,6 +403,23 @@ TEST_F(CompCli, ReadsABlenderCyclesFileWithThePreset) {
             cycles.plane("Shot.DiffCol.G").at(3, 3));
 }
 
+// Renders from before the UVd channels took Blender's names (UVd.dUdx.. then, UVd.X.. now)
+// still feed Read's uvd port.
+TEST_F(CompCli, ReadTakesTheUvdNamesOfEarlierRenders) {
+  Image old = test::make_gradient_image(8, 8, {"UVd.dUdx", "UVd.dUdy", "UVd.dVdx", "UVd.dVdy"});
+  io::WriteOptions float_exr;
+  float_exr.default_type = io::PixelType::float32;
+  io::write_image(old, dir.file("old.exr"), float_exr);
+  std::ofstream(dir.file("old.jsonc")) << R"({"format": "inkpass-graph", "version": 1, "nodes": {
+    "r": {"type": "Read", "params": {"path": "old.exr"}},
+    "out": {"type": "Write", "inputs": {"image": "r.uvd"}, "params": {"path": "uvd.exr", "type": "float", "data": true}}}})";
+  const auto r = run_inkpass({"comp", dir.file("old.jsonc")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const Image uvd = io::read_image(dir.file("uvd.exr"));
+  EXPECT_EQ(uvd.plane("dVdy").at(5, 2), old.plane("UVd.dVdy").at(5, 2));
+  EXPECT_EQ(uvd.plane("dUdx").at(1, 6), old.plane("UVd.dUdx").at(1, 6));
+}
+
 TEST_F(CompCli, MissingFrameModes) {
   std::filesystem::remove(dir.file("in/shot.0003.exr"));
   auto error = run_inkpass({"comp", dir.file("g.jsonc")});

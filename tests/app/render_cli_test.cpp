@@ -32,7 +32,7 @@ TEST(RenderCli, SampleSceneWritesEveryAov) {
   std::vector<std::string> names;
   for (const auto& c : h.channels) names.push_back(c.name);
   for (const char* want : {"R", "G", "B", "A", "albedo.R", "light.G", "Z", "N.X", "P.Z", "UV.U",
-                           "UVd.dVdy", "hull.A", "CryptoObject00.R", "CryptoObject02.A"})
+                           "UVd.W", "UV.A", "hull.A", "CryptoObject00.R", "CryptoObject02.A"})
     EXPECT_NE(std::find(names.begin(), names.end(), want), names.end()) << want;
   for (const auto& c : h.channels) {
     const bool is_float = c.name == "Z" || c.name.rfind("P.", 0) == 0 ||

@@ -148,15 +148,15 @@ TEST(Hatch, UvSpaceWithoutUvsHatchesInScreenSpaceAndSaysSo) {
   Plane& a = aovs.add_channel("A");
   for (const char* c : {"light.R", "light.G", "light.B"}) aovs.add_channel(c).fill(0.35f);
   Plane &u = aovs.add_channel("UV.U"), &v = aovs.add_channel("UV.V");
-  for (const char* c : {"UVd.dUdx", "UVd.dUdy", "UVd.dVdx", "UVd.dVdy"}) aovs.add_channel(c);
+  for (const char* c : {"UVd.X", "UVd.Y", "UVd.Z", "UVd.W"}) aovs.add_channel(c);
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) {
       a.at(x, y) = x < covered_w ? 1.0f : 0.0f;
       const bool varies = y < uv_rows;
       u.at(x, y) = varies ? (x + 0.5f) / 64 : 0.0f;
       v.at(x, y) = varies ? (y + 0.5f) / 64 : 1.0f;
-      aovs.plane("UVd.dUdx").at(x, y) = varies ? 1.0f / 64 : 0.0f;
-      aovs.plane("UVd.dVdy").at(x, y) = varies ? 1.0f / 64 : 0.0f;
+      aovs.plane("UVd.X").at(x, y) = varies ? 1.0f / 64 : 0.0f;
+      aovs.plane("UVd.W").at(x, y) = varies ? 1.0f / 64 : 0.0f;
     }
   test::write_float_exr(aovs, dir.file("aovs.exr"));
   auto graph = [&](const std::string& space) {

@@ -117,9 +117,9 @@ TEST(Renderer, UvDerivativesMatchFiniteDifferences) {
       const auto& U = img.plane("UV.U");
       const auto& V = img.plane("UV.V");
       if (img.plane("A").at(x + 1, y + 1) != 1 || img.plane("A").at(x, y) != 1) continue;
-      EXPECT_NEAR(img.plane("UVd.dUdx").at(x, y), U.at(x + 1, y) - U.at(x, y), 1e-4f);
-      EXPECT_NEAR(img.plane("UVd.dVdy").at(x, y), V.at(x, y + 1) - V.at(x, y), 2e-3f);
-      EXPECT_NEAR(img.plane("UVd.dUdy").at(x, y), U.at(x, y + 1) - U.at(x, y), 1e-4f);
+      EXPECT_NEAR(img.plane("UVd.X").at(x, y), U.at(x + 1, y) - U.at(x, y), 1e-4f);
+      EXPECT_NEAR(img.plane("UVd.W").at(x, y), V.at(x, y + 1) - V.at(x, y), 2e-3f);
+      EXPECT_NEAR(img.plane("UVd.Y").at(x, y), U.at(x, y + 1) - U.at(x, y), 1e-4f);
       ++checked;
     }
   EXPECT_GT(checked, 1000);
