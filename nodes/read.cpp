@@ -1,7 +1,9 @@
 // Read: one EXR (or PNG/TIFF) per frame into the graph, split into AOV ports by the
 // AOV table (core/aov.h: R,G,B,A; albedo.*; light.*; Z; N.*; P.*; UV.U,V; UVd.*;
-// CryptoObject00.R; hull.A). `channel_map` feeds the same ports from other renderers'
-// names, e.g. Blender's "ViewLayer.Depth.Z". Only the channels of linked ports are decoded.
+// CryptoObject00.R; hull.A). `preset` blender reads Cycles' passes (light = DiffDir +
+// DiffInd, method.md 1), and `channel_map` other renderers' names, by channel or by layer.
+// Colour ports come into the OCIO config's scene_linear as the file says they are
+// (io/color.h file_to_scene_linear). Only the channels of linked ports are decoded.
 
 #include <algorithm>
 #include <filesystem>
@@ -185,7 +187,7 @@ class ReadNode : public graph::SourceNode {
         std::vector<std::string> sources =
             m != mapped.end() ? std::vector<std::string>{m->second}
                               : preset_channels(preset, layer, ports[p].port, name, inkpass_name);
-        // A file an earlier inkpass wrote ("UVd.dUdx" before Blender's names, "UVd.X").
+        // A file an earlier inkpass wrote: UVd.dUdx.., before UVd took names Blender knows.
         const std::string& legacy = ports[p].legacy[c];
         if (m == mapped.end() && preset == Preset::inkpass && !legacy.empty() &&
             !in_file.count(inkpass_name) && in_file.count(legacy))

@@ -241,6 +241,13 @@ int run_diff_idiff_compat(const DiffOptions& o) {
   } catch (const Failure& f) {
     print_error(f.diagnostic());
     return kExitFile;
+  } catch (const std::bad_alloc&) {
+    print_error({Severity::error,
+                 "out-of-memory",
+                 "not enough memory to read both images",
+                 {a.pixels.width() == 0 ? o.a : o.b},
+                 {}});
+    return kExitFile;
   }
   const CompareThresholds& t = o.thresholds;
   const IdiffImage ia{&a.pixels, a.x, a.y}, ib{&b.pixels, b.x, b.y};

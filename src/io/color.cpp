@@ -312,6 +312,29 @@ Matrix3 bradford(double xs, double ys, double xd, double yd) {
 constexpr std::array<float, 8> kAp0{0.7347f, 0.2653f,  0.0f,     1.0f,
                                     0.0001f, -0.0770f, 0.32168f, 0.33767f};
 
+// Primaries a matrix can be made from: finite, no y of 0, not on one line, and a white
+// inside no degenerate corner.
+bool usable(const Chromaticities& c) {
+  for (float v : c.xy)
+    if (!std::isfinite(v) || std::fabs(v) > 10.0f) return false;
+  for (int i = 1; i < 8; i += 2)
+    if (std::fabs(c.xy[size_t(i)]) < 1e-6f) return false;
+  Matrix3 p{};
+  for (int k = 0; k < 3; ++k) {
+    const auto v = xyz_of(c.xy[size_t(2 * k)], c.xy[size_t(2 * k + 1)]);
+    for (int i = 0; i < 3; ++i) p[i][k] = v[size_t(i)];
+  }
+  const double det = p[0][0] * (p[1][1] * p[2][2] - p[1][2] * p[2][1]) -
+                     p[0][1] * (p[1][0] * p[2][2] - p[1][2] * p[2][0]) +
+                     p[0][2] * (p[1][0] * p[2][1] - p[1][1] * p[2][0]);
+  if (!std::isfinite(det) || std::fabs(det) < 1e-9) return false;
+  const Matrix3 m = rgb_to_xyz(c.xy);
+  for (const auto& row : m)
+    for (double v : row)
+      if (!std::isfinite(v)) return false;
+  return true;
+}
+
 Matrix3 to_ap0(const std::array<float, 8>& xy) {
   return multiply(inverse(rgb_to_xyz(kAp0)),
                   multiply(bradford(xy[6], xy[7], kAp0[6], kAp0[7]), rgb_to_xyz(xy)));
@@ -369,6 +392,15 @@ ColorTransform file_to_scene_linear(const std::string& chosen, const FileColour&
   const Encoding encoding = encoding_of(file.declared, file.is_float);
   if (encoding.kind != Encoding::unknown && has_interchange) {
     const Chromaticities primaries = file.primaries.value_or(Chromaticities{});
+    if (!usable(primaries))
+      throw Failure({Severity::error,
+                     "exr-chromaticities",
+                     "its chromaticities attribute " + metadata_value_text(primaries) +
+                         " gives no colour space (a y of 0, a value that is not a number, or "
+                         "primaries on one line)",
+                     {file.path},
+                     "give Read a colorspace, or fix the attribute"},
+                    ExitCode::malformed_input);
     std::string key =
         "file:" + std::to_string(int(encoding.kind)) + ":" + std::to_string(encoding.exponent);
     for (float v : primaries.xy) key += ":" + std::to_string(v);

@@ -175,7 +175,7 @@ Image decode_oiio(const std::string& path, std::unique_ptr<OIIO::ImageInput> in,
   }
   std::vector<float> pixels(size_t(spec.width) * size_t(spec.height) * size_t(nch));
   if (!in->read_image(0, 0, 0, nch, OIIO::TypeDesc::FLOAT, pixels.data())) {
-    detail::fail_read(path, "cannot decode the pixels (truncated or corrupt): " + in->geterror());
+    fail_read(path, "cannot decode the pixels (truncated or corrupt): " + in->geterror());
   }
   in->close();
 
@@ -490,6 +490,14 @@ Image read_image_from_memory(const void* data, size_t size, const std::string& n
 
 StoredImage read_image_as_idiff_does(const std::string& path, const ReadLimits& limits) {
   read_header(path, limits);  // inkpass's checks of the header, before OIIO decodes anything
+  // OpenEXR's C++ reader, which OIIO uses, is not safe on damaged chunks: inkpass's own
+  // reader (the C core, every chunk checked) decodes an EXR once first and refuses one.
+  if (detail::is_exr_file(path)) {
+    ReadOptions check;
+    check.limits = limits;
+    check.stored_values = true;
+    read_image(path, check);
+  }
   OIIO::ImageSpec config;
   config.attribute("limits:imagesize_MB", int(limits.max_bytes >> 20));
   auto in = OIIO::ImageInput::open(path, &config);

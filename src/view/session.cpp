@@ -459,7 +459,7 @@ std::vector<std::string> Session::save() {
     Json value = e.value;
     if (!e.base_dir.empty()) {
       const std::filesystem::path file_folder =
-          std::filesystem::absolute(std::filesystem::path(path).parent_path());
+          std::filesystem::absolute(std::filesystem::path(path).parent_path()).lexically_normal();
       value = path_seen_from_locked(e, std::filesystem::path(e.base_dir));
       if (value.is_string() && value != e.value)
         value = std::filesystem::path(value.get<std::string>())

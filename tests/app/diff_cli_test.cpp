@@ -525,6 +525,14 @@ TEST(DiffIdiffCompat, VerdictsAndReportsEqualIdiffs) {
   EXPECT_EQ(quiet.out, "");
   EXPECT_EQ(quiet.err, "FAILURE\n");
   EXPECT_EQ(run_idiff({"-q", b, one_off}, dir).err, "FAILURE\n");
+  // A damaged file is refused by inkpass's own reader (every chunk checked) before OIIO's,
+  // which sits on OpenEXR's C++ reader, sees it: exit 4, idiff's code for a file error.
+  std::string damaged = test::read_bytes(one_off);
+  damaged.resize(damaged.size() * 2 / 3);
+  test::write_bytes(dir.file("damaged.exr"), damaged);
+  const CliResult bad = run_inkpass({"diff", "--idiff-compat", b, dir.file("damaged.exr")});
+  EXPECT_EQ(bad.exit_code, 4) << bad.err;
+  EXPECT_NE(bad.err.find(dir.file("damaged.exr")), std::string::npos) << bad.err;
   const CliResult channels = run_inkpass({"diff", "--idiff-compat", "--channels", "R", b, one_off});
   EXPECT_EQ(channels.exit_code, 64);
   EXPECT_NE(channels.err.find("--channels cannot be used with --idiff-compat"), std::string::npos)

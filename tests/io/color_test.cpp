@@ -264,6 +264,20 @@ TEST(ColorIo, FileColourComesFromTheFileUnderTheAcesStudioConfig) {
   EXPECT_THROW(io::file_to_scene_linear("ACEScg-nope", {"shot.exr", "", std::nullopt, true}),
                Failure);
 
+  // A file whose chromaticities make no colour space is refused, naming it.
+  Chromaticities flat;
+  flat.xy = {0.3f, 0.3f, 0.3f, 0.3f, 0.3f, 0.3f, 0.3127f, 0.329f};  // one point thrice
+  try {
+    io::file_to_scene_linear("", {"flat.exr", "", flat, true});
+    ADD_FAILURE() << "degenerate chromaticities were taken";
+  } catch (const Failure& f) {
+    EXPECT_EQ(f.diagnostic().code, "exr-chromaticities");
+    EXPECT_EQ(f.diagnostic().where.file, "flat.exr");
+    EXPECT_EQ(f.exit_code(), ExitCode::malformed_input);
+  }
+  flat.xy[1] = 0.0f;  // a y of 0
+  EXPECT_THROW(io::file_to_scene_linear("", {"flat.exr", "", flat, true}), Failure);
+
   io::set_color_config_override("");
   const io::ColorTransform bundled =
       io::file_to_scene_linear("", {"shot.exr", "", Chromaticities{}, true});
