@@ -28,6 +28,7 @@ class WriteNode : public graph::SinkNode {
     options_.bits = int(p.integer("bits"));
     options_.png_compression = int(p.integer("png_compression"));
     options_.jpeg_quality = int(p.integer("jpeg_quality"));
+    is_exr_ = to_lower(std::filesystem::path(path_).extension().string()) == ".exr";
   }
 
   InferResult infer(const InferArgs& args) override {
@@ -64,8 +65,7 @@ class WriteNode : public graph::SinkNode {
     options.non_finite_pixels = &non_finite;
     // A scene-linear EXR says which config's scene_linear its colour is (a PNG records its
     // display and view as it is encoded, io/oiio_io.cpp).
-    const std::string ext = to_lower(std::filesystem::path(path_).extension().string());
-    if (ext == ".exr" && !options.data && args.inputs[0]->has_channel("R"))
+    if (is_exr_ && !options.data && args.inputs[0]->has_channel("R"))
       options.metadata.merge(io::scene_linear_record());
     io::write_image(*args.inputs[0], path_, options);
     if (non_finite > 0 && args.warnings)
@@ -83,6 +83,7 @@ class WriteNode : public graph::SinkNode {
  private:
   NodeSetup setup_;
   std::string path_;
+  bool is_exr_ = false;  // a scene-linear EXR records its config's scene_linear
   io::WriteOptions options_;
 };
 

@@ -260,10 +260,14 @@ Matrix3 multiply(const Matrix3& a, const Matrix3& b) {
   return m;
 }
 
+double determinant(const Matrix3& m) {
+  return m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) -
+         m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
+         m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+}
+
 Matrix3 inverse(const Matrix3& m) {
-  const double det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) -
-                     m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
-                     m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+  const double det = determinant(m);
   Matrix3 r{};
   for (int i = 0; i < 3; ++i)
     for (int j = 0; j < 3; ++j) {
@@ -277,13 +281,19 @@ std::array<double, 3> xyz_of(double x, double y) {
   return {x / y, 1.0, (1.0 - x - y) / y};
 }
 
-// RGB -> XYZ of a set of primaries and white (SMPTE RP 177).
-Matrix3 rgb_to_xyz(const std::array<float, 8>& xy) {
+// The XYZ of each primary (y = 1), one per column.
+Matrix3 primaries_xyz(const std::array<float, 8>& xy) {
   Matrix3 p{};
   for (int c = 0; c < 3; ++c) {
     const auto v = xyz_of(xy[size_t(2 * c)], xy[size_t(2 * c + 1)]);
     for (int i = 0; i < 3; ++i) p[i][c] = v[size_t(i)];
   }
+  return p;
+}
+
+// RGB -> XYZ of a set of primaries and white (SMPTE RP 177).
+Matrix3 rgb_to_xyz(const std::array<float, 8>& xy) {
+  Matrix3 p = primaries_xyz(xy);
   const auto w = xyz_of(xy[6], xy[7]);
   const Matrix3 pi = inverse(p);
   for (int c = 0; c < 3; ++c) {
@@ -319,14 +329,7 @@ bool usable(const Chromaticities& c) {
     if (!std::isfinite(v) || std::fabs(v) > 10.0f) return false;
   for (int i = 1; i < 8; i += 2)
     if (std::fabs(c.xy[size_t(i)]) < 1e-6f) return false;
-  Matrix3 p{};
-  for (int k = 0; k < 3; ++k) {
-    const auto v = xyz_of(c.xy[size_t(2 * k)], c.xy[size_t(2 * k + 1)]);
-    for (int i = 0; i < 3; ++i) p[i][k] = v[size_t(i)];
-  }
-  const double det = p[0][0] * (p[1][1] * p[2][2] - p[1][2] * p[2][1]) -
-                     p[0][1] * (p[1][0] * p[2][2] - p[1][2] * p[2][0]) +
-                     p[0][2] * (p[1][0] * p[2][1] - p[1][1] * p[2][0]);
+  const double det = determinant(primaries_xyz(c.xy));
   if (!std::isfinite(det) || std::fabs(det) < 1e-9) return false;
   const Matrix3 m = rgb_to_xyz(c.xy);
   for (const auto& row : m)

@@ -333,13 +333,10 @@ void write_oiio(const Image& image, CheckedFile& file, const std::string& final_
   if (!options.data) spec.attribute("oiio:ColorSpace", "sRGB");
 
   ColorTransform display;
-  Metadata record_built;  // the config, display and view the pixels went through
-  const Metadata& record = record_built;
-  if (!options.data) {
-    display = display_transform(options.display, options.view);
-    record_built = display_record(options.display, options.view);
-    for (const auto& [name, value] : record) spec.attribute(name, std::get<std::string>(value));
-  }
+  if (!options.data) display = display_transform(options.display, options.view);
+  // The config, display and view the pixels went through.
+  const Metadata record = options.data ? Metadata{} : display_record(options.display, options.view);
+  for (const auto& [name, value] : record) spec.attribute(name, std::get<std::string>(value));
   const bool colour_rgb = !options.data && names[0] == "R";
   const float max_code = bits == 16 ? 65535.0f : 255.0f;
 
