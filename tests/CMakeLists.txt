@@ -9,6 +9,7 @@ add_executable(inkpass_tests
   core/byte_size_test.cpp
   core/shell_words_test.cpp
   core/compare_test.cpp
+  core/perceptual_test.cpp
   core/image_test.cpp
   core/parallel_test.cpp
   handdrawn/cel_shade_test.cpp

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <functional>
 #include <iomanip>
 #include <iostream>
 #include <limits>
@@ -22,6 +23,7 @@
 #include "app/commands.h"
 #include "core/compare.h"
 #include "core/diagnostics.h"
+#include "core/perceptual.h"
 #include "core/text.h"
 #include "io/atomic_file.h"
 #include "io/image_io.h"
@@ -34,8 +36,9 @@ enum DiffExit : int {
   kExitPass = 0,
   kExitWarning = 1,
   kExitFailure = 2,
-  kExitLayout = 3,  // different size or channel set, or --channels names an absent channel
-  kExitFile = 4,    // an input could not be read or the difference image not written
+  kExitLayout =
+      3,  // different size, channel set or MIP levels, or --channels names an absent channel
+  kExitFile = 4,  // an input could not be read or the difference image not written
 };
 
 struct DiffOptions {
@@ -50,6 +53,8 @@ struct DiffOptions {
   float scale = 1;
   bool quiet = false;
   bool idiff_compat = false;
+  bool perceptual = false;  // -p: Yee's perceptual test as well
+  bool all_levels = false;  // -a: every subimage and MIP level
 };
 
 // CLI11's own ranges let NaN through (every comparison with it is false), and a NaN
@@ -225,8 +230,73 @@ std::string printf_g(const char* format, double v) {
   return text;
 }
 
+// What `-o` writes: the difference over the union of the two windows, channels by index,
+// as idiff's. False (after printing why) when the file cannot be written.
+bool write_idiff_difference(const DiffOptions& o, const io::StoredImage& a,
+                            const io::StoredImage& b,
+                            const std::function<std::string(int)>& channel_name) {
+  const IdiffImage ia{&a.pixels, a.x, a.y}, ib{&b.pixels, b.x, b.y};
+  const int x0 = std::min(a.x, b.x), y0 = std::min(a.y, b.y);
+  const int x1 = std::max(a.x + a.pixels.width(), b.x + b.pixels.width());
+  const int y1 = std::max(a.y + a.pixels.height(), b.y + b.pixels.height());
+  const int channels = int(std::max(a.pixels.channels().size(), b.pixels.channels().size()));
+  Image difference(x1 - x0, y1 - y0);
+  for (int c = 0; c < channels; ++c) {
+    Plane& p = difference.add_channel(channel_name(c));
+    for (int y = y0; y < y1; ++y)
+      for (int x = x0; x < x1; ++x) {
+        const float d = (idiff_value(ia, c, x, y) - idiff_value(ib, c, x, y)) * o.scale;
+        p.at(x - x0, y - y0) = o.absolute ? std::fabs(d) : d;
+      }
+  }
+  try {
+    io::WriteOptions write;
+    write.default_type = io::PixelType::float32;
+    io::write_image(difference, o.out, write);
+  } catch (const Failure& f) {
+    print_error(f.diagnostic());
+    return false;
+  }
+  return true;
+}
+
+// idiff's report of one compared level (idiff.cpp's main, 2.4.7).
+void print_idiff_report(const DiffOptions& o, const io::StoredImage& a, const io::StoredImage& b,
+                        const IdiffResult& r, int64_t perceptual_failures,
+                        const std::function<std::string(int)>& channel_name) {
+  const IdiffImage ia{&a.pixels, a.x, a.y}, ib{&b.pixels, b.x, b.y};
+  auto values_at = [](const IdiffImage& im, int x, int y) {
+    std::string out;
+    for (size_t c = 0; c < im.pixels->channels().size(); ++c)
+      out += (out.empty() ? "" : ", ") + shortest(idiff_value(im, int(c), x, y));
+    return out;
+  };
+  const CompareThresholds& t = o.thresholds;
+  std::cout << "  Mean error = " << printf_g("%g", r.mean_error) << "\n"
+            << "  RMS error = " << printf_g("%g", r.rms_error) << "\n"
+            << "  Peak SNR = " << printf_g("%g", r.psnr) << "\n"
+            << "  Max error  = " << printf_g("%g", r.max_error);
+  if (r.max_error != 0)
+    std::cout << " @ (" << r.max_x << ", " << r.max_y << ", " << channel_name(r.max_channel)
+              << ")  values are " << values_at(ia, r.max_x, r.max_y) << " vs "
+              << values_at(ib, r.max_x, r.max_y);
+  std::cout << "\n";
+  const double pixels = double(r.pixel_count);
+  std::cout << "  " << r.warn_pixels << " pixels ("
+            << printf_g("%1.3g", 100.0 * double(r.warn_pixels) / pixels) << "%) over "
+            << shortest(float(t.warn)) << "\n"
+            << "  " << r.fail_pixels << " pixels ("
+            << printf_g("%1.3g", 100.0 * double(r.fail_pixels) / pixels) << "%) over "
+            << shortest(float(t.fail)) << "\n";
+  if (o.perceptual)
+    std::cout << "  " << perceptual_failures << " pixels ("
+              << printf_g("%3g", 100.0 * double(perceptual_failures) / pixels)
+              << "%) failed the perceptual test\n";
+}
+
 // --idiff-compat: idiff 2.4.7's reading, comparison, report and verdict (core/compare.h's
-// compare_like_idiff), for golden tests written against idiff's verdicts.
+// compare_like_idiff), over its subimages and MIP levels, for golden tests written against
+// idiff's verdicts. The loop and its messages are idiff.cpp's main (docs/idiff-2.4.7.md §6).
 int run_diff_idiff_compat(const DiffOptions& o) {
   if (!o.channels.empty())
     fail_usage("diff-idiff-compat",
@@ -234,87 +304,141 @@ int run_diff_idiff_compat(const DiffOptions& o) {
                "index",
                "drop --channels, or drop --idiff-compat to compare channels by name");
   if (!o.quiet) std::cout << "Comparing \"" << o.a << "\" and \"" << o.b << "\"\n";
-  io::StoredImage a, b;
+  const char* reading = o.a.c_str();
+  auto file_error = [&](const Diagnostic& d) {
+    print_error(d);
+    return kExitFile;
+  };
   try {
-    a = io::read_image_as_idiff_does(o.a);
-    b = io::read_image_as_idiff_does(o.b);
-  } catch (const Failure& f) {
-    print_error(f.diagnostic());
-    return kExitFile;
-  } catch (const std::bad_alloc&) {
-    print_error({Severity::error,
-                 "out-of-memory",
-                 "not enough memory to read both images",
-                 {a.pixels.width() == 0 ? o.a : o.b},
-                 {}});
-    return kExitFile;
-  }
-  const CompareThresholds& t = o.thresholds;
-  const IdiffImage ia{&a.pixels, a.x, a.y}, ib{&b.pixels, b.x, b.y};
-  const IdiffResult r = compare_like_idiff(ia, ib, t);
-  auto channel_name = [&](int c) {
-    const auto& ca = a.pixels.channels();
-    const auto& cb = b.pixels.channels();
-    return c < int(ca.size()) ? ca[size_t(c)].name : cb[size_t(c)].name;
-  };
-  auto values_at = [](const IdiffImage& im, int x, int y) {
-    std::string out;
-    for (size_t c = 0; c < im.pixels->channels().size(); ++c)
-      out += (out.empty() ? "" : ", ") + shortest(idiff_value(im, int(c), x, y));
-    return out;
-  };
-  if (r.verdict != Verdict::pass && !o.quiet) {
-    std::cout << "  Mean error = " << printf_g("%g", r.mean_error) << "\n"
-              << "  RMS error = " << printf_g("%g", r.rms_error) << "\n"
-              << "  Peak SNR = " << printf_g("%g", r.psnr) << "\n"
-              << "  Max error  = " << printf_g("%g", r.max_error);
-    if (r.max_error != 0)
-      std::cout << " @ (" << r.max_x << ", " << r.max_y << ", " << channel_name(r.max_channel)
-                << ")  values are " << values_at(ia, r.max_x, r.max_y) << " vs "
-                << values_at(ib, r.max_x, r.max_y);
-    std::cout << "\n";
-    const double pixels = double(r.pixel_count);
-    std::cout << "  " << r.warn_pixels << " pixels ("
-              << printf_g("%1.3g", 100.0 * double(r.warn_pixels) / pixels) << "%) over "
-              << shortest(float(t.warn)) << "\n"
-              << "  " << r.fail_pixels << " pixels ("
-              << printf_g("%1.3g", 100.0 * double(r.fail_pixels) / pixels) << "%) over "
-              << shortest(float(t.fail)) << "\n";
-  }
-  bool wrote = true;
-  if (!o.out.empty() && !(o.out_only_if_different && r.verdict == Verdict::pass)) {
-    // The difference over the union of the two windows, channels by index, as idiff's.
-    const int x0 = std::min(a.x, b.x), y0 = std::min(a.y, b.y);
-    const int x1 = std::max(a.x + a.pixels.width(), b.x + b.pixels.width());
-    const int y1 = std::max(a.y + a.pixels.height(), b.y + b.pixels.height());
-    const int channels = int(std::max(a.pixels.channels().size(), b.pixels.channels().size()));
-    Image difference(x1 - x0, y1 - y0);
-    for (int c = 0; c < channels; ++c) {
-      Plane& p = difference.add_channel(channel_name(c));
-      for (int y = y0; y < y1; ++y)
-        for (int x = x0; x < x1; ++x) {
-          const float d = (idiff_value(ia, c, x, y) - idiff_value(ib, c, x, y)) * o.scale;
-          p.at(x - x0, y - y0) = o.absolute ? std::fabs(d) : d;
+    const io::IdiffReader file_a(o.a);
+    reading = o.b.c_str();
+    const io::IdiffReader file_b(o.b);
+    int ret = kExitPass;
+    bool wrote = true, difference_pending = !o.out.empty();
+    for (int s = 0; s < file_a.subimages(); ++s) {
+      if (s > 0 && !o.all_levels) break;
+      if (s >= file_b.subimages()) break;
+      const int levels = file_a.mip_levels(s);
+      const bool levels_differ = levels != file_b.mip_levels(s);
+      if (levels_differ && !o.quiet)
+        std::cout << "Files do not match in their number of MIPmap levels\n";
+      for (int m = 0; m < levels; ++m) {
+        if (m > 0 && !o.all_levels) break;
+        if (m > 0 && levels_differ) {
+          std::cerr << "Files do not match in their number of MIPmap levels\n";
+          ret = kExitLayout;
+          break;
         }
+        reading = o.a.c_str();
+        const io::StoredImage a = file_a.read(s, m);
+        reading = o.b.c_str();
+        const io::StoredImage b = file_b.read(s, m);
+        const IdiffImage ia{&a.pixels, a.x, a.y}, ib{&b.pixels, b.x, b.y};
+        const int64_t perceptual = o.perceptual ? perceptual_failures_like_idiff(ia, ib) : 0;
+        const IdiffResult r = compare_like_idiff(ia, ib, o.thresholds, perceptual);
+        if (r.verdict == Verdict::failure)
+          ret = kExitFailure;
+        else if (r.verdict == Verdict::warning && ret != kExitFailure)
+          ret = kExitWarning;
+        auto channel_name = [&](int c) {
+          const auto& ca = a.pixels.channels();
+          const auto& cb = b.pixels.channels();
+          return c < int(ca.size()) ? ca[size_t(c)].name : cb[size_t(c)].name;
+        };
+        if (ret != kExitPass && !o.quiet) {
+          if (o.all_levels) {
+            if (file_a.subimages() > 1) std::cout << "Subimage " << s << " ";
+            if (levels > 1) std::cout << " MIP level " << m << " ";
+            if (file_a.subimages() > 1 || levels > 1) std::cout << ": ";
+            std::cout << a.pixels.width() << " x " << a.pixels.height() << ", "
+                      << a.pixels.channels().size() << " channels\n";
+          }
+          print_idiff_report(o, a, b, r, perceptual, channel_name);
+        }
+        // idiff writes the first level it compares, or with -od the first that differs.
+        if (difference_pending && (r.max_error != 0 || !o.out_only_if_different)) {
+          wrote = write_idiff_difference(o, a, b, channel_name);
+          difference_pending = false;
+        }
+      }
     }
-    try {
-      io::WriteOptions write;
-      write.default_type = io::PixelType::float32;
-      io::write_image(difference, o.out, write);
-    } catch (const Failure& f) {
-      print_error(f.diagnostic());
-      wrote = false;
+    if (o.all_levels && file_a.subimages() != file_b.subimages()) {
+      if (!o.quiet)
+        std::cerr << "Images had differing numbers of subimages (" << file_a.subimages() << " vs "
+                  << file_b.subimages() << ")\n";
+      ret = kExitFailure;
     }
+    if (!o.all_levels && (file_a.subimages() > 1 || file_b.subimages() > 1) && !o.quiet)
+      std::cout << "Only compared the first subimage (of " << file_a.subimages() << " and "
+                << file_b.subimages() << ", respectively)\n";
+    // idiff -q says FAILURE on stderr, and nothing else.
+    const char* verdict = ret == kExitPass ? "PASS" : ret == kExitWarning ? "WARNING" : "FAILURE";
+    if (!o.quiet)
+      std::cout << verdict << "\n";
+    else if (ret != kExitPass && ret != kExitWarning)
+      std::cerr << verdict << "\n";
+    return wrote ? ret : kExitFile;
+  } catch (const Failure& f) {
+    return file_error(f.diagnostic());
+  } catch (const std::bad_alloc&) {
+    return file_error(
+        {Severity::error, "out-of-memory", "not enough memory to read both images", {reading}, {}});
   }
-  // idiff -q says FAILURE on stderr, and nothing else.
-  if (!o.quiet)
-    std::cout << to_string(r.verdict) << "\n";
-  else if (r.verdict == Verdict::failure)
-    std::cerr << to_string(r.verdict) << "\n";
-  if (!wrote) return kExitFile;
-  return r.verdict == Verdict::pass      ? kExitPass
-         : r.verdict == Verdict::warning ? kExitWarning
-                                         : kExitFailure;
+}
+
+// The channels -p reads as red, green and blue: R, G, B, else the first layer's X.R, X.G,
+// X.B, else the first three compared (a missing one reads 0, as idiff's).
+std::vector<std::string> perceptual_channels(const std::vector<std::string>& compared) {
+  if (contains(compared, "R") && contains(compared, "G") && contains(compared, "B"))
+    return {"R", "G", "B"};
+  for (const auto& name : compared) {
+    const auto dot = name.rfind('.');
+    if (dot == std::string::npos || name.substr(dot + 1) != "R") continue;
+    const std::string layer = name.substr(0, dot + 1);
+    if (contains(compared, layer + "G") && contains(compared, layer + "B"))
+      return {layer + "R", layer + "G", layer + "B"};
+  }
+  return {compared.begin(), compared.begin() + std::min<ptrdiff_t>(3, ssize(compared))};
+}
+
+// One compared level: the numeric result, Yee's count (-p), and the verdict of both.
+struct LevelResult {
+  CompareResult numbers;
+  int64_t perceptual_failures = 0;
+  Verdict verdict = Verdict::pass;
+};
+
+LevelResult compare_level(const DiffOptions& o, const Image& a, const Image& b,
+                          const std::vector<std::string>& channels) {
+  LevelResult level;
+  level.numbers = compare_images(a, b, channels, o.thresholds);
+  level.verdict = level.numbers.verdict;
+  if (o.perceptual) {
+    PerceptualInput input;
+    input.width = a.width();
+    input.height = a.height();
+    const std::vector<std::string> rgb = perceptual_channels(channels);
+    for (size_t c = 0; c < rgb.size(); ++c) {
+      input.a[c] = &a.plane(rgb[c]);
+      input.b[c] = &b.plane(rgb[c]);
+    }
+    level.perceptual_failures = perceptual_failures(input);
+    // Pixels a viewer would see differ fail as numeric failures do: over failpercent and
+    // over allowfailures.
+    const CompareThresholds& t = o.thresholds;
+    if (double(level.perceptual_failures) * 100.0 >
+            t.fail_percent * double(level.numbers.pixel_count) &&
+        level.perceptual_failures > t.allow_failures)
+      level.verdict = Verdict::failure;
+  }
+  if (!o.quiet) {
+    std::cout << report(o, a, b, level.numbers);
+    if (o.perceptual)
+      std::cout << "  " << level.perceptual_failures << " pixels ("
+                << percent_of(level.perceptual_failures, level.numbers.pixel_count)
+                << ") failed the perceptual test\n";
+  }
+  return level;
 }
 
 int run_diff(const DiffOptions& o) {
@@ -337,45 +461,69 @@ int run_diff(const DiffOptions& o) {
     for (const auto& d : layout.errors) print_error(d);
     return kExitLayout;
   }
-
-  Image a, b;
-  try {
-    io::ReadOptions read;
-    read.channels = o.channels;
-    a = io::read_image(o.a, read);
-    b = io::read_image(o.b, read);
-  } catch (const Failure& f) {
-    print_error(f.diagnostic());
-    return kExitFile;
-  } catch (const std::bad_alloc&) {  // idiff's code for a file it cannot read, not WARNING
-    print_error({Severity::error,
-                 "out-of-memory",
-                 "not enough memory to read both images",
-                 {a.width() == 0 ? o.a : o.b},
-                 {}});
-    return kExitFile;
+  if (o.all_levels && ha.mip_levels != hb.mip_levels) {
+    print_error(layout_error("diff-mip-levels", "images have different MIP levels: \"" + o.a +
+                                                    "\" has " + std::to_string(ha.mip_levels) +
+                                                    ", \"" + o.b + "\" has " +
+                                                    std::to_string(hb.mip_levels)));
+    return kExitLayout;
   }
 
-  const CompareResult result = compare_images(a, b, layout.channels, o.thresholds);
-  if (!o.quiet) std::cout << report(o, a, b, result);
-
-  bool wrote = true;
-  if (!o.out.empty() && !(o.out_only_if_different && result.verdict == Verdict::pass)) {
+  Verdict verdict = Verdict::pass;
+  bool wrote = true, difference_pending = !o.out.empty();
+  const int levels = o.all_levels ? ha.mip_levels : 1;
+  for (int m = 0; m < levels; ++m) {
+    Image a, b;
+    const std::string* reading = &o.a;
     try {
-      io::WriteOptions write;
-      write.default_type = io::PixelType::float32;
-      io::write_image(
-          difference_image(a, b, layout.channels, {.absolute = o.absolute, .scale = o.scale}),
-          o.out, write);
+      io::ReadOptions read;
+      read.channels = o.channels;
+      read.mip_level = m;
+      a = io::read_image(o.a, read);
+      reading = &o.b;
+      b = io::read_image(o.b, read);
     } catch (const Failure& f) {
       print_error(f.diagnostic());
-      wrote = false;
+      return kExitFile;
+    } catch (const std::bad_alloc&) {  // idiff's code for a file it cannot read, not WARNING
+      print_error({Severity::error,
+                   "out-of-memory",
+                   "not enough memory to read both images",
+                   {*reading},
+                   {}});
+      return kExitFile;
+    }
+    if (a.width() != b.width() || a.height() != b.height()) {
+      print_error(layout_error(
+          "diff-size", "MIP level " + std::to_string(m) + " differs in size between the images"));
+      return kExitLayout;
+    }
+    if (levels > 1 && !o.quiet)
+      std::cout << "MIP level " << m << ": " << a.width() << " x " << a.height() << "\n";
+    const LevelResult level = compare_level(o, a, b, layout.channels);
+    verdict = std::max(verdict, level.verdict);
+    // -od: the first level whose images differ at all, as idiff decides it.
+    if (difference_pending && (level.numbers.max_error != 0 || !o.out_only_if_different)) {
+      difference_pending = false;
+      try {
+        io::WriteOptions write;
+        write.default_type = io::PixelType::float32;
+        io::write_image(
+            difference_image(a, b, layout.channels, {.absolute = o.absolute, .scale = o.scale}),
+            o.out, write);
+      } catch (const Failure& f) {
+        print_error(f.diagnostic());
+        wrote = false;
+      }
     }
   }
+  if (!o.all_levels && (ha.mip_levels > 1 || hb.mip_levels > 1) && !o.quiet)
+    std::cout << "Only compared MIP level 0 (of " << ha.mip_levels << " and " << hb.mip_levels
+              << " levels); -a compares every level\n";
 
-  std::cout << to_string(result.verdict) << "\n";
+  std::cout << to_string(verdict) << "\n";
   if (!wrote) return kExitFile;
-  switch (result.verdict) {
+  switch (verdict) {
     case Verdict::pass:
       return kExitPass;
     case Verdict::warning:
@@ -414,7 +562,7 @@ Subcommand add_diff_command(CLI::App& root) {
       "diff",
       "Compare two images numerically (OIIO idiff's thresholds and report; idiff's spellings "
       "such as -fail, -hardfail work too). Exit code: 0 PASS, 1 WARNING, 2 FAILURE, 3 different "
-      "size or channels, 4 a file could not be read, 64 a usage error");
+      "size, channels or MIP levels, 4 a file could not be read, 64 a usage error");
   cmd->add_option("A", o->a, "First image")->required();
   cmd->add_option("B", o->b, "Second image")->required();
 
@@ -459,13 +607,22 @@ Subcommand add_diff_command(CLI::App& root) {
       ->type_name("LIST");
   cmd->add_option("-o,--out", o->out, "Write the difference image (float EXR) to this file");
   cmd->add_flag("--od", o->out_only_if_different,
-                "Write the difference image only when the result is not PASS");
+                "Write the difference image only when the images differ at all (idiff's -od: "
+                "the max error is not 0)");
   cmd->add_flag("--abs", o->absolute,
                 "Difference image of |a-b| rather than the signed difference a-b");
   cmd->add_option("--scale", o->scale, "Scale the difference image by this factor")
       ->check(CLI::Number)
       ->capture_default_str();
   cmd->add_flag("-q,--quiet", o->quiet, "Print only the verdict");
+  cmd->add_flag("-p,--perceptual", o->perceptual,
+                "Also run Yee's perceptual test (idiff -p): pixels a viewer would see differ "
+                "fail as numeric failures do. Reads R,G,B (or a layer's); --idiff-compat runs "
+                "idiff 2.4.7's own, which tests only colour (docs/conventions.md)");
+  cmd->add_flag("-a,--all", o->all_levels,
+                "Compare every MIP level too (idiff -a; every part of a multi-part EXR is "
+                "always compared); with --idiff-compat, every subimage and MIP level as "
+                "idiff does");
   cmd->add_flag("--idiff-compat", o->idiff_compat,
                 "Read, compare, report and judge exactly as OIIO idiff 2.4.7 does: channels by "
                 "index, no size check, 8-bit values as stored, warnings alone PASS, NaN as "

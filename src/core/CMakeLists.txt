@@ -6,6 +6,7 @@ add_library(inkpass_core STATIC
   image.cpp
   metadata.cpp
   parallel.cpp
+  perceptual.cpp
   process.cpp
   shell_words.cpp
   simd.cpp

@@ -261,8 +261,8 @@ float idiff_value(const IdiffImage& image, int c, int x, int y) {
   return i.channels()[size_t(c)].plane.at(x, y);
 }
 
-IdiffResult compare_like_idiff(const IdiffImage& a, const IdiffImage& b,
-                               const CompareThresholds& t) {
+IdiffResult compare_like_idiff(const IdiffImage& a, const IdiffImage& b, const CompareThresholds& t,
+                               int64_t perceptual_failures) {
   const Image& ia = *a.pixels;
   const Image& ib = *b.pixels;
   const int x0 = std::min(a.x, b.x), y0 = std::min(a.y, b.y);
@@ -315,12 +315,14 @@ IdiffResult compare_like_idiff(const IdiffImage& a, const IdiffImage& b,
   r.psnr = 20.0 * std::log10(double(peak) / r.rms_error);
   r.pixel_count = std::max<int64_t>(1, int64_t(ia.width()) * int64_t(ia.height()));
   const double pixels = double(r.pixel_count);
+  // idiff parses the percentages as float, then works in double.
+  const double fail_limit = double(float(t.fail_percent)) / 100.0 * pixels;
   if (uint64_t(r.fail_pixels) <= uint64_t(t.allow_failures)) {
     r.verdict = Verdict::pass;
-  } else if (double(r.fail_pixels) > t.fail_percent / 100.0 * pixels ||
-             r.max_error > float(t.hard_fail)) {
+  } else if (double(r.fail_pixels) > fail_limit || r.max_error > float(t.hard_fail) ||
+             double(perceptual_failures) > fail_limit) {
     r.verdict = Verdict::failure;
-  } else if (double(r.warn_pixels) > t.warn_percent / 100.0 * pixels ||
+  } else if (double(r.warn_pixels) > double(float(t.warn_percent)) / 100.0 * pixels ||
              r.max_error > float(t.hard_warn)) {
     r.verdict = Verdict::warning;
   }

@@ -112,8 +112,12 @@ struct IdiffResult {
   int64_t pixel_count = 1;  // of A's data window (at least 1), as idiff's percentages use
   Verdict verdict = Verdict::pass;
 };
+// `perceptual_failures` (idiff -p: perceptual_failures_like_idiff, else 0) fails the images
+// when over fail_percent, as idiff 2.4.7 judges it: only once more than allow_failures pixels
+// fail numerically.
 IdiffResult compare_like_idiff(const IdiffImage& a, const IdiffImage& b,
-                               const CompareThresholds& thresholds);
+                               const CompareThresholds& thresholds,
+                               int64_t perceptual_failures = 0);
 
 struct DifferenceOptions {
   bool absolute = false;  // |a-b| instead of the signed a-b

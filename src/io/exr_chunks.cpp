@@ -224,7 +224,8 @@ bool ExrChunkReader::decodes(int part) const {
 
 void ExrChunkReader::read_part(int part,
                                const std::vector<std::pair<std::string, std::string>>& channels,
-                               int display_x, int display_y, Image& image) const {
+                               int display_x, int display_y, Image& image, int level_x,
+                               int level_y) const {
   exr_const_context_t ctx = context_;
   auto fail = [&](const std::string& message) {
     fail_malformed(path_, "exr-truncated",
@@ -243,6 +244,14 @@ void ExrChunkReader::read_part(int part,
   check(exr_get_storage(ctx, part, &storage));
   check(exr_get_compression(ctx, part, &compression));
   const bool zip = compression == EXR_COMPRESSION_ZIP || compression == EXR_COMPRESSION_ZIPS;
+  if (level_x != 0 || level_y != 0) {
+    // A level's pixels start at the data window's corner (OpenEXR has no window per level).
+    int32_t level_width = 0, level_height = 0;
+    if (storage != EXR_STORAGE_TILED) fail("a scanline part has no MIP levels");
+    check(exr_get_level_sizes(ctx, part, level_x, level_y, &level_width, &level_height));
+    dw.max.x = dw.min.x + level_width - 1;
+    dw.max.y = dw.min.y + level_height - 1;
+  }
 
   // Per file channel: its type and the plane it fills (null: skipped).
   struct FileChannel {
@@ -368,13 +377,53 @@ void ExrChunkReader::read_part(int part,
   auto run = [&](int t) {
     const int tx = tiles_x0 + t % across, ty = tiles_y0 + t / across;
     exr_chunk_info_t info{};
-    check(exr_read_tile_chunk_info(ctx, part, tx, ty, 0, 0, &info));
+    check(exr_read_tile_chunk_info(ctx, part, tx, ty, level_x, level_y, &info));
     decode_chunk(info, dw.min.x + tx * int(tile_w), dw.min.y + ty * int(tile_h));
   };
   run(0);
   parallel_rows(1, count, 4, [&](int t0, int t1) {
     for (int t = t0; t < t1; ++t) run(t);
   });
+}
+
+std::vector<std::pair<int, int>> ExrChunkReader::levels(int part) const {
+  exr_storage_t storage = EXR_STORAGE_SCANLINE;
+  if (exr_get_storage(context_, part, &storage) != EXR_ERR_SUCCESS || storage != EXR_STORAGE_TILED)
+    return {{0, 0}};
+  uint32_t tile_w = 0, tile_h = 0;
+  exr_tile_level_mode_t level_mode{};
+  exr_tile_round_mode_t round_mode{};
+  int32_t levels_x = 1, levels_y = 1;
+  if (exr_get_tile_descriptor(context_, part, &tile_w, &tile_h, &level_mode, &round_mode) !=
+          EXR_ERR_SUCCESS ||
+      exr_get_tile_levels(context_, part, &levels_x, &levels_y) != EXR_ERR_SUCCESS) {
+    fail_malformed(path_, "exr-malformed",
+                   "the tile description of part " + std::to_string(part) + " cannot be read");
+  }
+  std::vector<std::pair<int, int>> out;
+  if (level_mode == EXR_TILE_RIPMAP_LEVELS) {
+    for (int y = 0; y < levels_y; ++y)
+      for (int x = 0; x < levels_x; ++x) out.emplace_back(x, y);
+  } else {
+    for (int m = 0; m < std::max(1, levels_x); ++m) out.emplace_back(m, m);
+  }
+  return out;
+}
+
+void ExrChunkReader::check_every_chunk(int part) const {
+  exr_attr_box2i_t dw{};
+  if (exr_get_data_window(context_, part, &dw) != EXR_ERR_SUCCESS)
+    fail_malformed(path_, "exr-malformed",
+                   "the data window of part " + std::to_string(part) + " cannot be read");
+  for (const auto& [x, y] : levels(part)) {
+    int32_t width = dw.max.x - dw.min.x + 1, height = dw.max.y - dw.min.y + 1;
+    if ((x != 0 || y != 0) &&
+        exr_get_level_sizes(context_, part, x, y, &width, &height) != EXR_ERR_SUCCESS)
+      fail_malformed(path_, "exr-malformed",
+                     "a MIP level of part " + std::to_string(part) + " has no size");
+    Image no_channels(width, height);  // every chunk decoded, no pixel kept
+    read_part(part, {}, dw.min.x, dw.min.y, no_channels, x, y);
+  }
 }
 
 namespace {

@@ -36,9 +36,20 @@ class ExrChunkReader {
   // Decodes the pixels of part `part` that lie inside the display window, whose top-left
   // corner is (display_x, display_y) in file coordinates and whose size is the image's, into
   // the image's planes: `channels` maps a file channel name to the image channel it fills.
-  // File channels not listed are skipped (never converted).
+  // File channels not listed are skipped (never converted). A tiled part's level
+  // (level_x, level_y) is read the same way, its pixels starting at the data window's corner.
   void read_part(int part, const std::vector<std::pair<std::string, std::string>>& channels,
-                 int display_x, int display_y, Image& image) const;
+                 int display_x, int display_y, Image& image, int level_x = 0,
+                 int level_y = 0) const;
+
+  // The levels of part `part`: (0, 0) alone, or (m, m) for each MIP level, or every (x, y)
+  // of a RIPMAP.
+  std::vector<std::pair<int, int>> levels(int part) const;
+
+  // Decodes every chunk of every level of part `part` and keeps no pixel: a damaged chunk
+  // anywhere in the part is a Failure, before a reader that trusts chunks (OpenEXR's C++
+  // API, under OIIO) sees it.
+  void check_every_chunk(int part) const;
 
  private:
   // A single-part scanline file ends where its last chunk ends. Without this, a data window

@@ -18,6 +18,7 @@
 #include <OpenEXR/ImfStringAttribute.h>
 #include <OpenEXR/ImfTestFile.h>
 #include <OpenEXR/ImfTileDescriptionAttribute.h>
+#include <OpenEXR/ImfTiledInputPart.h>
 
 #include <algorithm>
 #include <array>
@@ -205,6 +206,22 @@ void write_metadata(Imf::Header& header, const Metadata& metadata, const std::st
   fail_malformed(path, code, message);
 }
 
+// OpenEXR's MIP level count: halve the larger side, rounding as the file says, down to 1.
+int mip_level_count(int width, int height, bool round_up) {
+  int size = std::max(width, height), levels = 1;
+  for (; size > 1; ++levels) size = round_up ? (size + 1) / 2 : size / 2;
+  return levels;
+}
+
+// A MIP level's size: each side halved `level` times, as the file rounds, at least 1.
+std::pair<int, int> mip_level_size(int width, int height, int level, bool round_up) {
+  for (int m = 0; m < level; ++m) {
+    width = std::max(1, round_up ? (width + 1) / 2 : width / 2);
+    height = std::max(1, round_up ? (height + 1) / 2 : height / 2);
+  }
+  return {width, height};
+}
+
 struct PartInfo {
   int index = 0;
   std::vector<std::pair<std::string, std::string>> channels;  // (name in file, name in image)
@@ -259,6 +276,12 @@ std::vector<PartInfo> plan_parts(const std::string& path, Imf::MultiPartInputFil
   }
   if (out_header) {
     out_header->tiled = first.hasTileDescription();
+    if (first.hasTileDescription() && first.tileDescription().mode == Imf::MIPMAP_LEVELS) {
+      const Imath::Box2i dw = first.dataWindow();
+      out_header->mip_levels =
+          mip_level_count(dw.max.x - dw.min.x + 1, dw.max.y - dw.min.y + 1,
+                          first.tileDescription().roundingMode == Imf::ROUND_UP);
+    }
     out_header->compression = compression_name(first.compression());
     out_header->width = display.max.x - display.min.x + 1;
     out_header->height = display.max.y - display.min.y + 1;
@@ -487,6 +510,83 @@ ImageHeader read_exr_header(const std::string& path, const ReadLimits& limits) {
   return header;
 }
 
+void check_exr_chunks(const std::string& path, const ReadLimits& limits) {
+  auto file = open_exr(path, limits);
+  plan_parts(path, *file, limits, nullptr);
+  const ExrChunkReader reader(path, limits);
+  for (int p = 0; p < file->parts(); ++p)
+    if (reader.decodes(p)) reader.check_every_chunk(p);
+}
+
+namespace {
+
+// MIP level `options.mip_level` (> 0) of the channels `wanted`: an image of the level's
+// size. Every part decoded must be tiled with MIP levels over the same data window.
+Image read_exr_level(const std::string& path, Imf::MultiPartInputFile& file,
+                     const std::vector<PartInfo>& plan, const ImageHeader& header,
+                     const std::vector<std::string>& wanted, const ReadOptions& options) {
+  const int level = options.mip_level;
+  if (level >= header.mip_levels) {
+    fail_exr(path, "exr-mip-level",
+             "the file has no MIP level " + std::to_string(level) + " (it has " +
+                 std::to_string(header.mip_levels) +
+                 (header.mip_levels == 1 ? " level)" : " levels)"));
+  }
+  const Imf::Header& first = file.header(0);
+  const Imath::Box2i dw = first.dataWindow();
+  const auto [width, height] =
+      mip_level_size(dw.max.x - dw.min.x + 1, dw.max.y - dw.min.y + 1, level,
+                     first.tileDescription().roundingMode == Imf::ROUND_UP);
+  if (size_t(width) * size_t(height) * wanted.size() * sizeof(float) > options.limits.max_bytes)
+    fail_exr(path, "image-too-large",
+             "decoding MIP level " + std::to_string(level) + " needs more memory than the limit");
+  Image image(width, height);
+  image.metadata() = header.metadata;
+  for (const auto& w : wanted) image.add_channel(w);
+  std::unique_ptr<ExrChunkReader> chunk_reader;
+  for (const PartInfo& part_plan : plan) {
+    if (std::none_of(part_plan.channels.begin(), part_plan.channels.end(),
+                     [&](const auto& c) { return image.has_channel(c.second); }))
+      continue;
+    const Imf::Header& h = file.header(part_plan.index);
+    if (!h.hasTileDescription() || h.tileDescription().mode != Imf::MIPMAP_LEVELS ||
+        h.tileDescription().roundingMode != first.tileDescription().roundingMode ||
+        h.dataWindow() != dw) {
+      fail_exr(path, "exr-mip-level",
+               "part " + std::to_string(part_plan.index) +
+                   " has no MIP levels like the first part's (same data window and rounding)");
+    }
+    if (!options.exr_through_openexr_cpp) {
+      if (!chunk_reader) chunk_reader = std::make_unique<ExrChunkReader>(path, options.limits);
+      if (chunk_reader->decodes(part_plan.index)) {
+        chunk_reader->read_part(part_plan.index, part_plan.channels, dw.min.x, dw.min.y, image,
+                                level, level);
+        continue;
+      }
+    }
+    try {
+      Imf::TiledInputPart part(file, part_plan.index);
+      Imf::FrameBuffer fb;
+      for (const auto& [file_name, image_name] : part_plan.channels) {
+        if (!image.has_channel(image_name)) continue;
+        Plane& target = image.plane(image_name);
+        const std::ptrdiff_t xs = sizeof(float), ys = target.stride() * sizeof(float);
+        char* base = reinterpret_cast<char*>(target.data()) - std::ptrdiff_t(dw.min.x) * xs -
+                     std::ptrdiff_t(dw.min.y) * ys;
+        fb.insert(file_name, Imf::Slice(Imf::FLOAT, base, xs, ys, 1, 1, 0.0));
+      }
+      part.setFrameBuffer(fb);
+      part.readTiles(0, part.numXTiles(level) - 1, 0, part.numYTiles(level) - 1, level, level);
+    } catch (const std::exception& e) {
+      fail_exr(path, "exr-truncated",
+               std::string("cannot decode the pixels (truncated or corrupt): ") + e.what());
+    }
+  }
+  return image;
+}
+
+}  // namespace
+
 Image read_exr(const std::string& path, const ReadOptions& options) {
   auto file = open_exr(path, options.limits);
   ImageHeader header;
@@ -501,6 +601,7 @@ Image read_exr(const std::string& path, const ReadOptions& options) {
                                      [&](const ChannelInfo& c) { return c.name == w; });
     if (!present) fail_channel_missing(path, w, header.channels.size());
   }
+  if (options.mip_level > 0) return read_exr_level(path, *file, plan, header, wanted, options);
   // The image, plus the widest overscan row span a part decodes into scratch.
   const size_t overscan_width =
       size_t(std::max(0, header.data_window.width() - header.width)) * size_t(header.height);

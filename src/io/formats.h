@@ -16,6 +16,10 @@ bool has_exr_extension(const std::string& path);
 
 ImageHeader read_exr_header(const std::string& path, const ReadLimits& limits);
 Image read_exr(const std::string& path, const ReadOptions& options);
+// Decodes every chunk of every part and level through the C core (exr_chunks.h) and keeps no
+// pixel, so that a reader which trusts chunks (OIIO's, on OpenEXR's C++ API) never sees a
+// damaged one. Parts the C core does not decode (DWAA, DWAB) are left to that reader.
+void check_exr_chunks(const std::string& path, const ReadLimits& limits);
 // Writers encode into `file` (a new temporary under AtomicOutput); the caller finishes it.
 void write_exr(const Image& image, CheckedFile& file, const std::string& final_path,
                const WriteOptions& options);

@@ -41,6 +41,9 @@ struct ImageHeader {
   Region data_window;  // relative to the display window's origin
   std::vector<ChannelInfo> channels;
   bool tiled = false;
+  // MIP levels of the first part (1: none). A RIPMAP EXR counts 1: its levels are not
+  // images of one size.
+  int mip_levels = 1;
   std::string compression;  // EXR compression name, empty for other formats
   Metadata metadata;
 };
@@ -70,6 +73,10 @@ struct ReadOptions {
   // tests that prove it; but that path does not check a chunk's unpacked size, so a damaged
   // channel type decodes to garbage there instead of failing.
   bool exr_through_openexr_cpp = false;
+  // The MIP level to decode (0: the full-size image). Level m of an EXR is its data
+  // window's corner and the level's size, as OIIO reads it; every part decoded must have the
+  // level. A level the file lacks is an error (exr-mip-level, image-mip-level).
+  int mip_level = 0;
   // Also TGA (by name and a plausible header: the format has no magic number) and BMP (by
   // magic number), through OIIO: the formats scene files name for their textures.
   bool texture_formats = false;
@@ -86,16 +93,30 @@ ImageHeader read_header(const std::string& path, const ReadLimits& limits = {});
 // attributes become the image's metadata.
 Image read_image(const std::string& path, const ReadOptions& options = {});
 
-// A file as OIIO 2.4's idiff sees it, for `inkpass diff --idiff-compat`: subimage 0, the
-// channels in OIIO's order, the values as stored (8-bit codes times 1/255; a PNG's colour
+// A file as OIIO 2.4's idiff sees it, for `inkpass diff --idiff-compat`: its subimages
+// (an EXR's parts) and their MIP levels as OIIO counts them, each read with the channels in
+// OIIO's order and the values as stored (8-bit codes times 1/255; a PNG's colour
 // premultiplied by its alpha in integers, as OIIO's reader does), never colour-converted;
-// only the data window, at its place in display coordinates. The header is checked against
-// `limits` first, as read_image checks it.
+// only the data window, at its place in display coordinates.
 struct StoredImage {
   Image pixels;  // the data window's size
   int x = 0, y = 0;
 };
-StoredImage read_image_as_idiff_does(const std::string& path, const ReadLimits& limits = {});
+class IdiffReader {
+ public:
+  // Checks the header against `limits` as read_header does; an EXR has every chunk of
+  // every part and level decoded once by inkpass's checked reader first (OIIO reads EXR
+  // through OpenEXR's C++ API, which is not safe on damaged chunks).
+  explicit IdiffReader(const std::string& path, const ReadLimits& limits = {});
+  int subimages() const { return int(mip_levels_.size()); }
+  int mip_levels(int subimage) const { return mip_levels_.at(size_t(subimage)); }
+  StoredImage read(int subimage = 0, int mip_level = 0) const;
+
+ private:
+  std::string path_;
+  ReadLimits limits_;
+  std::vector<int> mip_levels_;  // per subimage
+};
 
 // The same for a PNG, JPEG or TIFF file held in memory (a texture embedded in a .glb), with
 // the same limits and errors; `name_for_errors` stands for the file in messages.

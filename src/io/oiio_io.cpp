@@ -115,6 +115,15 @@ ImageHeader header_from_spec(const std::string& path, const OIIO::ImageInput& in
   return h;
 }
 
+// MIP levels of the first subimage (a TIFF texture's), leaving `in` on level 0.
+int count_mip_levels(OIIO::ImageInput& in) {
+  int levels = 1;
+  while (levels < 64 && in.seek_subimage(0, levels)) ++levels;
+  in.seek_subimage(0, 0);
+  (void)in.geterror();  // the failed seek's message, not an error of the file
+  return levels;
+}
+
 bool is_colour_name(const std::string& name) {
   return name == "R" || name == "G" || name == "B" || name == "Y";
 }
@@ -143,7 +152,9 @@ void check_limits(const std::string& path, int width, int height, size_t channel
 
 ImageHeader read_oiio_header(const std::string& path, const ReadLimits& limits) {
   auto in = open_input(path, limits);
-  return header_from_spec(path, *in);
+  ImageHeader header = header_from_spec(path, *in);
+  header.mip_levels = count_mip_levels(*in);
+  return header;
 }
 
 namespace {
@@ -165,6 +176,17 @@ Image pick_channels(Image all, const ImageHeader& header, const std::string& pat
 
 Image decode_oiio(const std::string& path, std::unique_ptr<OIIO::ImageInput> in,
                   const ReadOptions& options) {
+  if (options.mip_level > 0) {
+    const int levels = count_mip_levels(*in);
+    if (options.mip_level >= levels || !in->seek_subimage(0, options.mip_level)) {
+      fail_malformed(path, "image-mip-level",
+                     "the file has no MIP level " + std::to_string(options.mip_level) +
+                         " (it has " + std::to_string(levels) +
+                         (levels == 1 ? " level)" : " levels)"));
+    }
+    check_limits(path, in->spec().width, in->spec().height, size_t(in->spec().nchannels),
+                 options.limits);
+  }
   const OIIO::ImageSpec spec = in->spec();
   ImageHeader header = header_from_spec(path, *in);
   const int nch = spec.nchannels;
@@ -174,7 +196,7 @@ Image decode_oiio(const std::string& path, std::unique_ptr<OIIO::ImageInput> in,
                    "decoding needs " + std::to_string(bytes >> 20) + " MiB, over the limit");
   }
   std::vector<float> pixels(size_t(spec.width) * size_t(spec.height) * size_t(nch));
-  if (!in->read_image(0, 0, 0, nch, OIIO::TypeDesc::FLOAT, pixels.data())) {
+  if (!in->read_image(0, options.mip_level, 0, nch, OIIO::TypeDesc::FLOAT, pixels.data())) {
     fail_read(path, "cannot decode the pixels (truncated or corrupt): " + in->geterror());
   }
   in->close();
@@ -485,29 +507,46 @@ Image read_image_from_memory(const void* data, size_t size, const std::string& n
       options);
 }
 
-StoredImage read_image_as_idiff_does(const std::string& path, const ReadLimits& limits) {
-  read_header(path, limits);  // inkpass's checks of the header, before OIIO decodes anything
-  // OpenEXR's C++ reader, which OIIO uses, is not safe on damaged chunks: inkpass's own
-  // reader (the C core, every chunk checked) decodes an EXR once first and refuses one.
-  if (detail::is_exr_file(path)) {
-    ReadOptions check;
-    check.limits = limits;
-    check.stored_values = true;
-    read_image(path, check);
-  }
+namespace {
+std::unique_ptr<OIIO::ImageInput> open_as_idiff_does(const std::string& path,
+                                                     const ReadLimits& limits) {
   OIIO::ImageSpec config;
   config.attribute("limits:imagesize_MB", int(limits.max_bytes >> 20));
   auto in = OIIO::ImageInput::open(path, &config);
   if (!in) detail::fail_read(path, "cannot read the image: " + OIIO::geterror());
+  return in;
+}
+}  // namespace
+
+IdiffReader::IdiffReader(const std::string& path, const ReadLimits& limits)
+    : path_(path), limits_(limits) {
+  read_header(path, limits);  // inkpass's checks of the header, before OIIO decodes anything
+  if (detail::is_exr_file(path)) detail::check_exr_chunks(path, limits);
+  auto in = open_as_idiff_does(path, limits);
+  for (int s = 0; s < 1024 && in->seek_subimage(s, 0); ++s) {
+    int levels = 1;
+    while (levels < 64 && in->seek_subimage(s, levels)) ++levels;
+    mip_levels_.push_back(levels);
+  }
+  (void)in->geterror();  // the failed seeks' messages
+  if (mip_levels_.empty()) detail::fail_read(path, "the file has no image");
+}
+
+StoredImage IdiffReader::read(int subimage, int mip_level) const {
+  auto in = open_as_idiff_does(path_, limits_);
+  if (!in->seek_subimage(subimage, mip_level))
+    detail::fail_read(path_, "cannot read subimage " + std::to_string(subimage) + " MIP level " +
+                                 std::to_string(mip_level) + ": " + in->geterror());
   const OIIO::ImageSpec spec = in->spec();
+  detail::check_limits(path_, spec.width, spec.height, size_t(spec.nchannels), limits_);
   const size_t values = size_t(spec.width) * size_t(spec.height) * size_t(spec.nchannels);
-  if (values * sizeof(float) > limits.max_bytes)
-    fail_malformed(path, "image-too-large",
+  if (values * sizeof(float) > limits_.max_bytes)
+    fail_malformed(path_, "image-too-large",
                    "decoding needs " + std::to_string((values * sizeof(float)) >> 20) +
                        " MiB, over the limit");
   std::vector<float> pixels(values);
-  if (!in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, pixels.data()))
-    detail::fail_read(path, "cannot decode the pixels (truncated or corrupt): " + in->geterror());
+  if (!in->read_image(subimage, mip_level, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, pixels.data()))
+    detail::fail_read(path_, "cannot decode the pixels (truncated or corrupt): " + in->geterror());
   StoredImage out{Image(spec.width, spec.height), spec.x, spec.y};
   for (int c = 0; c < spec.nchannels; ++c) {
     Plane& p = out.pixels.add_channel(spec.channel_name(c));

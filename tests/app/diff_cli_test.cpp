@@ -1,8 +1,10 @@
 // `inkpass diff` end to end: the built binary on EXRs written here.
 
+#include <OpenImageIO/imagebufalgo.h>
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <array>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -35,6 +37,31 @@ void write_exr(const Image& image, const std::string& path) {
   io::WriteOptions options;
   options.default_type = io::PixelType::float32;
   io::write_image(image, path, options);
+}
+
+// A tiled texture (EXR or TIFF, by the name) with every MIP level, made from `image` as
+// maketx makes textures.
+void write_texture(const Image& image, const std::string& path) {
+  const std::string flat = path + ".flat.exr";
+  write_exr(image, flat);
+  OIIO::ImageSpec config;
+  config.tile_width = config.tile_height = 16;
+  ASSERT_TRUE(
+      OIIO::ImageBufAlgo::make_texture(OIIO::ImageBufAlgo::MakeTxTexture, flat, path, config))
+      << OIIO::geterror();
+}
+
+// A noise image, each channel times its scale: pixels of every value, as renders have.
+Image noise_image(int width, int height, std::array<float, 3> scale) {
+  std::mt19937 random(7);
+  std::uniform_real_distribution<float> value(0.0f, 1.0f);
+  Image image(width, height);
+  const char* names[] = {"R", "G", "B"};
+  for (int c = 0; c < 3; ++c) image.add_channel(names[c]);
+  for (int y = 0; y < height; ++y)
+    for (int x = 0; x < width; ++x)
+      for (int c = 0; c < 3; ++c) image.plane(names[c]).at(x, y) = value(random) * scale[size_t(c)];
+  return image;
 }
 
 std::vector<std::string> lines_of(const std::string& text) {
@@ -399,13 +426,68 @@ TEST(DiffCli, OutWithAbsAndScaleOfTheComparedChannels) {
   EXPECT_EQ(d.plane("B").at(3, 1), 0.0f);
 }
 
-TEST(DiffCli, OdWritesTheDifferenceOnlyWhenNotPass) {
+// idiff's rule: -od writes when the max error is not 0, whatever the verdict.
+TEST(DiffCli, OdWritesTheDifferenceOnlyWhenTheImagesDiffer) {
   const RgbPair files;
   const std::string out = files.dir.file("diff.exr");
   EXPECT_EQ(diff(files.a, files.a, {"--od", "-o", out}).exit_code, 0);
   EXPECT_FALSE(std::filesystem::exists(out));
-  EXPECT_EQ(diff(files.a, files.b, {"--fail", "1", "--od", "-o", out}).exit_code, 1);
+  EXPECT_EQ(diff(files.a, files.b, {"--fail", "1", "--warn", "1", "--od", "-o", out}).exit_code, 0);
   EXPECT_TRUE(std::filesystem::exists(out));
+}
+
+// -a compares every MIP level, each reported under its size; without it, level 0 only and a
+// note that says so. Files with different level counts cannot be compared level by level.
+// EXR levels go through inkpass's reader (the C core, every chunk checked), TIFF's through OIIO.
+class DiffMipLevels : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(DiffMipLevels, AllComparesEveryMipLevel) {
+  ScratchDir dir;
+  const std::string a = dir.file("a." + GetParam()), b = dir.file("b." + GetParam());
+  write_texture(noise_image(16, 16, {1, 1, 1}), a);
+  write_texture(noise_image(16, 16, {1, 1.1f, 1}), b);
+  const CliResult same = diff(a, a, {"-a"});
+  EXPECT_EQ(same.exit_code, 0) << same.out << same.err;
+  for (const char* level : {"MIP level 0: 16 x 16", "MIP level 4: 1 x 1"})
+    EXPECT_NE(same.out.find(level), std::string::npos) << same.out;
+  const CliResult first = diff(a, a);
+  EXPECT_NE(first.out.find("Only compared MIP level 0 (of 5 and 5 levels)"), std::string::npos)
+      << first.out;
+  // Level 0 differs in G; so does every level below it.
+  const CliResult differ = diff(a, b, {"-a", "--channels", "G", "--fail", "0.2", "--warn", "0.2"});
+  EXPECT_EQ(differ.exit_code, 0) << differ.out;
+  EXPECT_EQ(diff(a, b, {"-a", "--channels", "R,B"}).exit_code, 0);
+  EXPECT_EQ(diff(a, b, {"-a", "--channels", "G"}).exit_code, 2);
+  write_exr(noise_image(16, 16, {1, 1, 1}), dir.file("flat.exr"));
+  const CliResult levels = diff(a, dir.file("flat.exr"), {"-a"});
+  EXPECT_EQ(levels.exit_code, 3);
+  EXPECT_NE(levels.err.find("error[diff-mip-levels]"), std::string::npos) << levels.err;
+  EXPECT_EQ(diff(a, dir.file("flat.exr")).exit_code, 0);  // level 0 is the same image
+}
+
+INSTANTIATE_TEST_SUITE_P(Formats, DiffMipLevels, ::testing::Values("exr", "tif"));
+
+// -p fails what a viewer would see (Yee 2004) and reports the count; a change below the
+// threshold of visibility passes -p's test, though not the numeric one.
+TEST(DiffCli, PerceptualFailsWhatAViewerWouldSee) {
+  ScratchDir dir;
+  write_exr(constant_image(16, 16, {"B", "G", "R"}, 0.5f), dir.file("grey.exr"));
+  write_exr(constant_image(16, 16, {"B", "G", "R"}, 0.6f), dir.file("brighter.exr"));
+  write_exr(constant_image(16, 16, {"B", "G", "R"}, 0.505f), dir.file("barely.exr"));
+  const std::string grey = dir.file("grey.exr");
+  const CliResult seen = diff(grey, dir.file("brighter.exr"), {"-p", "--fail", "1", "--warn", "1"});
+  EXPECT_EQ(seen.exit_code, 2) << seen.out;
+  EXPECT_NE(seen.out.find("256 pixels (100%) failed the perceptual test"), std::string::npos)
+      << seen.out;
+  const CliResult unseen = diff(grey, dir.file("barely.exr"), {"-p", "--fail", "1", "--warn", "1"});
+  EXPECT_EQ(unseen.exit_code, 0) << unseen.out;
+  EXPECT_NE(unseen.out.find("0 pixels (0%) failed the perceptual test"), std::string::npos)
+      << unseen.out;
+  // Perceptual failures are tolerated as numeric ones are.
+  EXPECT_EQ(diff(grey, dir.file("brighter.exr"),
+                 {"-p", "--fail", "1", "--warn", "1", "--allowfailures", "256"})
+                .exit_code,
+            0);
 }
 
 // --idiff-compat against idiff itself (openimageio-tools, 2.4.7 on Debian 12): on pairs made
@@ -477,6 +559,42 @@ TEST(DiffIdiffCompat, VerdictsAndReportsEqualIdiffs) {
   io::write_image(codes, dir.file("codes.png"), raw_png);
   write_exr(codes, dir.file("codes.exr"));
 
+  // -p: a hue checker against another; noise against a colour-shifted copy (values near the
+  // threshold everywhere); a grey step, which idiff 2.4.7's -p does not see (its luminance
+  // test reads a channel that is not there) and Yee's does.
+  Image checker_a(32, 32), checker_b(32, 32);
+  for (const char* c : {"R", "G", "B"}) {
+    checker_a.add_channel(c);
+    checker_b.add_channel(c);
+  }
+  for (int y = 0; y < 32; ++y)
+    for (int x = 0; x < 32; ++x) {
+      const bool dark = (x / 4 + y / 4) % 2;
+      checker_a.plane("R").at(x, y) = dark ? 0.2f : 0.8f;
+      checker_a.plane("G").at(x, y) = dark ? 0.5f : 0.3f;
+      checker_a.plane("B").at(x, y) = dark ? 0.1f : 0.3f;
+      checker_b.plane("R").at(x, y) = dark ? 0.2f : 0.3f;
+      checker_b.plane("G").at(x, y) = dark ? 0.5f : 0.8f;
+      checker_b.plane("B").at(x, y) = dark ? 0.1f : 0.3f;
+    }
+  write_exr(checker_a, dir.file("checker_a.exr"));
+  write_exr(checker_b, dir.file("checker_b.exr"));
+  write_exr(noise_image(32, 32, {1, 1, 1}), dir.file("noise.exr"));
+  write_exr(noise_image(32, 32, {0.9f, 1.1f, 1}), dir.file("noise_shifted.exr"));
+  write_exr(constant_image(4, 4, {"R", "G", "B"}, 0.6f), dir.file("grey_step.exr"));
+  // -a: two parts (subimages), the second differing; MIP-mapped textures.
+  Image parts_same =
+      constant_image(4, 4, {"R", "G", "B", "diffuse.R", "diffuse.G", "diffuse.B"}, 0.5f);
+  Image parts_other = parts_same;
+  parts_other.plane("diffuse.G").fill(0.6f);
+  io::WriteOptions multipart;
+  multipart.default_type = io::PixelType::float32;
+  multipart.exr_multipart = true;
+  io::write_image(parts_same, dir.file("parts_same.exr"), multipart);
+  io::write_image(parts_other, dir.file("parts_other.exr"), multipart);
+  write_texture(noise_image(32, 32, {1, 1, 1}), dir.file("mip.exr"));
+  write_texture(noise_image(32, 32, {1, 1.05f, 1}), dir.file("mip_other.exr"));
+
   struct Case {
     std::string a, b;
     std::vector<std::string> options;
@@ -502,6 +620,27 @@ TEST(DiffIdiffCompat, VerdictsAndReportsEqualIdiffs) {
       {b, two_inf, {}, 2, 2},
       // 8-bit values as stored: the PNG equals code / 255 to idiff; inkpass linearises it.
       {dir.file("codes.png"), dir.file("codes.exr"), {}, 0, 2},
+      // -p's line in the report, and its failures judged against failpercent.
+      {dir.file("checker_a.exr"),
+       dir.file("checker_b.exr"),
+       {"-p", "-failpercent", "99", "-warnpercent", "0"},
+       1,
+       1},
+      {dir.file("noise.exr"), dir.file("noise_shifted.exr"), {"-p", "-failpercent", "90"}, 2, 2},
+      {b, dir.file("grey_step.exr"), {"-p", "-fail", "1"}, 0, 2},
+      // Only subimage 0 without -a (inkpass reads every part, always); every one with it.
+      {dir.file("parts_same.exr"), dir.file("parts_other.exr"), {}, 0, 2},
+      {dir.file("parts_same.exr"), dir.file("parts_other.exr"), {"-a"}, 2, 2},
+      {b, dir.file("parts_same.exr"), {"-a"}, 2, 3},
+      // MIP levels: level 0 alone without -a; every level with it; a file with levels
+      // against one without (idiff's exit 3, inkpass's diff-mip-levels).
+      {dir.file("mip.exr"),
+       dir.file("mip_other.exr"),
+       {"-a", "-failpercent", "100", "-warnpercent", "0"},
+       1,
+       1},
+      {dir.file("mip.exr"), dir.file("noise.exr"), {}, 0, 0},
+      {dir.file("mip.exr"), dir.file("noise.exr"), {"-a"}, 3, 3},
   };
   for (const auto& c : cases) {
     std::vector<std::string> args = c.options;
@@ -515,6 +654,7 @@ TEST(DiffIdiffCompat, VerdictsAndReportsEqualIdiffs) {
     EXPECT_EQ(idiff.exit_code, c.idiff_exit) << what << "\n" << idiff.out << idiff.err;
     EXPECT_EQ(ours.exit_code, idiff.exit_code) << what << "\n" << ours.out << ours.err;
     EXPECT_EQ(ours.out, idiff.out) << what;
+    EXPECT_EQ(ours.err, idiff.err) << what;
     std::vector<std::string> own = {"diff"};
     own.insert(own.end(), args.begin(), args.end());
     EXPECT_EQ(run_inkpass(own).exit_code, c.inkpass_exit) << what;
@@ -525,6 +665,35 @@ TEST(DiffIdiffCompat, VerdictsAndReportsEqualIdiffs) {
   EXPECT_EQ(quiet.out, "");
   EXPECT_EQ(quiet.err, "FAILURE\n");
   EXPECT_EQ(run_idiff({"-q", b, one_off}, dir).err, "FAILURE\n");
+  // -od writes the difference whenever the images differ at all, PASS or not, as idiff.
+  for (const bool compat : {true, false}) {
+    const std::string out = dir.file(compat ? "od_compat.exr" : "od_own.exr");
+    std::vector<std::string> args = {"diff", "-fail", "1", "-warn", "1", "-od", "-o", out};
+    if (compat) args.insert(args.begin() + 1, "--idiff-compat");
+    args.push_back(b);
+    args.push_back(one_off);
+    EXPECT_EQ(run_inkpass(args).exit_code, 0);
+    EXPECT_TRUE(std::filesystem::exists(out)) << out;
+  }
+  ASSERT_EQ(
+      run_idiff({"-fail", "1", "-od", "-o", dir.file("od_idiff.exr"), b, one_off}, dir).exit_code,
+      0);
+  EXPECT_TRUE(std::filesystem::exists(dir.file("od_idiff.exr")));
+  EXPECT_EQ(run_inkpass({"diff", "-fail", "0", "-warn", "0", dir.file("od_idiff.exr"),
+                         dir.file("od_compat.exr")})
+                .exit_code,
+            0);
+  // A damaged MIP level is refused before OIIO reads any level, with or without -a: the
+  // last chunks of a texture are its smallest levels.
+  std::string cut = test::read_bytes(dir.file("mip.exr"));
+  cut.resize(cut.size() - 40);
+  test::write_bytes(dir.file("mip_cut.exr"), cut);
+  for (const char* all : {"-a", "-q"}) {
+    const CliResult refused =
+        run_inkpass({"diff", "--idiff-compat", all, dir.file("mip.exr"), dir.file("mip_cut.exr")});
+    EXPECT_EQ(refused.exit_code, 4) << refused.out << refused.err;
+    EXPECT_NE(refused.err.find("mip_cut.exr"), std::string::npos) << refused.err;
+  }
   // A damaged file is refused by inkpass's own reader (every chunk checked) before OIIO's,
   // which sits on OpenEXR's C++ reader, sees it: exit 4, idiff's code for a file error.
   std::string damaged = test::read_bytes(one_off);
