@@ -47,6 +47,11 @@ make_corpus() {
       --channels R,G,B,A,Z,N.X,N.Y,N.Z --type float >/dev/null
   done
   "$inkpass" convert "$tmp/r.exr" "$corpus/exr/beauty_half_zip.exr" --layer light >/dev/null
+  # A tiled, MIP-mapped texture (maketx, from openimageio-tools) for the level readers.
+  if command -v maketx >/dev/null; then
+    "$inkpass" convert "$tmp/r.exr" "$tmp/beauty.exr" --channels R,G,B --type half >/dev/null
+    maketx --tile 8 8 -o "$corpus/exr/mip_tiled_zip.exr" "$tmp/beauty.exr" >/dev/null
+  fi
   rm -rf "$tmp"
   printf '1-10\nshot.####.exr' >"$corpus/frames/range"
   printf '10-1x2\nout/%%04d.png' >"$corpus/frames/step"

@@ -1,6 +1,9 @@
 // The EXR read path through inkpass's caps: header (every part, attribute sizes, windows,
-// channels) and pixels (chunk table, decompression), with limits small enough that a
+// channels) and pixels (chunk table, decompression; MIP levels; diff --idiff-compat's
+// check of every chunk before OIIO opens the file), with limits small enough that a
 // valid-looking header cannot make the fuzzer run out of memory.
+
+#include <algorithm>
 
 #include "core/diagnostics.h"
 #include "io/image_io.h"
@@ -19,6 +22,15 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     if (image.width() != header.width || image.height() != header.height ||
         image.channels().size() != header.channels.size())
       __builtin_trap();
+    // MIP levels (diff -a): each level the header counts decodes, at most 1x1 smaller.
+    for (int level = 1; level < std::min(header.mip_levels, 4); ++level) {
+      options.mip_level = level;
+      const Image smaller = io::read_image(path, options);
+      if (smaller.width() > image.width() || smaller.height() > image.height()) __builtin_trap();
+    }
+    // diff --idiff-compat's reader: every chunk of every part and level checked first.
+    const io::IdiffReader idiff(path, options.limits);
+    if (idiff.subimages() < 1) __builtin_trap();
   } catch (const Failure& f) {
     if (f.exit_code() != ExitCode::malformed_input) __builtin_trap();
   }
