@@ -32,6 +32,7 @@ add_executable(inkpass_tests
   render/cryptomatte_test.cpp
   render/isolated_import_test.cpp
   render/renderer_test.cpp
+  render/smooth_normals_test.cpp
   render/testmodels_render_test.cpp
   render/scene_loader_test.cpp
   app/cli_test.cpp

@@ -43,6 +43,7 @@ struct Options {
   std::vector<float> ambient;
   float shininess = -1, diffuse = -1, specular = -1, falloff_scale = -1;
   bool no_shadows = false;
+  bool no_terminator_offset = false;
   float hull_width = -1;
   float hull_width_px = 2.5f;
   std::vector<std::string> no_hull;
@@ -54,6 +55,7 @@ struct Options {
   bool skip_existing = false;
   bool any_scene_format = false;
   double import_timeout = render::LoadOptions{}.import_timeout_seconds;
+  float smooth_normals = -1;  // degrees; < 0: the file's normals
 };
 
 constexpr int kMaxSide = 16384;
@@ -81,7 +83,7 @@ Vec3 to_vec3(const std::vector<float>& v) {
 
 // The scene-override file: method.md §1 lighting parameters and per-object hull settings.
 //   { "lighting": { "ambient": [r,g,b], "shininess": m, "diffuse": s, "specular": s,
-//                   "falloff_scale": k, "shadows": true },
+//                   "falloff_scale": k, "shadows": true, "terminator_offset": true },
 //     "hull_width": w,
 //     "objects": { "Cube": { "hull": false }, "Sphere": { "hull_width": 0.02 } } }
 struct Overrides {
@@ -162,13 +164,16 @@ void apply_lighting(const Overrides& o, render::LightingSettings& l) {
       l.falloff_scale = json_get<float>(o, j, "falloff_scale", "lighting");
     } else if (k == "shadows") {
       l.shadows = json_get<bool>(o, j, "shadows", "lighting");
+    } else if (k == "terminator_offset") {
+      l.terminator_offset = json_get<bool>(o, j, "terminator_offset", "lighting");
     } else {
       throw Failure(
           {Severity::error,
            "overrides-unknown",
            "unknown key lighting." + k,
            {o.path},
-           "lighting takes ambient, shininess, diffuse, specular, falloff_scale, shadows"},
+           "lighting takes ambient, shininess, diffuse, specular, falloff_scale, shadows, "
+           "terminator_offset"},
           ExitCode::usage);
     }
   }
@@ -290,6 +295,7 @@ int run_render(const Options& o) {
   if (o.specular >= 0) L.specular = o.specular;
   if (o.falloff_scale >= 0) L.falloff_scale = o.falloff_scale;
   if (o.no_shadows) L.shadows = false;
+  if (o.no_terminator_offset) L.terminator_offset = false;
 
   render::CameraOverride camera_override;
   if (!o.camera_position.empty()) camera_override.position = to_vec3(o.camera_position);
@@ -300,6 +306,7 @@ int run_render(const Options& o) {
   render::LoadOptions load;
   load.all_formats = o.any_scene_format;
   load.import_timeout_seconds = o.import_timeout;
+  load.smooth_normals_degrees = o.smooth_normals;
   const render::SceneFile file = render::SceneFile::load(o.scene, load);
   const bool animated = file.animation_duration() > 0;
   io::WriteOptions write;
@@ -453,6 +460,10 @@ Subcommand add_render_command(CLI::App& root) {
                   "light's intensity)")
       ->check(non_negative);
   cli->add_flag("--no-shadows", o->no_shadows, "Do not trace shadow rays");
+  cli->add_flag("--no-terminator-offset", o->no_terminator_offset,
+                "Start shadow rays from the flat triangle, not from the vertices' tangent planes "
+                "(Hanika 2021): the stair-stepped terminator of low-poly smooth meshes, for "
+                "comparison");
   cli->add_option("--hull-width", o->hull_width,
                   "Inverted-hull offset in scene units, for every object")
       ->check(non_negative);
@@ -489,6 +500,12 @@ Subcommand add_render_command(CLI::App& root) {
                   "(scene-import-timeout); 0: no limit")
       ->check(CLI::Range(0.0, 1e9))
       ->capture_default_str();
+  cli->add_option("--smooth-normals", o->smooth_normals,
+                  "Recompute every mesh's normals from its faces, smooth across edges whose faces "
+                  "meet within DEG degrees and sharp beyond (for files with one normal per face, "
+                  "or none); 0 makes every face flat")
+      ->type_name("DEG")
+      ->check(CLI::Range(0.0, 180.0));
   return {cli, [o] { return run_render(*o); }};
 }
 

@@ -24,6 +24,7 @@ add_library(inkpass_render STATIC
   embree_scene.cpp
   renderer.cpp
   scene_loader.cpp
+  smooth_normals.cpp
   texture.cpp
 )
 target_include_directories(inkpass_render PUBLIC ${PROJECT_SOURCE_DIR}/src)

@@ -138,9 +138,26 @@ struct Shaded {
 
 struct Interp {
   Vec3 position, normal, facing_normal;  // facing_normal: geometric, towards the viewer
+  Vec3 shadow_origin;                    // where shadow rays start (before the epsilon)
   Vec2 uv;
   bool has_uv = false;
 };
+
+// Hanika's shadow-terminator offset: the hit point p (barycentrics w) projected onto the
+// tangent plane of each vertex i it lies below, p_i' = p - min(0, (p - v_i) . n_i) n_i, and
+// those interpolated: p' = sum_i w_i p_i'. On a flat-shaded triangle (n_i = its normal)
+// p' = p; on a smooth-shaded one p' rises towards the surface the normals describe, which
+// the neighbouring facets no longer cut. `side` is -1 when the back side is shaded.
+Vec3 lifted_to_vertex_tangent_planes(const Mesh& m, const uint32_t* t, std::array<float, 3> w,
+                                     Vec3 p, float side) {
+  Vec3 lifted = p;
+  for (int i = 0; i < 3; ++i) {
+    const Vec3 n = m.normals[t[i]] * side;
+    const float below = std::min(0.0f, dot(p - m.positions[t[i]], n));
+    lifted = lifted - n * (w[size_t(i)] * below);
+  }
+  return lifted;
+}
 
 Vec2 lerp_uv(const Mesh& m, const uint32_t* t, float b0, float b1, float b2) {
   const Vec2 a = m.uvs[t[0]], b = m.uvs[t[1]], c = m.uvs[t[2]];
@@ -340,11 +357,17 @@ void render_frame(const RayScene& rays, const Camera& camera, const RenderSettin
                                     mesh.normals[tri[2]] * b2);
               Vec3 ng = normalize(hits[k].geometric_normal);
               if (dot(ng, in.normal) < 0) ng = -ng;  // outward, as the vertex normals say
+              float side = 1;                        // -1: the vertex normals' back side
               if (dot(ng, dir) > 0) {                // seen from behind: shade the back side
                 ng = -ng;
                 in.normal = -in.normal;
+                side = -1;
               }
               in.facing_normal = ng;
+              in.shadow_origin =
+                  L.terminator_offset
+                      ? lifted_to_vertex_tangent_planes(mesh, tri, {b0, b1, b2}, in.position, side)
+                      : in.position;
               in.has_uv = !mesh.uvs.empty();
               if (in.has_uv) in.uv = lerp_uv(mesh, tri, b0, b1, b2);
 
@@ -386,7 +409,7 @@ void render_frame(const RayScene& rays, const Camera& camera, const RenderSettin
                   shadow[k] = {frame.origin, frame.forward, 0, -1};  // empty: t_far < t_near
                   continue;
                 }
-                const Vec3 origin = it[k].position + it[k].facing_normal * ray_epsilon;
+                const Vec3 origin = it[k].shadow_origin + it[k].facing_normal * ray_epsilon;
                 float t_far;
                 if (light.type == Light::Type::directional) {
                   to_light[k] = -light.direction;

@@ -24,6 +24,11 @@ struct LightingSettings {
   // full-strength radius is sqrt(intensity) scene units.
   float falloff_scale = -1.0f;
   bool shadows = true;
+  // Shadow rays start from the hit point lifted onto the vertices' tangent planes (Hanika
+  // 2021, "Hacking the Shadow Terminator", Ray Tracing Gems II ch. 4), so a smooth-shaded
+  // low-poly mesh is not shadowed by its own flat facets along the terminator. Off: from the
+  // flat triangle, as before (for comparison).
+  bool terminator_offset = true;
 };
 
 // "beauty", "albedo", ..., as --aovs takes them; Failure(usage) naming the choices otherwise.

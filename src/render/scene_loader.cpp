@@ -46,6 +46,7 @@
 #include "core/text.h"
 #include "io/image_io.h"
 #include "render/assimp_import.h"
+#include "render/smooth_normals.h"
 
 namespace inkpass::render {
 namespace {
@@ -478,6 +479,8 @@ struct SceneFile::Impl {
   std::vector<Diagnostic> warnings;
   double duration_seconds = 0;
   double ticks_per_second = 25;  // of the first animation
+  // Per aiMesh, when --smooth-normals recomputed its normals (in the mesh's own space).
+  std::vector<std::optional<SmoothedNormals>> smoothed;
 
   int find_node(const aiString& name) const {
     const auto it = node_by_name.find(name.C_Str());
@@ -489,6 +492,7 @@ struct SceneFile::Impl {
   void flatten_nodes();
   void bind_animation();
   void check_meshes();
+  void smooth_mesh_normals(float crease_degrees);
   void load_materials(const LoadOptions& options);
   void load_cameras();
   void load_lights();
@@ -602,6 +606,25 @@ void SceneFile::Impl::check_meshes() {
                           {path},
                           {}});
     }
+  }
+}
+
+void SceneFile::Impl::smooth_mesh_normals(float crease_degrees) {
+  smoothed.resize(scene->mNumMeshes);
+  for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
+    const aiMesh& mesh = *scene->mMeshes[m];
+    if (!(mesh.mPrimitiveTypes & aiPrimitiveType_TRIANGLE)) continue;
+    std::vector<Vec3> positions(mesh.mNumVertices), normals(mesh.mNumVertices);
+    for (unsigned v = 0; v < mesh.mNumVertices; ++v) {
+      positions[v] = to_vec3(mesh.mVertices[v]);
+      normals[v] = to_vec3(mesh.mNormals[v]);
+    }
+    std::vector<uint32_t> indices;
+    indices.reserve(size_t(mesh.mNumFaces) * 3);
+    for (unsigned f = 0; f < mesh.mNumFaces; ++f)
+      if (mesh.mFaces[f].mNumIndices == 3)
+        indices.insert(indices.end(), mesh.mFaces[f].mIndices, mesh.mFaces[f].mIndices + 3);
+    smoothed[m] = smooth_normals(positions, normals, indices, crease_degrees);
   }
 }
 
@@ -779,6 +802,8 @@ SceneFile SceneFile::load(const std::string& path, const LoadOptions& options) {
   impl->flatten_nodes();
   impl->bind_animation();
   impl->check_meshes();
+  if (options.smooth_normals_degrees >= 0)
+    impl->smooth_mesh_normals(options.smooth_normals_degrees);
 
   size_t triangles = 0;
   for (const auto& entry : impl->nodes) {
@@ -853,23 +878,29 @@ Scene SceneFile::evaluate(double seconds) const {
       Mesh mesh;
       mesh.name = node.mName.length > 0 ? node.mName.C_Str() : mesh_label(am, index);
       mesh.material = am.mMaterialIndex < source.mNumMaterials ? int(am.mMaterialIndex) + 1 : 0;
-      mesh.positions.resize(am.mNumVertices);
-      mesh.normals.resize(am.mNumVertices);
-      for (unsigned v = 0; v < am.mNumVertices; ++v) {
-        const Vec3 p = to_world.transform_point(to_vec3(am.mVertices[v]));
+      const SmoothedNormals* smooth =
+          index < impl.smoothed.size() && impl.smoothed[index] ? &*impl.smoothed[index] : nullptr;
+      const unsigned vertices = smooth ? unsigned(smooth->source_vertex.size()) : am.mNumVertices;
+      // The file's vertex behind vertex v of this mesh.
+      auto file_vertex = [&](unsigned v) { return smooth ? smooth->source_vertex[v] : v; };
+      mesh.positions.resize(vertices);
+      mesh.normals.resize(vertices);
+      for (unsigned v = 0; v < vertices; ++v) {
+        const Vec3 p = to_world.transform_point(to_vec3(am.mVertices[file_vertex(v)]));
         if (!is_finite(p)) {
-          impl.fail("scene-nan", "mesh " + in_quotes(mesh.name) + ": vertex " + std::to_string(v) +
+          impl.fail("scene-nan", "mesh " + in_quotes(mesh.name) + ": vertex " +
+                                     std::to_string(file_vertex(v)) +
                                      " is not finite in world space " + describe(p) + " at " +
                                      std::to_string(seconds) + " s");
         }
         if (!within_scene_range(p)) {
           impl.fail("scene-range", "mesh " + in_quotes(mesh.name) + ": vertex " +
-                                       std::to_string(v) + " is at " + describe(p) +
+                                       std::to_string(file_vertex(v)) + " is at " + describe(p) +
                                        " in world space at " + std::to_string(seconds) + " s, " +
                                        kOutOfRange);
         }
         mesh.positions[v] = p;
-        const Vec3 n = to_vec3(am.mNormals[v]);
+        const Vec3 n = smooth ? smooth->normals[v] : to_vec3(am.mNormals[v]);
         const Vec3 world_n = normalize(normal_to_world.apply(n));
         // Zero only on triangles a singular transform collapsed: they are never hit.
         mesh.normals[v] = length(world_n) > 0 ? world_n : normalize(n);
@@ -882,14 +913,19 @@ Scene SceneFile::evaluate(double seconds) const {
         }
       }
       if (const aiVector3D* uvs = am.mTextureCoords[0]) {
-        mesh.uvs.resize(am.mNumVertices);
-        for (unsigned v = 0; v < am.mNumVertices; ++v) mesh.uvs[v] = {uvs[v].x, uvs[v].y};
+        mesh.uvs.resize(vertices);
+        for (unsigned v = 0; v < vertices; ++v)
+          mesh.uvs[v] = {uvs[file_vertex(v)].x, uvs[file_vertex(v)].y};
       }
-      mesh.indices.reserve(size_t(am.mNumFaces) * 3);
-      for (unsigned f = 0; f < am.mNumFaces; ++f) {
-        const aiFace& face = am.mFaces[f];
-        if (face.mNumIndices != 3) continue;
-        mesh.indices.insert(mesh.indices.end(), face.mIndices, face.mIndices + 3);
+      if (smooth) {
+        mesh.indices = smooth->indices;
+      } else {
+        mesh.indices.reserve(size_t(am.mNumFaces) * 3);
+        for (unsigned f = 0; f < am.mNumFaces; ++f) {
+          const aiFace& face = am.mFaces[f];
+          if (face.mNumIndices != 3) continue;
+          mesh.indices.insert(mesh.indices.end(), face.mIndices, face.mIndices + 3);
+        }
       }
       scene.meshes.push_back(std::move(mesh));
     }

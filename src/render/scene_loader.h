@@ -23,6 +23,10 @@ struct LoadOptions {
   // Assimp 5.2's PLY reader loops forever on some damaged files. 0: no limit. Ten minutes
   // is far past what Assimp needs for any asset that fits the triangle limit.
   double import_timeout_seconds = 600;
+  // >= 0: every mesh's normals recomputed from its faces, smoothed across edges whose faces
+  // meet within this many degrees (smooth_normals.h); < 0: the file's (or Assimp's, where
+  // the file has none).
+  float smooth_normals_degrees = -1;
 };
 
 class SceneFile {

@@ -184,6 +184,42 @@ TEST(Renderer, ShadowsDarkenWhatIsBehindAnOccluder) {
   EXPECT_LT(with, without * 0.99);
 }
 
+// A smooth-shaded low-poly sphere lit from the side: its flat facets shadow points that the
+// smooth normals call lit (stair steps along the terminator) unless shadow rays start from
+// the vertices' tangent planes (Hanika 2021). Counted: pixels lit without shadows (n.l of
+// the shading normal over 0.05) that the sphere's own facets put in shadow.
+TEST(Renderer, TerminatorOffsetRemovesTheFacetsSelfShadowing) {
+  Scene scene = scene_of({test::uv_sphere("ball", {0, 0, -5}, 1, 8, 5)});
+  Light light;
+  light.type = Light::Type::directional;
+  light.direction = normalize(Vec3{-1, 0.3f, -0.4f});
+  scene.lights = {light};
+  const RayScene rays(scene, {});
+  RenderSettings settings = small(160, 160);
+  settings.lighting.ambient = {0, 0, 0};
+  settings.lighting.specular = 0;
+  settings.aovs = {Aov::light};
+  auto self_shadowed = [&](bool offset) {
+    settings.lighting.terminator_offset = offset;
+    settings.lighting.shadows = false;
+    const Image unshadowed = render_frame(rays, kCamera, settings);
+    settings.lighting.shadows = true;
+    const Image lit = render_frame(rays, kCamera, settings);
+    int count = 0, lit_pixels = 0;
+    for (int y = 0; y < 160; ++y)
+      for (int x = 0; x < 160; ++x) {
+        if (unshadowed.plane("light.R").at(x, y) <= 0.05f) continue;
+        ++lit_pixels;
+        count += lit.plane("light.R").at(x, y) == 0.0f ? 1 : 0;
+      }
+    EXPECT_GT(lit_pixels, 2000);
+    return count;
+  };
+  const int before = self_shadowed(false), after = self_shadowed(true);
+  EXPECT_GT(before, 200) << "the scene no longer shows the terminator problem";
+  EXPECT_EQ(after, 0) << before << " before";
+}
+
 TEST(Renderer, IdenticalForAnyThreadCountAndAcrossRuns) {
   const Scene scene =
       scene_of({uv_sphere("a", {-0.6f, 0, -5}, 0.8f), uv_sphere("b", {0.7f, 0.2f, -6}, 1)});

@@ -242,6 +242,49 @@ TEST(SceneLoader, MissingNormalsAreGeneratedAndZeroNormalsRepaired) {
   EXPECT_EQ(scene.warnings[0].severity, Severity::warning);
 }
 
+// --smooth-normals: a faceted OBJ (one normal per face, as exporters write hard-edged
+// meshes) comes back with one normal per position, the mean of its faces'.
+TEST(SceneLoader, SmoothNormalsReplaceTheFilesFacetedOnes) {
+  test::ScratchDir dir;
+  // A square pyramid: four sides meeting at the apex, each side its own three vertices.
+  std::string obj = "v 0 1 0\nv -1 0 -1\nv 1 0 -1\nv 1 0 1\nv -1 0 1\n";
+  const int sides[4][2] = {{4, 3}, {3, 2}, {2, 5}, {5, 4}};
+  for (int f = 0; f < 4; ++f) {
+    const Vec3 a{0, 1, 0};  // the apex
+    auto at = [](int i) {
+      const Vec3 p[] = {{0, 1, 0}, {-1, 0, -1}, {1, 0, -1}, {1, 0, 1}, {-1, 0, 1}};
+      return p[i - 1];
+    };
+    const Vec3 n = normalize(cross(at(sides[f][0]) - a, at(sides[f][1]) - a));
+    obj +=
+        "vn " + std::to_string(n.x) + " " + std::to_string(n.y) + " " + std::to_string(n.z) + "\n";
+    const std::string vn = std::to_string(f + 1);
+    obj += "f 1//" + vn + " " + std::to_string(sides[f][0]) + "//" + vn + " " +
+           std::to_string(sides[f][1]) + "//" + vn + "\n";
+  }
+  test::write_bytes(dir.file("pyramid.obj"), obj);
+  auto apex_normals = [&](float degrees) {
+    LoadOptions options;
+    options.smooth_normals_degrees = degrees;
+    const Scene scene = SceneFile::load(dir.file("pyramid.obj"), options).evaluate(0);
+    std::vector<Vec3> at_apex;
+    for (const Mesh& mesh : scene.meshes)
+      for (size_t v = 0; v < mesh.positions.size(); ++v)
+        if (near(mesh.positions[v], {0, 1, 0})) at_apex.push_back(mesh.normals[v]);
+    return at_apex;
+  };
+  // The file's: four apex vertices, each with its face's normal.
+  const std::vector<Vec3> file = apex_normals(-1);
+  ASSERT_EQ(file.size(), 4u);
+  EXPECT_LT(dot(file[0], file[1]), 0.9f);
+  // Neighbouring sides' normals are 60 degrees apart, opposite ones 90: 100 smooths all
+  // four into one straight up; 50 keeps the four.
+  for (const Vec3& n : apex_normals(100)) EXPECT_TRUE(near(n, {0, 1, 0}, 1e-4f));
+  const std::vector<Vec3> kept = apex_normals(50);
+  ASSERT_EQ(kept.size(), 4u);
+  EXPECT_LT(dot(kept[0], kept[1]), 0.9f);
+}
+
 TEST(SceneLoader, UvsKeepAssimpsBottomUpV) {
   test::ScratchDir dir;
   Gltf gltf;
