@@ -561,8 +561,9 @@ const NodeSpec& outline_spec() {
            {}},
        ParamSpec{"color",
                  ParamType::color,
-                 Json::array({0.02, 0.02, 0.025, 1.0}),
-                 "Line colour, scene-linear [R, G, B, A] (A: line opacity).",
+                 Json::array({0.0, 0.0, 0.0, 1.0}),
+                 "Line colour, scene-linear [R, G, B, A] (A: line opacity). Black by default: "
+                 "darker than any shading it is drawn over (docs/look.md).",
                  0.0,
                  1e6,
                  {}}},

@@ -20,6 +20,17 @@ struct Matrix3 {
   float m[3][3];
 };
 
+// A linear RGB space: its matrix to XYZ and its white, XYZ of RGB (1, 1, 1): the matrix's
+// row sums, added left to right in float as OIIO's literal sums are.
+struct RgbSpace {
+  Matrix3 to_xyz;
+  float white[3];
+  constexpr explicit RgbSpace(const Matrix3& m)
+      : to_xyz(m),
+        white{m.m[0][0] + m.m[0][1] + m.m[0][2], m.m[1][0] + m.m[1][1] + m.m[1][2],
+              m.m[2][0] + m.m[2][1] + m.m[2][2]} {}
+};
+
 // CIELAB's a* and b* of an XYZ colour, against `white` (CIE 15, in float).
 struct ChromaAB {
   float a, b;
@@ -116,13 +127,10 @@ struct PerceptualImage {
 };
 
 PerceptualImage prepare(const Plane* const rgb[3], int width, int height, float luminance) {
-  // Linear Rec.709 (D65) to XYZ; white is the matrix's row sums, XYZ of RGB (1, 1, 1).
-  static const Matrix3 kRec709 = {{{0.4124564f, 0.3575761f, 0.1804375f},
-                                   {0.2126729f, 0.7151522f, 0.0721750f},
-                                   {0.0193339f, 0.1191920f, 0.9503041f}}};
-  static const float kWhite[3] = {0.4124564f + 0.3575761f + 0.1804375f,
-                                  0.2126729f + 0.7151522f + 0.0721750f,
-                                  0.0193339f + 0.1191920f + 0.9503041f};
+  // Linear Rec.709 (D65).
+  static constexpr RgbSpace kRec709(Matrix3{{{0.4124564f, 0.3575761f, 0.1804375f},
+                                             {0.2126729f, 0.7151522f, 0.0721750f},
+                                             {0.0193339f, 0.1191920f, 0.9503041f}}});
   const size_t count = size_t(width) * size_t(height);
   PerceptualImage image;
   for (auto& level : image.levels) level.resize(count);
@@ -133,10 +141,10 @@ PerceptualImage prepare(const Plane* const rgb[3], int width, int height, float 
         float value[3];
         for (int c = 0; c < 3; ++c) value[c] = rgb[c] ? rgb[c]->at(x, y) : 0.0f;
         float xyz[3];
-        to_xyz(kRec709, value[0], value[1], value[2], xyz);
+        to_xyz(kRec709.to_xyz, value[0], value[1], value[2], xyz);
         const size_t i = size_t(y) * size_t(width) + size_t(x);
         image.levels[0][i] = xyz[1] * luminance;
-        image.chroma[i] = lab_ab(xyz, kWhite);
+        image.chroma[i] = lab_ab(xyz, kRec709.white);
       }
   });
   for (int l = 1; l < kLevels; ++l)
@@ -212,13 +220,10 @@ int64_t perceptual_failures(const PerceptualInput& input, const PerceptualOption
 
 int64_t perceptual_failures_like_idiff(const IdiffImage& a, const IdiffImage& b) {
   // OIIO 2.4.7's constants and operation order (imagebufalgo_yee.cpp), so the float results
-  // are idiff's: Adobe RGB (1998) to XYZ, its white the matrix's row sums in float.
-  static const Matrix3 kAdobeRgb = {{{0.576700f, 0.185556f, 0.188212f},
-                                     {0.297361f, 0.627355f, 0.0752847f},
-                                     {0.0270328f, 0.0706879f, 0.991248f}}};
-  static const float kWhite[3] = {0.576700f + 0.185556f + 0.188212f,
-                                  0.297361f + 0.627355f + 0.0752847f,
-                                  0.0270328f + 0.0706879f + 0.991248f};
+  // are idiff's: Adobe RGB (1998) to XYZ.
+  static constexpr RgbSpace kAdobeRgb(Matrix3{{{0.576700f, 0.185556f, 0.188212f},
+                                               {0.297361f, 0.627355f, 0.0752847f},
+                                               {0.0270328f, 0.0706879f, 0.991248f}}});
   // adapt is 1e-5 (< 10), so compare_Yee's colour scale is (1 - (10 - 1) / 10)² in float.
   float colour_scale = 1.0f - (10.0f - 1.0f) / 10.0f;
   colour_scale = colour_scale * colour_scale;
@@ -231,11 +236,11 @@ int64_t perceptual_failures_like_idiff(const IdiffImage& a, const IdiffImage& b)
   for (int y = y0; y < y1; ++y)
     for (int x = x0; x < x1; ++x) {
       float xyz_a[3], xyz_b[3];
-      to_xyz(kAdobeRgb, idiff_value(a, 0, x, y), idiff_value(a, 1, x, y), idiff_value(a, 2, x, y),
-             xyz_a);
-      to_xyz(kAdobeRgb, idiff_value(b, 0, x, y), idiff_value(b, 1, x, y), idiff_value(b, 2, x, y),
-             xyz_b);
-      const ChromaAB lab_a = lab_ab(xyz_a, kWhite), lab_b = lab_ab(xyz_b, kWhite);
+      to_xyz(kAdobeRgb.to_xyz, idiff_value(a, 0, x, y), idiff_value(a, 1, x, y),
+             idiff_value(a, 2, x, y), xyz_a);
+      to_xyz(kAdobeRgb.to_xyz, idiff_value(b, 0, x, y), idiff_value(b, 1, x, y),
+             idiff_value(b, 2, x, y), xyz_b);
+      const ChromaAB lab_a = lab_ab(xyz_a, kAdobeRgb.white), lab_b = lab_ab(xyz_b, kAdobeRgb.white);
       float da = lab_a.a - lab_b.a, db = lab_a.b - lab_b.b;
       da = da * da;
       db = db * db;

@@ -573,7 +573,7 @@ void graph_toon_opencv(benchmark::State& state) {
       edges |= magnitude > 0.3f;
     }
     cv::dilate(edges, edges, element);
-    out.setTo(cv::Scalar(0.02, 0.02, 0.025), edges);
+    out.setTo(cv::Scalar(0, 0, 0), edges);  // Outline's default ink
     benchmark::DoNotOptimize(out.data);
   }
   cv::setNumThreads(0);

@@ -292,12 +292,18 @@ def run(args, chromium, chromedriver):
               'first (x, y, server RGBA, canvas RGB): %r' % (bad_opaque, opaque, bad_other, iw * ih - opaque, first_bad))
         log('ok: the canvas at 1:1 shows /api/image (%dx%d): %d opaque pixels bit for bit, %d others as RGB*A over '
             'black' % (iw, ih, opaque, iw * ih - opaque))
+        # the ink is black (Outline's default), drawn over black where nothing else is: look at
+        # its alpha, as a compositor would, to see the lines change
+        driver.execute_script("const s = document.getElementById('channel'); s.value = 'A';"
+                              "s.dispatchEvent(new Event('change'));")
+        v = wait_new_image(driver, v, 'the alpha of node ink', 60, ['node=ink', 'channel=A'])
+        before = driver.execute_script(READ_CANVAS_JS, 'before')
         field = wait_for('#param-width_px', lambda: driver.find_element(By.ID, 'param-width_px'), 10)
         old_value = field.get_attribute('value')
         check(old_value and float(old_value) != 4, '#param-width_px shows %r before the edit' % old_value)
         field.clear()
         field.send_keys('4', Keys.ENTER)
-        v = wait_new_image(driver, v, 'a new image after width_px=4', 60, ['node=ink'])
+        v = wait_new_image(driver, v, 'a new image after width_px=4', 60, ['node=ink', 'channel=A'])
         # the panels are updated in place after an edit: the field is the same element, focused
         time.sleep(0.3)
         check(driver.execute_script('return arguments[0].isConnected && document.activeElement === arguments[0]', field),
