@@ -8,7 +8,6 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
-#include <functional>
 #include <iomanip>
 #include <iostream>
 #include <limits>
@@ -36,8 +35,8 @@ enum DiffExit : int {
   kExitPass = 0,
   kExitWarning = 1,
   kExitFailure = 2,
-  kExitLayout =
-      3,  // different size, channel set or MIP levels, or --channels names an absent channel
+  // Different size, channel set or MIP levels, or --channels names an absent channel.
+  kExitLayout = 3,
   kExitFile = 4,  // an input could not be read or the difference image not written
 };
 
@@ -230,11 +229,16 @@ std::string printf_g(const char* format, double v) {
   return text;
 }
 
+// Channel c's name as idiff prints it: image A's, else B's (channels match by index).
+std::string idiff_channel_name(const io::StoredImage& a, const io::StoredImage& b, int c) {
+  const auto& ca = a.pixels.channels();
+  return c < int(ca.size()) ? ca[size_t(c)].name : b.pixels.channels()[size_t(c)].name;
+}
+
 // What `-o` writes: the difference over the union of the two windows, channels by index,
 // as idiff's. False (after printing why) when the file cannot be written.
 bool write_idiff_difference(const DiffOptions& o, const io::StoredImage& a,
-                            const io::StoredImage& b,
-                            const std::function<std::string(int)>& channel_name) {
+                            const io::StoredImage& b) {
   const IdiffImage ia{&a.pixels, a.x, a.y}, ib{&b.pixels, b.x, b.y};
   const int x0 = std::min(a.x, b.x), y0 = std::min(a.y, b.y);
   const int x1 = std::max(a.x + a.pixels.width(), b.x + b.pixels.width());
@@ -242,7 +246,7 @@ bool write_idiff_difference(const DiffOptions& o, const io::StoredImage& a,
   const int channels = int(std::max(a.pixels.channels().size(), b.pixels.channels().size()));
   Image difference(x1 - x0, y1 - y0);
   for (int c = 0; c < channels; ++c) {
-    Plane& p = difference.add_channel(channel_name(c));
+    Plane& p = difference.add_channel(idiff_channel_name(a, b, c));
     for (int y = y0; y < y1; ++y)
       for (int x = x0; x < x1; ++x) {
         const float d = (idiff_value(ia, c, x, y) - idiff_value(ib, c, x, y)) * o.scale;
@@ -262,8 +266,7 @@ bool write_idiff_difference(const DiffOptions& o, const io::StoredImage& a,
 
 // idiff's report of one compared level (idiff.cpp's main, 2.4.7).
 void print_idiff_report(const DiffOptions& o, const io::StoredImage& a, const io::StoredImage& b,
-                        const IdiffResult& r, int64_t perceptual_failures,
-                        const std::function<std::string(int)>& channel_name) {
+                        const IdiffResult& r, int64_t perceptual_failures) {
   const IdiffImage ia{&a.pixels, a.x, a.y}, ib{&b.pixels, b.x, b.y};
   auto values_at = [](const IdiffImage& im, int x, int y) {
     std::string out;
@@ -277,9 +280,9 @@ void print_idiff_report(const DiffOptions& o, const io::StoredImage& a, const io
             << "  Peak SNR = " << printf_g("%g", r.psnr) << "\n"
             << "  Max error  = " << printf_g("%g", r.max_error);
   if (r.max_error != 0)
-    std::cout << " @ (" << r.max_x << ", " << r.max_y << ", " << channel_name(r.max_channel)
-              << ")  values are " << values_at(ia, r.max_x, r.max_y) << " vs "
-              << values_at(ib, r.max_x, r.max_y);
+    std::cout << " @ (" << r.max_x << ", " << r.max_y << ", "
+              << idiff_channel_name(a, b, r.max_channel) << ")  values are "
+              << values_at(ia, r.max_x, r.max_y) << " vs " << values_at(ib, r.max_x, r.max_y);
   std::cout << "\n";
   const double pixels = double(r.pixel_count);
   std::cout << "  " << r.warn_pixels << " pixels ("
@@ -340,11 +343,6 @@ int run_diff_idiff_compat(const DiffOptions& o) {
           ret = kExitFailure;
         else if (r.verdict == Verdict::warning && ret != kExitFailure)
           ret = kExitWarning;
-        auto channel_name = [&](int c) {
-          const auto& ca = a.pixels.channels();
-          const auto& cb = b.pixels.channels();
-          return c < int(ca.size()) ? ca[size_t(c)].name : cb[size_t(c)].name;
-        };
         if (ret != kExitPass && !o.quiet) {
           if (o.all_levels) {
             if (file_a.subimages() > 1) std::cout << "Subimage " << s << " ";
@@ -353,11 +351,11 @@ int run_diff_idiff_compat(const DiffOptions& o) {
             std::cout << a.pixels.width() << " x " << a.pixels.height() << ", "
                       << a.pixels.channels().size() << " channels\n";
           }
-          print_idiff_report(o, a, b, r, perceptual, channel_name);
+          print_idiff_report(o, a, b, r, perceptual);
         }
         // idiff writes the first level it compares, or with -od the first that differs.
         if (difference_pending && (r.max_error != 0 || !o.out_only_if_different)) {
-          wrote = write_idiff_difference(o, a, b, channel_name);
+          wrote = write_idiff_difference(o, a, b);
           difference_pending = false;
         }
       }
