@@ -22,11 +22,14 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     if (image.width() != header.width || image.height() != header.height ||
         image.channels().size() != header.channels.size())
       __builtin_trap();
-    // MIP levels (diff -a): each level the header counts decodes, at most 1x1 smaller.
+    // MIP levels (diff -a): each level the header counts decodes, no larger than the data
+    // window (not the display window: an overscan data window is larger).
     for (int level = 1; level < std::min(header.mip_levels, 4); ++level) {
       options.mip_level = level;
       const Image smaller = io::read_image(path, options);
-      if (smaller.width() > image.width() || smaller.height() > image.height()) __builtin_trap();
+      if (smaller.width() > header.data_window.width() ||
+          smaller.height() > header.data_window.height())
+        __builtin_trap();
     }
     // diff --idiff-compat's reader: every chunk of every part and level checked first.
     const io::IdiffReader idiff(path, options.limits);
