@@ -206,6 +206,15 @@ void write_metadata(Imf::Header& header, const Metadata& metadata, const std::st
   fail_malformed(path, code, message);
 }
 
+// A float slice writing into `target`, whose pixel (0, 0) is file pixel (x, y): OpenEXR
+// addresses a slice from the file's pixel (0, 0).
+Imf::Slice float_slice(Plane& target, int x, int y) {
+  const std::ptrdiff_t xs = sizeof(float), ys = target.stride() * std::ptrdiff_t(sizeof(float));
+  char* base =
+      reinterpret_cast<char*>(target.data()) - std::ptrdiff_t(x) * xs - std::ptrdiff_t(y) * ys;
+  return Imf::Slice(Imf::FLOAT, base, size_t(xs), size_t(ys), 1, 1, 0.0);
+}
+
 // OpenEXR's MIP level count: halve the larger side, rounding as the file says, down to 1.
 int mip_level_count(int width, int height, bool round_up) {
   int size = std::max(width, height), levels = 1;
@@ -569,11 +578,7 @@ Image read_exr_level(const std::string& path, Imf::MultiPartInputFile& file,
       Imf::FrameBuffer fb;
       for (const auto& [file_name, image_name] : part_plan.channels) {
         if (!image.has_channel(image_name)) continue;
-        Plane& target = image.plane(image_name);
-        const std::ptrdiff_t xs = sizeof(float), ys = target.stride() * sizeof(float);
-        char* base = reinterpret_cast<char*>(target.data()) - std::ptrdiff_t(dw.min.x) * xs -
-                     std::ptrdiff_t(dw.min.y) * ys;
-        fb.insert(file_name, Imf::Slice(Imf::FLOAT, base, xs, ys, 1, 1, 0.0));
+        fb.insert(file_name, float_slice(image.plane(image_name), dw.min.x, dw.min.y));
       }
       part.setFrameBuffer(fb);
       part.readTiles(0, part.numXTiles(level) - 1, 0, part.numYTiles(level) - 1, level, level);
@@ -656,13 +661,8 @@ Image read_exr(const std::string& path, const ReadOptions& options) {
     for (const auto& [file_name, image_name] : part_plan.channels) {
       if (!image.has_channel(image_name)) continue;
       Plane& target = contained ? image.plane(image_name) : scratch.add_channel(image_name);
-      const std::ptrdiff_t xs = sizeof(float), ys = target.stride() * sizeof(float);
-      // Slice base: the address of absolute pixel (0, 0) in file coordinates.
-      const int ox = contained ? dw.min.x - data.x0 : dw.min.x;
-      const int oy = contained ? dw.min.y - data.y0 : first_row;
-      char* base = reinterpret_cast<char*>(target.data()) - std::ptrdiff_t(ox) * xs -
-                   std::ptrdiff_t(oy) * ys;
-      fb.insert(file_name, Imf::Slice(Imf::FLOAT, base, xs, ys, 1, 1, 0.0));
+      fb.insert(file_name, float_slice(target, contained ? dw.min.x - data.x0 : dw.min.x,
+                                       contained ? dw.min.y - data.y0 : first_row));
       ++slices;
     }
     if (slices == 0) continue;

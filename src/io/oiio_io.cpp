@@ -115,11 +115,12 @@ ImageHeader header_from_spec(const std::string& path, const OIIO::ImageInput& in
   return h;
 }
 
-// MIP levels of the first subimage (a TIFF texture's), leaving `in` on level 0.
-int count_mip_levels(OIIO::ImageInput& in) {
+// MIP levels of a subimage (a TIFF texture's, an EXR part's), leaving `in` on level 0 of
+// it.
+int count_mip_levels(OIIO::ImageInput& in, int subimage = 0) {
   int levels = 1;
-  while (levels < 64 && in.seek_subimage(0, levels)) ++levels;
-  in.seek_subimage(0, 0);
+  while (levels < 64 && in.seek_subimage(subimage, levels)) ++levels;
+  in.seek_subimage(subimage, 0);
   (void)in.geterror();  // the failed seek's message, not an error of the file
   return levels;
 }
@@ -177,8 +178,8 @@ Image pick_channels(Image all, const ImageHeader& header, const std::string& pat
 Image decode_oiio(const std::string& path, std::unique_ptr<OIIO::ImageInput> in,
                   const ReadOptions& options) {
   if (options.mip_level > 0) {
-    const int levels = count_mip_levels(*in);
-    if (options.mip_level >= levels || !in->seek_subimage(0, options.mip_level)) {
+    if (!in->seek_subimage(0, options.mip_level)) {
+      const int levels = count_mip_levels(*in);
       fail_malformed(path, "image-mip-level",
                      "the file has no MIP level " + std::to_string(options.mip_level) +
                          " (it has " + std::to_string(levels) +
@@ -523,11 +524,8 @@ IdiffReader::IdiffReader(const std::string& path, const ReadLimits& limits)
   read_header(path, limits);  // inkpass's checks of the header, before OIIO decodes anything
   if (detail::is_exr_file(path)) detail::check_exr_chunks(path, limits);
   auto in = open_as_idiff_does(path, limits);
-  for (int s = 0; s < 1024 && in->seek_subimage(s, 0); ++s) {
-    int levels = 1;
-    while (levels < 64 && in->seek_subimage(s, levels)) ++levels;
-    mip_levels_.push_back(levels);
-  }
+  for (int s = 0; s < 1024 && in->seek_subimage(s, 0); ++s)
+    mip_levels_.push_back(detail::count_mip_levels(*in, s));
   (void)in->geterror();  // the failed seeks' messages
   if (mip_levels_.empty()) detail::fail_read(path, "the file has no image");
 }
