@@ -5,7 +5,12 @@
 // quantizes S with `shades_s` and L with `shades_l`, keeps H and converts back (§4.2).
 // Quantization happens in an encoding (sRGB transfer by default, as the paper's shader saw
 // display values) on unpremultiplied colour clamped to [0, 1]; `min_lightness` floors L;
-// `softness` (a fraction of a band) replaces each step by a smoothstep of that width.
+// `softness` (a fraction of a band) replaces each step by a smoothstep of that width;
+// `softness_px` sets that width per pixel so the smoothstep spans that many pixels of the
+// value's gradient: w = softness_px * n * |grad v| (a screen-space fwidth, as toon shaders
+// anti-alias their steps). With `albedo` linked the image is the light (the paper's Cbright,
+// method.md §1) and out = q(light) * albedo: banding the light keeps texture detail and
+// leaves a white surface its colour; `exposure` scales the colour by 2^stops first.
 
 #undef HWY_TARGET_INCLUDE
 #define HWY_TARGET_INCLUDE "nodes/cel_shade.cpp"
@@ -45,63 +50,119 @@ V SrgbDecode(D d, V c) {
 
 // The staircase of method.md §2 with smooth steps: t = c*n (+0.5 for nearest); the step
 // nearest to t is at m = round(t); value = m - 1 + smoothstep(-w/2, w/2, t - m), which is
-// floor(t) when w = 0.
-V Quantize(D d, V c, const kernels::CelParams::Quantizer& q) {
+// floor(t) when w = 0. `edge`: per-pixel widths w, or null for the quantizer's softness.
+V Quantize(D d, V c, const kernels::CelParams::Quantizer& q, const float* edge, int x) {
   if (q.shades <= 0) return c;
   const auto n = hn::Set(d, float(q.shades));
   auto t = hn::Add(hn::Mul(c, n), hn::Set(d, q.nearest ? 0.5f : kernels::kFloorSlack));
   V level;
-  if (q.softness <= 0.0f) {
+  if (!edge && q.softness <= 0.0f) {
     level = hn::Floor(t);
   } else {
+    const auto width = edge ? hn::Load(d, edge + x) : hn::Set(d, q.softness);
     const auto m = hn::Floor(hn::Add(t, hn::Set(d, 0.5f)));
-    const auto u =
-        Clamp01(d, hn::Add(hn::Div(hn::Sub(t, m), hn::Set(d, q.softness)), hn::Set(d, 0.5f)));
+    const auto u = Clamp01(d, hn::Add(hn::Div(hn::Sub(t, m), width), hn::Set(d, 0.5f)));
     const auto smooth = hn::Mul(hn::Mul(u, u), hn::Sub(hn::Set(d, 3.0f), hn::Add(u, u)));
     level = hn::Add(hn::Sub(m, hn::Set(d, 1.0f)), smooth);
   }
   return Clamp01(d, hn::Div(level, n));
 }
 
-void CelRows(const float* r, const float* g, const float* b, const float* a, float* out_r,
-             float* out_g, float* out_b, int width, const kernels::CelParams& p) {
+// The pixel's colour unpremultiplied, scaled by the gain, clamped to [0, 1] and encoded.
+void LoadColour(D d, const kernels::CelRow& in, const kernels::CelParams& p, int x, V alpha,
+                V c[3]) {
+  const auto divisor = hn::IfThenElse(hn::Gt(alpha, hn::Zero(d)), alpha, hn::Set(d, 1.0f));
+  const auto gain = hn::Set(d, p.gain);
+  const float* rgb[3] = {in.r, in.g, in.b};
+  for (int i = 0; i < 3; ++i) {
+    c[i] = Clamp01(d, hn::Mul(hn::Div(hn::Load(d, rgb[i] + x), divisor), gain));
+    if (p.srgb) c[i] = SrgbEncode(d, c[i]);
+  }
+}
+
+// RGB -> HSL (method.md §2), ties resolved R, then G, then B as the reference does.
+void ToHsl(D d, const V c[3], V& h, V& s, V& l) {
+  const auto zero = hn::Zero(d);
+  const auto one = hn::Set(d, 1.0f);
+  const auto M = hn::Max(hn::Max(c[0], c[1]), c[2]);
+  const auto m = hn::Min(hn::Min(c[0], c[1]), c[2]);
+  const auto chroma = hn::Sub(M, m);
+  const auto grey = hn::Le(chroma, zero);
+  const auto safe_chroma = hn::IfThenElse(grey, one, chroma);
+  auto h_r = hn::Div(hn::Sub(c[1], c[2]), safe_chroma);
+  h_r = hn::IfThenElse(hn::Lt(h_r, zero), hn::Add(h_r, hn::Set(d, 6.0f)), h_r);
+  const auto h_g = hn::Add(hn::Div(hn::Sub(c[2], c[0]), safe_chroma), hn::Set(d, 2.0f));
+  const auto h_b = hn::Add(hn::Div(hn::Sub(c[0], c[1]), safe_chroma), hn::Set(d, 4.0f));
+  h = hn::IfThenElse(hn::Eq(M, c[0]), h_r, hn::IfThenElse(hn::Eq(M, c[1]), h_g, h_b));
+  h = hn::IfThenElseZero(hn::Not(grey), h);
+  l = hn::Mul(hn::Add(M, m), hn::Set(d, 0.5f));
+  const auto s_denominator = hn::Sub(one, hn::Abs(hn::Sub(hn::Add(l, l), one)));
+  s = hn::IfThenElseZero(
+      hn::Gt(s_denominator, zero),
+      hn::Div(chroma, hn::IfThenElse(hn::Gt(s_denominator, zero), s_denominator, one)));
+  s = Clamp01(d, s);
+}
+
+void CelValuesRow(const kernels::CelRow& in, int width, const kernels::CelParams& p,
+                  const std::array<float*, 3>& values) {
+  const D d;
+  for (int x = 0; x < width; x += int(hn::Lanes(d))) {
+    const auto alpha = in.a ? hn::Load(d, in.a + x) : hn::Set(d, 1.0f);
+    const auto covered = hn::Gt(alpha, hn::Zero(d));
+    V c[3];
+    LoadColour(d, in, p, x, alpha, c);
+    if (p.hsl) ToHsl(d, c, c[0], c[1], c[2]);
+    for (int i = 0; i < 3; ++i) hn::Store(hn::IfThenElseZero(covered, c[i]), d, values[i] + x);
+  }
+}
+
+void BandEdgeRow(const kernels::EdgeRows& rows, int width, float shades, float softness,
+                 float softness_px, float* out) {
   const D d;
   const auto zero = hn::Zero(d);
   const auto one = hn::Set(d, 1.0f);
+  // d(v)/d(pixel) between the neighbours a and b of c, one-sided where one is not usable.
+  auto derivative = [&](V va, V ua, V vc, V vb, V ub) {
+    const auto use_a = hn::Gt(ua, zero), use_b = hn::Gt(ub, zero);
+    const auto span = hn::Add(ua, ub);
+    const auto diff = hn::Sub(hn::IfThenElse(use_b, vb, vc), hn::IfThenElse(use_a, va, vc));
+    return hn::IfThenElseZero(hn::Gt(span, zero),
+                              hn::Div(diff, hn::IfThenElse(hn::Gt(span, zero), span, one)));
+  };
+  const auto scale = hn::Set(d, softness_px * shades);
   for (int x = 0; x < width; x += int(hn::Lanes(d))) {
-    const auto alpha = a ? hn::Load(d, a + x) : one;
+    const auto vc = hn::Load(d, rows.value[1] + x);
+    const auto dx =
+        derivative(hn::LoadU(d, rows.value[1] + x - 1), hn::LoadU(d, rows.usable[1] + x - 1), vc,
+                   hn::LoadU(d, rows.value[1] + x + 1), hn::LoadU(d, rows.usable[1] + x + 1));
+    const auto dy = derivative(hn::Load(d, rows.value[0] + x), hn::Load(d, rows.usable[0] + x), vc,
+                               hn::Load(d, rows.value[2] + x), hn::Load(d, rows.usable[2] + x));
+    const auto gradient = hn::Sqrt(hn::Add(hn::Mul(dx, dx), hn::Mul(dy, dy)));
+    const auto w = hn::Min(one, hn::Max(hn::Set(d, softness), hn::Mul(scale, gradient)));
+    hn::Store(hn::Max(w, hn::Set(d, kernels::kMinEdgeWidth)), d, out + x);
+  }
+}
+
+void CelRows(const kernels::CelRow& in, float* out_r, float* out_g, float* out_b, int width,
+             const kernels::CelParams& p) {
+  const D d;
+  const auto zero = hn::Zero(d);
+  const auto one = hn::Set(d, 1.0f);
+  float* const out[3] = {out_r, out_g, out_b};
+  for (int x = 0; x < width; x += int(hn::Lanes(d))) {
+    const auto alpha = in.a ? hn::Load(d, in.a + x) : one;
     const auto has_alpha = hn::Gt(alpha, zero);
-    const auto divisor = hn::IfThenElse(has_alpha, alpha, one);
-    V c[3] = {hn::Div(hn::Load(d, r + x), divisor), hn::Div(hn::Load(d, g + x), divisor),
-              hn::Div(hn::Load(d, b + x), divisor)};
-    for (auto& v : c) {
-      v = Clamp01(d, v);
-      if (p.srgb) v = SrgbEncode(d, v);
-    }
+    V c[3];
+    LoadColour(d, in, p, x, alpha, c);
     const auto floor_l = hn::Set(d, p.min_lightness);
     if (!p.hsl) {
-      for (auto& v : c) v = hn::Max(Quantize(d, v, p.rgb), floor_l);
+      for (int i = 0; i < 3; ++i)
+        c[i] = hn::Max(Quantize(d, c[i], p.rgb, in.edge[size_t(i)], x), floor_l);
     } else {
-      // RGB -> HSL (method.md §2), ties resolved R, then G, then B as the reference does.
-      const auto M = hn::Max(hn::Max(c[0], c[1]), c[2]);
-      const auto m = hn::Min(hn::Min(c[0], c[1]), c[2]);
-      const auto chroma = hn::Sub(M, m);
-      const auto grey = hn::Le(chroma, zero);
-      const auto safe_chroma = hn::IfThenElse(grey, one, chroma);
-      auto h_r = hn::Div(hn::Sub(c[1], c[2]), safe_chroma);
-      h_r = hn::IfThenElse(hn::Lt(h_r, zero), hn::Add(h_r, hn::Set(d, 6.0f)), h_r);
-      const auto h_g = hn::Add(hn::Div(hn::Sub(c[2], c[0]), safe_chroma), hn::Set(d, 2.0f));
-      const auto h_b = hn::Add(hn::Div(hn::Sub(c[0], c[1]), safe_chroma), hn::Set(d, 4.0f));
-      auto h = hn::IfThenElse(hn::Eq(M, c[0]), h_r, hn::IfThenElse(hn::Eq(M, c[1]), h_g, h_b));
-      h = hn::IfThenElseZero(hn::Not(grey), h);
-      auto l = hn::Mul(hn::Add(M, m), hn::Set(d, 0.5f));
-      const auto s_denominator = hn::Sub(one, hn::Abs(hn::Sub(hn::Add(l, l), one)));
-      auto s = hn::IfThenElseZero(
-          hn::Gt(s_denominator, zero),
-          hn::Div(chroma, hn::IfThenElse(hn::Gt(s_denominator, zero), s_denominator, one)));
-      s = Clamp01(d, s);
-      s = Quantize(d, s, p.saturation);
-      l = hn::Max(Quantize(d, l, p.lightness), floor_l);
+      V h, s, l;
+      ToHsl(d, c, h, s, l);
+      s = Quantize(d, s, p.saturation, in.edge[1], x);
+      l = hn::Max(Quantize(d, l, p.lightness, in.edge[2], x), floor_l);
       // HSL -> RGB, branch-free (CSS Color 4): f(n) = L - a max(-1, min(k - 3, 9 - k, 1)),
       // k = (n + 2H') mod 12, a = S min(L, 1 - L); the same values as method.md's sectors.
       const auto amplitude = hn::Mul(s, hn::Min(l, hn::Sub(one, l)));
@@ -115,13 +176,11 @@ void CelRows(const float* r, const float* g, const float* b, const float* a, flo
         c[i] = hn::Sub(l, hn::Mul(amplitude, ramp));
       }
     }
-    for (auto& v : c) {
-      if (p.srgb) v = SrgbDecode(d, v);
-      v = hn::IfThenElseZero(has_alpha, hn::Mul(v, alpha));
+    for (int i = 0; i < 3; ++i) {
+      if (p.srgb) c[i] = SrgbDecode(d, c[i]);
+      const auto weight = in.albedo[0] ? hn::Load(d, in.albedo[size_t(i)] + x) : alpha;
+      hn::Store(hn::IfThenElseZero(has_alpha, hn::Mul(c[i], weight)), d, out[i] + x);
     }
-    hn::Store(c[0], d, out_r + x);
-    hn::Store(c[1], d, out_g + x);
-    hn::Store(c[2], d, out_b + x);
   }
 }
 
@@ -154,26 +213,39 @@ HWY_AFTER_NAMESPACE();
 
 namespace inkpass::nodes {
 HWY_EXPORT(CelRows);
+HWY_EXPORT(CelValuesRow);
+HWY_EXPORT(BandEdgeRow);
 HWY_EXPORT(LightnessRow);
 
 namespace kernels {
 
-void cel_rows_simd(const float* r, const float* g, const float* b, const float* a, float* out_r,
-                   float* out_g, float* out_b, int width, const CelParams& p) {
-  HWY_DYNAMIC_DISPATCH(CelRows)(r, g, b, a, out_r, out_g, out_b, width, p);
+void cel_rows_simd(const CelRow& in, float* out_r, float* out_g, float* out_b, int width,
+                   const CelParams& p) {
+  HWY_DYNAMIC_DISPATCH(CelRows)(in, out_r, out_g, out_b, width, p);
 }
 
-float quantize_reference(float c, const CelParams::Quantizer& q) {
+void cel_values_row_simd(const CelRow& in, int width, const CelParams& p,
+                         const std::array<float*, 3>& values) {
+  HWY_DYNAMIC_DISPATCH(CelValuesRow)(in, width, p, values);
+}
+
+void band_edge_row_simd(const EdgeRows& rows, int width, float shades, float softness,
+                        float softness_px, float* out) {
+  HWY_DYNAMIC_DISPATCH(BandEdgeRow)(rows, width, shades, softness, softness_px, out);
+}
+
+float quantize_reference(float c, const CelParams::Quantizer& q, float edge) {
   if (q.shades <= 0) return c;
   const float n = float(q.shades);
   float t = c * n + (q.nearest ? 0.5f : kFloorSlack);
 
   float level;
-  if (q.softness <= 0.0f) {
+  if (edge < 0 && q.softness <= 0.0f) {
     level = std::floor(t);
   } else {
+    const float width = edge < 0 ? q.softness : edge;
     float m = std::floor(t + 0.5f);
-    float u = std::clamp((t - m) / q.softness + 0.5f, 0.0f, 1.0f);
+    float u = std::clamp((t - m) / width + 0.5f, 0.0f, 1.0f);
     level = (m - 1.0f) + u * u * (3.0f - (u + u));
   }
   return std::clamp(level / n, 0.0f, 1.0f);
@@ -250,30 +322,81 @@ std::array<float, 3> hsl_to_rgb(Hsl hsl) {
   return {r + m, g + m, b + m};
 }
 
-void cel_rows_reference(const float* r, const float* g, const float* b, const float* a,
-                        float* out_r, float* out_g, float* out_b, int width, const CelParams& p) {
+namespace {
+
+// The pixel's colour unpremultiplied, scaled by the gain, clamped to [0, 1] and encoded.
+std::array<float, 3> load_colour(const CelRow& in, const CelParams& p, int x, float alpha) {
+  const float divisor = alpha > 0 ? alpha : 1.0f;
+  std::array<float, 3> c = {in.r[x] / divisor * p.gain, in.g[x] / divisor * p.gain,
+                            in.b[x] / divisor * p.gain};
+  for (auto& v : c) {
+    v = std::clamp(v, 0.0f, 1.0f);
+    if (p.srgb) v = srgb_encode(v);
+  }
+  return c;
+}
+
+float edge_at(const CelRow& in, int i, int x) {
+  return in.edge[size_t(i)] ? in.edge[size_t(i)][x] : -1.0f;
+}
+
+}  // namespace
+
+void cel_values_row_reference(const CelRow& in, int width, const CelParams& p,
+                              const std::array<float*, 3>& values) {
   for (int x = 0; x < width; ++x) {
-    const float alpha = a ? a[x] : 1.0f;
+    const float alpha = in.a ? in.a[x] : 1.0f;
+    std::array<float, 3> c = load_colour(in, p, x, alpha);
+    if (p.hsl) {
+      const Hsl hsl = rgb_to_hsl(c[0], c[1], c[2]);
+      c = {hsl.h, hsl.s, hsl.l};
+    }
+    for (int i = 0; i < 3; ++i) values[size_t(i)][x] = alpha > 0 ? c[size_t(i)] : 0.0f;
+  }
+}
+
+void band_edge_row_reference(const EdgeRows& rows, int width, float shades, float softness,
+                             float softness_px, float* out) {
+  auto derivative = [](float va, float ua, float vc, float vb, float ub) {
+    const float span = ua + ub;
+    return span > 0 ? ((ub > 0 ? vb : vc) - (ua > 0 ? va : vc)) / span : 0.0f;
+  };
+  for (int x = 0; x < width; ++x) {
+    const float* v = rows.value[1];
+    const float* u = rows.usable[1];
+    const float dx = derivative(v[x - 1], u[x - 1], v[x], v[x + 1], u[x + 1]);
+    const float dy =
+        derivative(rows.value[0][x], rows.usable[0][x], v[x], rows.value[2][x], rows.usable[2][x]);
+    const float gradient = std::sqrt(dx * dx + dy * dy);
+    const float w = std::min(1.0f, std::max(softness, softness_px * shades * gradient));
+    out[x] = std::max(w, kMinEdgeWidth);
+  }
+}
+
+void cel_rows_reference(const CelRow& in, float* out_r, float* out_g, float* out_b, int width,
+                        const CelParams& p) {
+  float* const out[3] = {out_r, out_g, out_b};
+  for (int x = 0; x < width; ++x) {
+    const float alpha = in.a ? in.a[x] : 1.0f;
     if (!(alpha > 0)) {
       out_r[x] = out_g[x] = out_b[x] = 0.0f;
       continue;
     }
-    std::array<float, 3> c = {r[x] / alpha, g[x] / alpha, b[x] / alpha};
-    for (auto& v : c) {
-      v = std::clamp(v, 0.0f, 1.0f);
-      if (p.srgb) v = srgb_encode(v);
-    }
+    std::array<float, 3> c = load_colour(in, p, x, alpha);
     if (!p.hsl) {
-      for (auto& v : c) v = std::max(quantize_reference(v, p.rgb), p.min_lightness);
+      for (int i = 0; i < 3; ++i)
+        c[size_t(i)] =
+            std::max(quantize_reference(c[size_t(i)], p.rgb, edge_at(in, i, x)), p.min_lightness);
     } else {
       Hsl hsl = rgb_to_hsl(c[0], c[1], c[2]);
-      hsl.s = quantize_reference(hsl.s, p.saturation);
-      hsl.l = std::max(quantize_reference(hsl.l, p.lightness), p.min_lightness);
+      hsl.s = quantize_reference(hsl.s, p.saturation, edge_at(in, 1, x));
+      hsl.l = std::max(quantize_reference(hsl.l, p.lightness, edge_at(in, 2, x)), p.min_lightness);
       c = hsl_to_rgb(hsl);
     }
-    out_r[x] = (p.srgb ? srgb_decode(c[0]) : c[0]) * alpha;
-    out_g[x] = (p.srgb ? srgb_decode(c[1]) : c[1]) * alpha;
-    out_b[x] = (p.srgb ? srgb_decode(c[2]) : c[2]) * alpha;
+    for (int i = 0; i < 3; ++i) {
+      const float weight = in.albedo[0] ? in.albedo[size_t(i)][x] : alpha;
+      out[i][x] = (p.srgb ? srgb_decode(c[size_t(i)]) : c[size_t(i)]) * weight;
+    }
   }
 }
 
@@ -281,43 +404,164 @@ void cel_rows_reference(const float* r, const float* g, const float* b, const fl
 
 namespace {
 
-class CelShadeNode : public graph::PixelNode {
+class CelShadeNode : public graph::StencilNode {
  public:
+  enum Port { kImage, kAlbedo, kAlpha };
+
   explicit CelShadeNode(const Params& params) {
     const bool nearest = params.string("rounding") == "nearest";
     const float softness = float(params.number("softness"));
     p_.hsl = params.string("mode") == "hsl";
     p_.srgb = params.string("encoding") == "srgb";
     p_.min_lightness = float(params.number("min_lightness"));
+    p_.gain = std::exp2(float(params.number("exposure")));
     p_.rgb = {int(params.integer("shades")), nearest, softness};
     p_.saturation = {int(params.integer("shades_s")), nearest, softness};
     p_.lightness = {int(params.integer("shades_l")), nearest, softness};
+    softness_px_ = float(params.number("softness_px"));
   }
 
   InferResult infer(const InferArgs& args) override {
-    const ImageFormat& in = *args.inputs[0];
-    rgb_ = {in.channel_index("R"), in.channel_index("G"), in.channel_index("B")};
-    alpha_ = in.channel_index("A");
-    channels_ = in.channels.size();
     InferResult result;
-    result.outputs.push_back(in);
+    const ImageFormat& in = *args.inputs[kImage];
+    rgb_ = {in.channel_index("R"), in.channel_index("G"), in.channel_index("B")};
+    image_alpha_ = in.channel_index("A");
+    channels_ = in.channels.size();
+    albedo_linked_ = args.inputs[kAlbedo].has_value();
+    if (albedo_linked_) {
+      const ImageFormat& albedo = *args.inputs[kAlbedo];
+      albedo_rgb_ = {albedo.channel_index("R"), albedo.channel_index("G"),
+                     albedo.channel_index("B")};
+    }
+    alpha_linked_ = args.inputs[kAlpha].has_value();
+    ImageFormat out = in;
+    if (alpha_linked_) {
+      // Coverage: an image's A (aovs.beauty), or the one channel of a mask (as Hatch's).
+      const ImageFormat& alpha = *args.inputs[kAlpha];
+      alpha_channel_ = alpha.channel_index("A");
+      if (alpha_channel_ < 0 && alpha.channels.size() == 1) alpha_channel_ = 0;
+      if (alpha_channel_ < 0)
+        result.problems.push_back(
+            NodeProblem{"input-channels",
+                        "input 'alpha' has channels " + graph::describe_channels(alpha.channels) +
+                            ": it needs an A channel, or one channel",
+                        {},
+                        "alpha",
+                        "link the beauty (aovs.beauty), whose A is the coverage"});
+      if (image_alpha_ < 0) out.channels.push_back("A");
+    }
+    result.outputs.push_back(out);
     return result;
   }
 
-  void process_row(const RowArgs& args) const override {
-    const float* const* in = args.inputs[0];
-    for (size_t c = 0; c < channels_; ++c)
-      if (int(c) != rgb_[0] && int(c) != rgb_[1] && int(c) != rgb_[2])
-        std::memcpy(args.outputs[c], in[c], sizeof(float) * size_t(args.width));
-    auto rows = simd_enabled() ? kernels::cel_rows_simd : kernels::cel_rows_reference;
-    rows(in[rgb_[0]], in[rgb_[1]], in[rgb_[2]], alpha_ >= 0 ? in[alpha_] : nullptr,
-         args.outputs[rgb_[0]], args.outputs[rgb_[1]], args.outputs[rgb_[2]], args.width, p_);
+  int halo_px() const override { return softness_px_ > 0 ? 1 : 0; }
+
+  // Works in the input window's coordinates (every input has the same window): the region's
+  // rows, and with softness_px the value rows around them, whose gradients set each band
+  // edge's width.
+  void run_rows(const RunArgs& args, int y0, int y1) const override {
+    const Image& image = *args.inputs[kImage];
+    Image& out = *args.outputs[0];
+    const Region window = image.data_window();
+    const Region region = out.data_window();
+    const int w = region.width(), ww = window.width(), wh = window.height();
+    const int ox = region.x0 - window.x0;
+    const bool simd = simd_enabled();
+    auto row_of = [&](Port port, int channel, int ly) -> const float* {
+      return args.inputs[port]->channels()[size_t(channel)].plane.row(ly);
+    };
+    auto coverage_row = [&](int ly) -> const float* {
+      if (alpha_linked_) return row_of(kAlpha, alpha_channel_, ly);
+      return image_alpha_ >= 0 ? row_of(kImage, image_alpha_, ly) : nullptr;
+    };
+    auto input_row = [&](int ly, int x) {
+      kernels::CelRow in;
+      in.r = row_of(kImage, rgb_[0], ly) + x;
+      in.g = row_of(kImage, rgb_[1], ly) + x;
+      in.b = row_of(kImage, rgb_[2], ly) + x;
+      const float* a = coverage_row(ly);
+      in.a = a ? a + x : nullptr;
+      if (albedo_linked_)
+        for (int i = 0; i < 3; ++i)
+          in.albedo[size_t(i)] = row_of(kAlbedo, albedo_rgb_[size_t(i)], ly) + x;
+      return in;
+    };
+
+    // softness_px: the values (rgb: R, G, B; hsl: H', S, L) of window rows, three kept at a
+    // time, with one padding float each side; `usable` is 1 where a pixel is covered.
+    constexpr int kPad = 16;
+    const bool by_gradient = softness_px_ > 0;
+    // Rows 4 k .. 4 k + 3 of slot k: the three values, then usable; the last row is zeros,
+    // for the rows above and below the window.
+    Plane values(by_gradient ? ww + 3 * kPad : 1, by_gradient ? 3 * 4 + 1 : 1);
+    Plane edges(by_gradient ? w : 1, by_gradient ? 3 : 1);
+    std::array<int, 3> slot_row = {-1, -1, -1};
+    const float* zeros = values.row(values.height() - 1) + kPad;
+    if (by_gradient) std::fill_n(values.row(values.height() - 1), values.width(), 0.0f);
+    auto compute_values = [&](int ly) {
+      const int slot = ly % 3;
+      if (slot_row[size_t(slot)] != ly) {
+        slot_row[size_t(slot)] = ly;
+        (simd ? kernels::cel_values_row_simd : kernels::cel_values_row_reference)(
+            input_row(ly, 0), ww, p_,
+            {values.row(slot * 4) + kPad, values.row(slot * 4 + 1) + kPad,
+             values.row(slot * 4 + 2) + kPad});
+        float* usable = values.row(slot * 4 + 3);
+        std::fill_n(usable, values.width(), 0.0f);
+        const float* a = coverage_row(ly);
+        for (int x = 0; x < ww; ++x) usable[kPad + x] = !a || a[x] > 0 ? 1.0f : 0.0f;
+      }
+    };
+
+    const std::array<const kernels::CelParams::Quantizer*, 3> quantizers =
+        p_.hsl ? std::array{static_cast<const kernels::CelParams::Quantizer*>(nullptr),
+                            &p_.saturation, &p_.lightness}
+               : std::array{&p_.rgb, &p_.rgb, &p_.rgb};
+    auto& channels = out.channels();
+    for (int y = y0; y < y1; ++y) {
+      const int ly = y - window.y0, oy = y - region.y0;
+      kernels::CelRow in = input_row(ly, ox);
+      if (by_gradient) {
+        for (int i = 0; i < 3; ++i) {
+          const kernels::CelParams::Quantizer* q = quantizers[size_t(i)];
+          in.edge[size_t(i)] = nullptr;
+          if (!q || q->shades <= 0) continue;
+          kernels::EdgeRows rows{};
+          for (int k = 0; k < 3; ++k) {
+            const int ry = ly - 1 + k;
+            if (ry >= 0 && ry < wh) {
+              const int slot = ry % 3;
+              compute_values(ry);
+              rows.value[k] = values.row(slot * 4 + i) + kPad + ox;
+              rows.usable[k] = values.row(slot * 4 + 3) + kPad + ox;
+            } else {
+              rows.value[k] = zeros + ox;
+              rows.usable[k] = zeros + ox;
+            }
+          }
+          (simd ? kernels::band_edge_row_simd : kernels::band_edge_row_reference)(
+              rows, w, float(q->shades), q->softness, softness_px_, edges.row(i));
+          in.edge[size_t(i)] = edges.row(i);
+        }
+      }
+      for (size_t c = 0; c < channels_; ++c)
+        if (int(c) != rgb_[0] && int(c) != rgb_[1] && int(c) != rgb_[2])
+          std::memcpy(channels[c].plane.row(oy), row_of(kImage, int(c), ly) + ox,
+                      sizeof(float) * size_t(w));
+      if (channels.size() > channels_)  // the coverage as A
+        std::memcpy(channels[channels_].plane.row(oy), in.a, sizeof(float) * size_t(w));
+      (simd ? kernels::cel_rows_simd : kernels::cel_rows_reference)(
+          in, channels[size_t(rgb_[0])].plane.row(oy), channels[size_t(rgb_[1])].plane.row(oy),
+          channels[size_t(rgb_[2])].plane.row(oy), w, p_);
+    }
   }
 
  private:
   kernels::CelParams p_;
-  std::array<int, 3> rgb_{};
-  int alpha_ = -1;
+  float softness_px_ = 0;
+  std::array<int, 3> rgb_{}, albedo_rgb_{};
+  int image_alpha_ = -1, alpha_channel_ = 0;
+  bool albedo_linked_ = false, alpha_linked_ = false;
   size_t channels_ = 0;
 };
 
@@ -329,13 +573,27 @@ const NodeSpec& cel_shade_spec() {
       "hand-drawn",
       "Cel shading by quantization (method.md 2): flat colour bands. hsl mode (the paper's "
       "improved one) bands only saturation and lightness and keeps hue, so texture detail stays.",
-      NodeKind::pixel,
+      NodeKind::stencil,
       {InputSpec{"image",
-                 "The colour to band (premultiplied); needs R, G and B.",
+                 "The colour to band (premultiplied); needs R, G and B. With albedo linked: the "
+                 "light (aovs.light, the paper's Cbright).",
                  false,
                  0,
-                 {"R", "G", "B"}}},
-      {OutputSpec{"image", "The banded colour, with the input's channels."}},
+                 {"R", "G", "B"}},
+       InputSpec{"albedo",
+                 "Surface colour R,G,B (aovs.albedo): when linked, the output is the banded "
+                 "image (the light) times albedo, so textures keep their detail and a white "
+                 "surface stays its colour.",
+                 true,
+                 0,
+                 {"R", "G", "B"}},
+       InputSpec{"alpha",
+                 "Coverage: an image's A, or its one channel (aovs.beauty); default the "
+                 "image's A. Added to the output as A when the image has none.",
+                 true,
+                 0,
+                 {}}},
+      {OutputSpec{"image", "The banded colour (times albedo), with the image's channels."}},
       {ParamSpec{"mode",
                  ParamType::choice,
                  "hsl",
@@ -392,10 +650,27 @@ const NodeSpec& cel_shade_spec() {
        ParamSpec{"softness",
                  ParamType::number,
                  0.0,
-                 "Width of each band edge as a fraction of a band: 0 gives hard steps, 0.1 "
-                 "anti-aliased ones.",
+                 "Width of each band edge as a fraction of a band (value units: crisp where "
+                 "lightness changes fast, a smear where it changes slowly). softness_px is "
+                 "usually what you want.",
                  0.0,
                  1.0,
+                 {}},
+       ParamSpec{"softness_px",
+                 ParamType::number,
+                 0.0,
+                 "Width of each band edge in pixels, from the gradient of the banded value: 1 "
+                 "anti-aliases every edge alike, 0 gives hard steps (or softness).",
+                 0.0,
+                 16.0,
+                 {}},
+       ParamSpec{"exposure",
+                 ParamType::number,
+                 0.0,
+                 "Stops applied to the unpremultiplied colour before banding. Values above 1 "
+                 "fall in the top band: lower it to keep bright surfaces apart.",
+                 -16.0,
+                 16.0,
                  {}}},
       [](const NodeSetup& setup) { return std::make_unique<CelShadeNode>(setup.params); }};
   return spec;
