@@ -3,8 +3,11 @@
 // at any angle, or the paper's plain Sobel on Z), normal (crease where 1 - n.n' exceeds
 // 1 - cos(crease angle)), colour (the paper's Sobel on colour), object ID (neighbours
 // differ) and the renderer's inverted-hull mask (coverage, used as it is). Edges are one
-// pixel thin; width comes from an anti-aliased splat (outline_kernels.h), optionally
-// scaled by depth; out = line colour * coverage, premultiplied.
+// pixel thin; depth and crease edges are linked by hysteresis (Canny 1986: a weak edge,
+// above `hysteresis` times the threshold, joins when 8-connected to a strong one of its
+// source within `hysteresis_px` steps, a bounded reach so a region equals its crop of the
+// frame); width comes from an anti-aliased splat (outline_kernels.h), optionally scaled by
+// depth; out = line colour * coverage, premultiplied.
 
 #undef HWY_TARGET_INCLUDE
 #define HWY_TARGET_INCLUDE "nodes/outline.cpp"
@@ -351,6 +354,36 @@ void splat_coverage(const Plane& mask, const Plane& width_px, int first_row, flo
   }
 }
 
+void link_weak_edges(Plane& strong, const Plane& weak, int steps) {
+  const int w = strong.width(), h = strong.height();
+  if (steps <= 0 || w == 0 || h == 0) return;
+  // Breadth first from every strong pixel, through 8-connected weak ones: a pixel's distance
+  // is its fewest steps to a strong one, so the set taken is the same in any visiting order.
+  std::vector<uint8_t> distance(size_t(w) * size_t(h), 255);
+  std::vector<int32_t> queue;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      if (strong.at(x, y) > 0) {
+        distance[size_t(y) * size_t(w) + size_t(x)] = 0;
+        queue.push_back(y * w + x);
+      }
+  for (size_t head = 0; head < queue.size(); ++head) {
+    const int at = queue[head], x = at % w, y = at / w;
+    const int next = distance[size_t(at)] + 1;
+    if (next > steps) continue;
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        const int nx = x + dx, ny = y + dy;
+        if (nx < 0 || ny < 0 || nx >= w || ny >= h || !(weak.at(nx, ny) > 0)) continue;
+        uint8_t& d = distance[size_t(ny) * size_t(w) + size_t(nx)];
+        if (d <= next) continue;
+        d = uint8_t(next);
+        strong.at(nx, ny) = 1.0f;
+        queue.push_back(ny * w + nx);
+      }
+  }
+}
+
 }  // namespace kernels
 
 namespace {
@@ -363,6 +396,10 @@ class OutlineNode : public graph::StencilNode {
       : planar_(p.string("depth_mode") == "planar"),
         depth_threshold_(float(p.number("depth_threshold"))),
         crease_(1.0f - float(std::cos(p.number("crease_angle_deg") * M_PI / 180.0))),
+        weak_crease_(1.0f - float(std::cos(p.number("crease_angle_deg") * p.number("hysteresis") *
+                                           M_PI / 180.0))),
+        hysteresis_(float(p.number("hysteresis"))),
+        hysteresis_px_(int(p.integer("hysteresis_px"))),
         color_threshold_(float(p.number("color_threshold"))),
         width_px_(float(p.number("width_px"))),
         reference_depth_(float(p.number("width_reference_depth"))),
@@ -392,7 +429,8 @@ class OutlineNode : public graph::StencilNode {
   }
 
   float max_width() const { return reference_depth_ > 0 ? width_px_ * kMaxDepthScale : width_px_; }
-  int halo_px() const override { return int(std::ceil(max_width() / 2 + 0.5f)) + 1; }
+  int linking() const { return hysteresis_ < 1.0f ? hysteresis_px_ : 0; }
+  int halo_px() const override { return int(std::ceil(max_width() / 2 + 0.5f)) + 1 + linking(); }
 
   // Works in the input window's coordinates (every input has the same window, RunArgs):
   // its edges are treated as the frame's, which they are or which lie beyond the halo.
@@ -408,31 +446,52 @@ class OutlineNode : public graph::StencilNode {
     const int e0 = std::max(0, y0 - reach), e1 = std::min(h, y1 + reach);
     // One-pixel edges (and their widths) for the rows [e0, e1) this strip's lines can come
     // from, and the strip's coverage: small planes, so no huge page is zeroed per strip
-    // (full-height planes per strip cost 30-140 ms a 1080p frame in page clearing).
-    Plane mask(w, e1 - e0), widths(w, e1 - e0), coverage(w, y1 - y0);
+    // (full-height planes per strip cost 30-140 ms a 1080p frame in page clearing). With
+    // hysteresis, depth and crease edges are found for `link` rows more each side, strong
+    // and weak, and each source's weak edges within `link` steps of its strong ones join.
+    const int link = linking();
+    const int m0 = std::max(0, e0 - link), m1 = std::min(h, e1 + link);
+    Plane mask(w, m1 - m0), widths(w, e1 - e0), coverage(w, y1 - y0);
     const Plane* z = linked_[kDepth] ? &args.inputs[kDepth]->channels()[0].plane : nullptr;
     const bool simd = simd_enabled();
     Plane row_mask(w, 1);  // aligned, as the SIMD kernels store whole vectors
+    auto depth_edges = [&](int y, float threshold, float* edges) {
+      if (planar_) {
+        (simd ? kernels::depth_edges_row_simd : kernels::depth_edges_row_reference)(
+            *z, y, threshold, edges);
+      } else {
+        // The plain Sobel on Z, on object pixels only (the background's 1e10 is no depth).
+        (simd ? kernels::sobel_edges_row_simd : kernels::sobel_edges_row_reference)(
+            *z, y, threshold, edges);
+        for (int x = 0; x < w; ++x)
+          if (z->at(x, y) >= kernels::kBackgroundDepth) edges[x] = 0.0f;
+      }
+    };
+    auto crease_edges = [&](int y, float crease, float* edges) {
+      const auto& n = args.inputs[kNormal]->channels();
+      (simd ? kernels::normal_edges_row_simd : kernels::normal_edges_row_reference)(
+          n[0].plane, n[1].plane, n[2].plane, y, crease, edges);
+    };
+    auto merge = [&](const Plane& source) {
+      for (int y = 0; y < mask.height(); ++y)
+        for (int x = 0; x < w; ++x) mask.at(x, y) = std::max(mask.at(x, y), source.at(x, y));
+    };
+    // A thresholded source over rows [m0, m1), linked by hysteresis when it is on.
+    auto add_linked = [&](auto&& detect, float threshold, float weak_threshold) {
+      Plane strong(w, m1 - m0);
+      for (int y = m0; y < m1; ++y) detect(y, threshold, strong.row(y - m0));
+      if (link > 0) {
+        Plane weak(w, m1 - m0);
+        for (int y = m0; y < m1; ++y) detect(y, weak_threshold, weak.row(y - m0));
+        kernels::link_weak_edges(strong, weak, link);
+      }
+      merge(strong);
+    };
+    if (z && depth_threshold_ > 0)
+      add_linked(depth_edges, depth_threshold_, depth_threshold_ * hysteresis_);
+    if (linked_[kNormal] && crease_ > 0) add_linked(crease_edges, crease_, weak_crease_);
     for (int y = e0; y < e1; ++y) {
-      float* edges = mask.row(y - e0);
-      if (z && depth_threshold_ > 0) {
-        if (planar_) {
-          (simd ? kernels::depth_edges_row_simd : kernels::depth_edges_row_reference)(
-              *z, y, depth_threshold_, edges);
-        } else {
-          // The plain Sobel on Z, on object pixels only (the background's 1e10 is no depth).
-          (simd ? kernels::sobel_edges_row_simd : kernels::sobel_edges_row_reference)(
-              *z, y, depth_threshold_, edges);
-          for (int x = 0; x < w; ++x)
-            if (z->at(x, y) >= kernels::kBackgroundDepth) edges[x] = 0.0f;
-        }
-      }
-      if (linked_[kNormal] && crease_ > 0) {
-        const auto& n = args.inputs[kNormal]->channels();
-        (simd ? kernels::normal_edges_row_simd : kernels::normal_edges_row_reference)(
-            n[0].plane, n[1].plane, n[2].plane, y, crease_, row_mask.row(0));
-        for (int x = 0; x < w; ++x) edges[x] = std::max(edges[x], row_mask.at(x, 0));
-      }
+      float* edges = mask.row(y - m0);
       if (linked_[kColor] && color_threshold_ > 0) {
         for (int k : color_channels_) {
           (simd ? kernels::sobel_edges_row_simd : kernels::sobel_edges_row_reference)(
@@ -456,7 +515,9 @@ class OutlineNode : public graph::StencilNode {
         widths.at(x, y - e0) = width;
       }
     }
-    (simd ? kernels::splat_coverage_simd : kernels::splat_coverage)(mask, widths, e0, max_width(),
+    // The rows [e0, e1) of the mask, as the splat reads them.
+    const Plane lines = Plane::view(mask, 0, e0 - m0, w, e1 - e0);
+    (simd ? kernels::splat_coverage_simd : kernels::splat_coverage)(lines, widths, e0, max_width(),
                                                                     coverage, y0, y1);
     const Plane* hull = linked_[kHull] ? &args.inputs[kHull]->channels()[0].plane : nullptr;
     auto& channels = out.channels();
@@ -483,7 +544,9 @@ class OutlineNode : public graph::StencilNode {
   }
 
   bool planar_;
-  float depth_threshold_, crease_, color_threshold_, width_px_, reference_depth_;
+  float depth_threshold_, crease_, weak_crease_, hysteresis_;
+  int hysteresis_px_;
+  float color_threshold_, width_px_, reference_depth_;
   std::array<float, 4> color_;
   std::array<bool, 5> linked_{};
   std::vector<int> color_channels_;
@@ -541,6 +604,23 @@ const NodeSpec& outline_spec() {
                  "Normals further apart than this draw a crease; 0 turns creases off.",
                  0.0,
                  180.0,
+                 {}},
+       ParamSpec{"hysteresis",
+                 ParamType::number,
+                 0.5,
+                 "Weak edges (depth and crease above this fraction of their threshold) join a line "
+                 "when they connect to a strong one within hysteresis_px steps, so a bevel or a "
+                 "rounded edge that flickers around the threshold draws one line, not dots; 1 "
+                 "turns it off.",
+                 0.05,
+                 1.0,
+                 {}},
+       ParamSpec{"hysteresis_px",
+                 ParamType::integer,
+                 6,
+                 "How far, in 8-connected pixel steps, a strong edge pulls in weak ones.",
+                 0,
+                 32,
                  {}},
        ParamSpec{"color_threshold",
                  ParamType::number,

@@ -50,6 +50,10 @@ void splat_coverage_simd(const Plane& mask, const Plane& width_px, int first_row
                          float max_width_px, Plane& coverage, int y0, int y1);
 
 // Object-ID edges: 1 where the right neighbour or the one below holds another ID.
+// Hysteresis: every pixel of `weak` (masks, > 0 an edge) within `steps` 8-connected steps of
+// a pixel of `strong` through weak pixels becomes strong (Canny's linking, bounded).
+void link_weak_edges(Plane& strong, const Plane& weak, int steps);
+
 void id_edges_row_simd(const Plane& id, int y, float* mask);
 void id_edges_row_reference(const Plane& id, int y, float* mask);
 

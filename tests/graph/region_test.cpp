@@ -166,14 +166,15 @@ TEST_F(Regions, EachNodeComputesOnlyWhatTheRequestNeeds) {
   EXPECT_EQ(regions[size_t(index("soft"))], aligned);
   const int outline_halo =
       static_cast<const StencilNode&>(*plan.nodes[size_t(index("ink"))].node).halo_px();
-  EXPECT_EQ(outline_halo, 8);  // width 3 scaled up to 4x by depth: reach 7, plus the edge's 1
-  // Outline reads the region grown by 8 (24 -> 16 aligned); Mix and the Shuffle read Erode's
+  // Width 3 scaled up to 4x by depth: reach 7, plus the edge's 1, plus hysteresis's 6 steps.
+  EXPECT_EQ(outline_halo, 14);
+  // Outline reads the region grown by 14 (18 -> 16 aligned); Mix and the Shuffle read Erode's
   // output at the region, Erode reads Dilate's grown by 2 (30 -> 16), Dilate the Read's grown
   // by 3 (13 -> 0); the Read serves all of them, so it is asked for their union.
   EXPECT_EQ(regions[size_t(index("ink"))], aligned);
   EXPECT_EQ(regions[size_t(index("thin"))], aligned);
   EXPECT_EQ(regions[size_t(index("thick"))], (Region{16, 19, 72, 57}));
-  EXPECT_EQ(regions[size_t(index("aovs"))], (Region{0, 13, 78, 63}));
+  EXPECT_EQ(regions[size_t(index("aovs"))], (Region{0, 7, 84, 69}));
   // The whole-frame request of execute(): every node but the sink, the whole frame.
   const auto whole = requested_regions(plan, {});
   for (size_t p = 0; p < plan.nodes.size(); ++p) {

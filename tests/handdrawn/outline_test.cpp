@@ -149,6 +149,98 @@ TEST(Outline, WidthPxGivesLinesThatWide) {
   }
 }
 
+// A bevelled edge: two faces meeting along a line at 20 degrees to the rows, the normal turning
+// 90 degrees across a bevel `bevel_px` wide (a smoothstep, as a rounded edge's shading
+// normals do). Where the turn between neighbours hovers at the crease angle, the per-pixel
+// test flickers.
+Image bevel_normals(float bevel_px) {
+  constexpr int kW = 160, kH = 120;
+  const float a = 20.0f * float(M_PI) / 180, px = -std::sin(a), py = std::cos(a);
+  Image image(kW, kH);
+  Plane& nx = image.add_channel("N.X");
+  Plane& ny = image.add_channel("N.Y");
+  Plane& nz = image.add_channel("N.Z");
+  for (int y = 0; y < kH; ++y)
+    for (int x = 0; x < kW; ++x) {
+      const float s = (float(x) - kW / 2.0f) * px + (float(y) - kH / 2.0f) * py;  // across
+      const float t = std::clamp(s / bevel_px + 0.5f, 0.0f, 1.0f);
+      const float turn = float(M_PI) / 2 * t * t * (3 - 2 * t);
+      nx.at(x, y) = std::sin(turn) * px;
+      ny.at(x, y) = std::sin(turn) * py;
+      nz.at(x, y) = std::cos(turn);
+    }
+  return image;
+}
+
+// The share of line pixels (A > 0.5) in 8-connected runs of fewer than 5 pixels: dots.
+double share_in_short_runs(const Plane& a) {
+  const int w = a.width(), h = a.height();
+  std::vector<int> seen(size_t(w) * size_t(h), 0);
+  int line = 0, in_short = 0;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      if (!(a.at(x, y) > 0.5f) || seen[size_t(y * w + x)]) continue;
+      std::deque<std::pair<int, int>> todo{{x, y}};
+      seen[size_t(y * w + x)] = 1;
+      int size = 0;
+      while (!todo.empty()) {
+        auto [cx, cy] = todo.front();
+        todo.pop_front();
+        ++size;
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) {
+            const int qx = cx + dx, qy = cy + dy;
+            if (qx < 0 || qy < 0 || qx >= w || qy >= h || seen[size_t(qy * w + qx)] ||
+                !(a.at(qx, qy) > 0.5f))
+              continue;
+            seen[size_t(qy * w + qx)] = 1;
+            todo.push_back({qx, qy});
+          }
+      }
+      line += size;
+      if (size < 5) in_short += size;
+    }
+  return line > 0 ? double(in_short) / line : 0.0;
+}
+
+Plane creases_of(const Image& normals, const std::string& params) {
+  test::ScratchDir dir;
+  test::write_float_exr(normals, dir.file("n.exr"));
+  std::string text = R"({"format": "inkpass-graph", "version": 1, "nodes": {
+    "r": {"type": "Read", "params": {"path": "n.exr"}},
+    "ink": {"type": "Outline", "inputs": {"normal": "r.normal"}, "params": )" +
+                     params + R"(},
+    "out": {"type": "Write", "inputs": {"image": "ink"}, "params": {"path": "ink.exr", "type": "float"}}}})";
+  graph::Cache cache;
+  return test::run_graph(text, dir.file("g.jsonc"), "ink", cache)->plane("A");
+}
+
+// Continuous creases (issue 15): on a bevel whose turn between neighbours hovers at the crease
+// angle, the per-pixel test alone breaks the crease into dots; hysteresis links them into one
+// line, and adds no line where no edge is strong.
+TEST(Outline, HysteresisMakesABevelOneLine) {
+  auto line_pixels = [](const Plane& a) {
+    int count = 0;
+    for (int y = 0; y < a.height(); ++y)
+      for (int x = 0; x < a.width(); ++x) count += a.at(x, y) > 0.5f ? 1 : 0;
+    return count;
+  };
+  // Measured: bevels of 3.4 and 3.5 px give 116 and 58 line pixels, all in dots, without
+  // hysteresis; 408 and 416 pixels, none in dots, with it (the line is about 170 px long).
+  for (float bevel : {3.4f, 3.5f}) {
+    SCOPED_TRACE(bevel);
+    const Image normals = bevel_normals(bevel);
+    const Plane before = creases_of(normals, R"({"width_px": 1, "hysteresis": 1})");
+    const Plane after = creases_of(normals, R"({"width_px": 1})");
+    EXPECT_GT(share_in_short_runs(before), 0.9);
+    EXPECT_LT(line_pixels(before), 150);
+    EXPECT_LT(share_in_short_runs(after), 0.02);
+    EXPECT_GT(line_pixels(after), 300);
+  }
+  // A bevel whose turn stays under the angle everywhere has no strong pixel: no line at all.
+  EXPECT_EQ(line_pixels(creases_of(bevel_normals(4.0f), R"({"width_px": 1})")), 0);
+}
+
 TEST(Outline, SimdRowKernelsEqualTheReferenceOnEveryTarget) {
   // Depth: a sphere and a tilted plane side by side with noise; normals: random unit vectors
   // in patches, with background holes. Widths around multiples of 16 (rows without padding).
