@@ -6,7 +6,9 @@
 // wrap-around addressing; out = stroke + (paper - stroke) * tam. threshold mode uses
 // Webb 2002's threshold maps instead: continuous tone from one lookup per level. In UV
 // space, a covered pixel whose UVs do not vary (no texture coordinates) falls back to the
-// screen-space mapping, counted in warning[hatch-no-uv] (issue 15).
+// screen-space mapping, counted in warning[hatch-no-uv] (issue 15). Object space is a
+// triplanar projection (Geiss 2007, GPU Gems 3 ch. 1): UV space on each plane YZ, XZ, XY of
+// the rest position Pref, values blended by |n_i|^4 of the normal of dPref/dx x dPref/dy.
 
 #undef HWY_TARGET_INCLUDE
 #define HWY_TARGET_INCLUDE "nodes/hatch.cpp"
@@ -458,7 +460,7 @@ void hatch_lookup_row_reference(const tam::Tam& tam, const LookupRow& row, int w
 
 namespace {
 
-enum Port { kLight, kUv, kUvd, kAlpha };
+enum Port { kLight, kUv, kUvd, kAlpha, kPref };
 enum Tally { kTallyCovered, kTallyWithoutUv };
 
 int64_t manifest_stamp(const std::string& dir) {
@@ -484,6 +486,7 @@ class HatchNode : public graph::StencilNode {
  public:
   HatchNode(const Params& p, std::string tam_dir)
       : uv_space_(p.string("space") == "uv"),
+        object_space_(p.string("space") == "object"),
         scale_px_(float(p.number("scale_px"))),
         repeat_(float(p.number("repeat"))),
         rotation_(float(p.number("rotation_deg") * M_PI / 180.0)),
@@ -505,6 +508,10 @@ class HatchNode : public graph::StencilNode {
     if (uv_space_ && !linked_[kUv])
       result.problems.push_back(NodeProblem{"input-missing", "space 'uv' needs the uv input",
                                             "space", "uv", "link it to aovs.uv"});
+    if (object_space_ && !linked_[kPref])
+      result.problems.push_back(
+          NodeProblem{"input-missing", "space 'object' needs the pref input", "space", "pref",
+                      "link it to aovs.pref (inkpass render --aovs default,pref writes it)"});
     if (linked_[kAlpha]) {
       // Coverage: an image's A (aovs.beauty), or the one channel of a mask.
       const ImageFormat& alpha = *args.inputs[kAlpha];
@@ -609,6 +616,7 @@ class HatchNode : public graph::StencilNode {
     setup.lightness = rows.row(7);
     auto& channels = out.channels();
     int64_t covered = 0, without_uv = 0;
+    Plane triplanar(object_space_ ? w : 1, object_space_ ? kTriplanarRows : 1);
     for (int y = y0; y < y1; ++y) {
       const int ly = y - window.y0;
       auto input_row = [&](int port, int channel) {
@@ -632,15 +640,23 @@ class HatchNode : public graph::StencilNode {
           setup.footprint = rows.row(8);
         }
       }
-      const kernels::SetupCounts counts =
-          (simd ? kernels::hatch_setup_row_simd : kernels::hatch_setup_row_reference)(setup, w,
-                                                                                      setup_out);
-      covered += counts.covered;
-      without_uv += counts.without_uv;
-      if (simd) {
-        kernels::hatch_lookup_row_simd(*packed_, lookup, w, rows.row(5));
+      auto setup_and_look_up = [&](float* value) {
+        const kernels::SetupCounts counts =
+            (simd ? kernels::hatch_setup_row_simd : kernels::hatch_setup_row_reference)(setup, w,
+                                                                                        setup_out);
+        if (simd) {
+          kernels::hatch_lookup_row_simd(*packed_, lookup, w, value);
+        } else {
+          kernels::hatch_lookup_row_reference(*tam_, lookup, w, value);
+        }
+        return counts;
+      };
+      if (object_space_) {
+        triplanar_row(args, setup, ox, ly, ww, wh, w, triplanar, setup_and_look_up, rows.row(5));
       } else {
-        kernels::hatch_lookup_row_reference(*tam_, lookup, w, rows.row(5));
+        const kernels::SetupCounts counts = setup_and_look_up(rows.row(5));
+        covered += counts.covered;
+        without_uv += counts.without_uv;
       }
       const int oy = y - region.y0;
       float* const rgba[4] = {channels[0].plane.row(oy), channels[1].plane.row(oy),
@@ -673,7 +689,7 @@ class HatchNode : public graph::StencilNode {
   }
 
  private:
-  bool uv_space_;
+  bool uv_space_, object_space_;
   float scale_px_, repeat_, rotation_;
   kernels::ToneTable table_;
   std::vector<float> tone_means_;  // per tone, over levels: the measured table's breakpoints
@@ -684,12 +700,74 @@ class HatchNode : public graph::StencilNode {
   tam::TamParams params_;  // the TAM's: parsed from `tam`, or the folder's
   std::shared_ptr<const tam::Tam> tam_;
   std::shared_ptr<const kernels::PackedTam> packed_;
-  std::array<bool, 4> linked_{};
+  std::array<bool, 5> linked_{};
   int alpha_channel_ = 0;
   std::array<int, 3> light_rgb_{};
 
   const Plane& light_channel(const Image& light, int k) const {
     return light.channels()[size_t(light_rgb_[size_t(k)])].plane;
+  }
+
+  // Object space: rows of triplanar scratch, the three planes' u, v and derivatives (6), the
+  // three blend weights, and the value of one plane.
+  static constexpr int kTriplanarRows = 6 + 3 + 1;
+
+  // Triplanar projection of the TAM (Hatch in object space): each of the planes YZ, XZ, XY of
+  // the rest position (Pref) is hatched as a UV space with its derivatives, and the three
+  // values are blended by weights |n_i|^4 / sum |n_j|^4 of the rest-space normal
+  // n = dPref/dx x dPref/dy, so strokes stick to each object as it moves. dPref comes from
+  // central differences between covered neighbours, as the UV footprint without uvd does.
+  template <class LookUp>
+  void triplanar_row(const RunArgs& args, kernels::SetupRow& setup, int ox, int ly, int ww, int wh,
+                     int w, Plane& scratch, LookUp&& look_up, float* value) const {
+    const auto& pref = args.inputs[kPref]->channels();
+    const Plane* alpha =
+        linked_[kAlpha] ? &args.inputs[kAlpha]->channels()[size_t(alpha_channel_)].plane : nullptr;
+    auto usable = [&](int px, int py) {
+      return px >= 0 && py >= 0 && px < ww && py < wh && (!alpha || alpha->at(px, py) > 0);
+    };
+    auto derivative = [&](int x, int dx, int dy, int axis) {
+      const Plane& p = pref[size_t(axis)].plane;
+      int ax = x - dx, ay = ly - dy, bx = x + dx, by = ly + dy;
+      float span = 2;
+      if (!usable(ax, ay)) ax = x, ay = ly, span = 1;
+      if (!usable(bx, by)) bx = x, by = ly, span = span - 1;
+      return span > 0 ? (p.at(bx, by) - p.at(ax, ay)) / span : 0.0f;
+    };
+    float* weight[3] = {scratch.row(6), scratch.row(7), scratch.row(8)};
+    for (int x = 0; x < w; ++x) {
+      float ddx[3], ddy[3];
+      for (int a = 0; a < 3; ++a) {
+        ddx[a] = derivative(x + ox, 1, 0, a);
+        ddy[a] = derivative(x + ox, 0, 1, a);
+      }
+      const float n[3] = {ddx[1] * ddy[2] - ddx[2] * ddy[1], ddx[2] * ddy[0] - ddx[0] * ddy[2],
+                          ddx[0] * ddy[1] - ddx[1] * ddy[0]};
+      float total = 0, w4[3];
+      for (int a = 0; a < 3; ++a) total += w4[a] = n[a] * n[a] * n[a] * n[a];
+      for (int a = 0; a < 3; ++a)
+        weight[a][x] = total > 0 && std::isfinite(total) ? w4[a] / total : 1.0f / 3.0f;
+    }
+    std::fill_n(value, w, 0.0f);
+    float* plane_value = scratch.row(9);
+    static constexpr int kAxes[3][2] = {{1, 2}, {0, 2}, {0, 1}};  // the plane normal to axis i
+    for (int i = 0; i < 3; ++i) {
+      const int a = kAxes[i][0], b = kAxes[i][1];
+      for (int x = 0; x < w; ++x) {
+        scratch.at(x, 2) = derivative(x + ox, 1, 0, a);
+        scratch.at(x, 3) = derivative(x + ox, 0, 1, a);
+        scratch.at(x, 4) = derivative(x + ox, 1, 0, b);
+        scratch.at(x, 5) = derivative(x + ox, 0, 1, b);
+      }
+      setup.u = pref[size_t(a)].plane.row(ly) + ox;
+      setup.v = pref[size_t(b)].plane.row(ly) + ox;
+      setup.dudx = scratch.row(2);
+      setup.dudy = scratch.row(3);
+      setup.dvdx = scratch.row(4);
+      setup.dvdy = scratch.row(5);
+      look_up(plane_value);
+      for (int x = 0; x < w; ++x) value[x] += weight[i][x] * plane_value[x];
+    }
   }
 
   // |(a, b)| without std::hypot's care for overflow (Hatch 63.6 to 56.9 ms at 1080p): UV
@@ -749,6 +827,12 @@ const NodeSpec& hatch_spec() {
                  "there is no surface.",
                  true,
                  0,
+                 {}},
+       InputSpec{"pref",
+                 "Rest position X,Y,Z (aovs.pref, for space object): strokes projected on its "
+                 "three planes, blended by the surface's facing.",
+                 true,
+                 3,
                  {}}},
       {OutputSpec{"image",
                   "R,G,B,A: stroke colour where there is ink, paper colour elsewhere, A = 1."}},
@@ -756,10 +840,12 @@ const NodeSpec& hatch_spec() {
            "space",
            ParamType::choice,
            "screen",
-           "screen: strokes fixed to the image; uv: strokes on the surface through the UV AOV.",
+           "screen: strokes fixed to the image; uv: strokes on the surface through the UV AOV; "
+           "object: strokes on the surface through the rest position (pref), for meshes "
+           "without UVs.",
            0,
            0,
-           {"screen", "uv"}},
+           {"screen", "uv", "object"}},
        ParamSpec{"scale_px",
                  ParamType::number,
                  256.0,
@@ -768,7 +854,13 @@ const NodeSpec& hatch_spec() {
                  1.0,
                  1e5,
                  {}},
-       ParamSpec{"repeat", ParamType::number, 8.0, "uv: TAM tiles per UV unit.", 1e-3, 1e5, {}},
+       ParamSpec{"repeat",
+                 ParamType::number,
+                 8.0,
+                 "uv: TAM tiles per UV unit; object: per scene unit.",
+                 1e-3,
+                 1e5,
+                 {}},
        ParamSpec{"rotation_deg",
                  ParamType::number,
                  0.0,

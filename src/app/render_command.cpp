@@ -275,7 +275,14 @@ int run_render(const Options& o) {
   settings.seed = o.seed;
   if (!o.aovs.empty()) {
     settings.aovs.clear();
-    for (const auto& a : o.aovs) settings.aovs.insert(render::parse_aov(a));
+    for (const auto& a : o.aovs) {
+      if (a == "default") {  // the default set, to add to: --aovs default,pref
+        const auto defaults = render::default_aovs();
+        settings.aovs.insert(defaults.begin(), defaults.end());
+        continue;
+      }
+      settings.aovs.insert(render::parse_aov(a));
+    }
   }
   Overrides overrides;
   if (!o.overrides.empty()) overrides = read_overrides(o.overrides);
@@ -420,8 +427,9 @@ Subcommand add_render_command(CLI::App& root) {
   cli->add_option("--seed", o->seed, "Seed of the per-pixel sample generator")
       ->capture_default_str();
   cli->add_option("--aovs", o->aovs,
-                  "AOVs to write (default all but light_components): beauty, albedo, light, "
-                  "light_components, depth, normal, position, uv, uvd, id, hull")
+                  "AOVs to write (default all but light_components and pref): beauty, albedo, "
+                  "light, light_components, depth, normal, position, pref, uv, uvd, id, hull; "
+                  "default: the default set (default,pref adds Pref)")
       ->delimiter(',');
   const CLI::Validator coordinate =
       number_in(-render::kMaxSceneCoordinate, render::kMaxSceneCoordinate, "COORDINATE");

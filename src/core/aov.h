@@ -20,6 +20,7 @@ enum class Aov {
   depth,
   normal,
   position,
+  rest_position,
   uv,
   uvd,
   id,
@@ -74,7 +75,7 @@ struct AovSpec {
 };
 
 // clang-format off
-inline constexpr std::array<AovSpec, 11> kAovTable = {{
+inline constexpr std::array<AovSpec, 12> kAovTable = {{
     {Aov::beauty, "beauty", "RGBA",
      "beauty = albedo * light, premultiplied, scene-linear Rec.709", false, false, 0, "0",
      AovComparison::colour, "beauty", "Beauty R,G,B(,A): premultiplied scene-linear colour.", "A",
@@ -104,6 +105,11 @@ inline constexpr std::array<AovSpec, 11> kAovTable = {{
     {Aov::position, "position", "P", "world-space position, closest sample", true, true, 0, "0",
      AovComparison::scene_units, "position", "World-space position X,Y,Z (P.*).", nullptr,
      3, {{{"P.X", "X"}, {"P.Y", "Y"}, {"P.Z", "Z"}}}, true},
+    {Aov::rest_position, "pref", "Pref",
+     "world-space position at the rest pose (animation time 0), moving with each object, closest "
+     "sample", true, true, 0, "0", AovComparison::scene_units, "pref",
+     "Rest position X,Y,Z (Pref.*): object-space Hatch's coordinates.", nullptr,
+     3, {{{"Pref.X", "X"}, {"Pref.Y", "Y"}, {"Pref.Z", "Z"}}}, false},
     {Aov::uv, "uv", "UV", "first texture coordinates, closest sample; A: coverage", true, true,
      0, "0", AovComparison::scene_units, "uv", "Texture coordinates U,V (UV.U, UV.V).", nullptr,
      3, {{{"UV.U", "U"}, {"UV.V", "V"}, {"UV.A", "A"}}}, true, 2},

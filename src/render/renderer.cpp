@@ -55,6 +55,7 @@ enum Slot : int {
   kDepth = first_slot(Aov::depth),
   kNormal = first_slot(Aov::normal),
   kPosition = first_slot(Aov::position),
+  kRestPosition = first_slot(Aov::rest_position),
   kUv = first_slot(Aov::uv),
   kUvd = first_slot(Aov::uvd),
   kHull = first_slot(Aov::hull),
@@ -131,6 +132,7 @@ uint64_t pixel_seed(uint32_t seed, int frame, int x, int y) {
 struct Shaded {
   Vec3 albedo, light, diffuse, specular;
   Vec3 position, normal;  // no hit: 0 (design.md, AOV channels)
+  Vec3 rest_position;     // Pref
   Vec2 uv;
   std::array<float, 4> uvd{};  // dU/dx, dU/dy, dV/dx, dV/dy
   float depth = kNoHitDepth;
@@ -373,6 +375,12 @@ void render_frame(const RayScene& rays, const Camera& camera, const RenderSettin
 
               Shaded& out = sh[k];
               out.position = in.position;
+              if (mesh.rest_positions.size() == mesh.positions.size())
+                out.rest_position = mesh.rest_positions[tri[0]] * b0 +
+                                    mesh.rest_positions[tri[1]] * b1 +
+                                    mesh.rest_positions[tri[2]] * b2;
+              else
+                out.rest_position = in.position;
               out.normal = in.normal;
               out.uv = in.uv;
               out.depth = dot(in.position - frame.origin, frame.forward);
@@ -492,6 +500,7 @@ void render_frame(const RayScene& rays, const Camera& camera, const RenderSettin
             put(kDepth, n.depth);
             put3(kNormal, n.normal);
             put3(kPosition, n.position);
+            put3(kRestPosition, n.rest_position);
             put(kUv, n.uv.x);
             put(kUv + 1, n.uv.y);
             put(kUv + 2, a.coverage * inv);  // UV.A, as Cycles writes its UV pass

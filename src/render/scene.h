@@ -32,8 +32,11 @@ struct Material {
 };
 
 struct Mesh {
-  std::string name;               // the object name Cryptomatte hashes (node name)
-  std::vector<Vec3> positions;    // world space
+  std::string name;             // the object name Cryptomatte hashes (node name)
+  std::vector<Vec3> positions;  // world space
+  // World space at the rest pose (the animation's time 0), one per position, for the Pref AOV
+  // (Houdini's rest, Arnold's Pref: moves with the object); empty: the positions.
+  std::vector<Vec3> rest_positions;
   std::vector<Vec3> normals;      // world space, unit length, one per position
   std::vector<Vec2> uvs;          // first UV set, one per position (v up: see Texture); empty: none
   std::vector<uint32_t> indices;  // triangles, 3 per face, all < positions.size()

@@ -846,21 +846,27 @@ double SceneFile::animation_duration() const {
 Scene SceneFile::evaluate(double seconds) const {
   const Impl& impl = *impl_;
   const aiScene& source = *impl.scene;
-  const double ticks = std::isfinite(seconds) ? seconds * impl.ticks_per_second : 0.0;
-
-  std::vector<Mat4> world(impl.nodes.size());
-  for (size_t i = 0; i < impl.nodes.size(); ++i) {
-    const auto& entry = impl.nodes[i];
-    const Mat4 local = entry.channel
-                           ? animated_local(*entry.channel, entry.node->mTransformation, ticks)
-                           : to_mat4(entry.node->mTransformation);
-    world[i] = entry.parent < 0 ? local : world[size_t(entry.parent)] * local;
-    if (!is_finite(world[i])) {
-      impl.fail("scene-nan", "node " + in_quotes(entry.node->mName.C_Str()) +
-                                 " has a non-finite world transform at " + std::to_string(seconds) +
-                                 " s");
+  // Every node's world transform at `at` seconds.
+  auto world_at = [&](double at) {
+    const double ticks = std::isfinite(at) ? at * impl.ticks_per_second : 0.0;
+    std::vector<Mat4> world(impl.nodes.size());
+    for (size_t i = 0; i < impl.nodes.size(); ++i) {
+      const auto& entry = impl.nodes[i];
+      const Mat4 local = entry.channel
+                             ? animated_local(*entry.channel, entry.node->mTransformation, ticks)
+                             : to_mat4(entry.node->mTransformation);
+      world[i] = entry.parent < 0 ? local : world[size_t(entry.parent)] * local;
+      if (!is_finite(world[i])) {
+        impl.fail("scene-nan", "node " + in_quotes(entry.node->mName.C_Str()) +
+                                   " has a non-finite world transform at " + std::to_string(at) +
+                                   " s");
+      }
     }
-  }
+    return world;
+  };
+  const std::vector<Mat4> world = world_at(seconds);
+  // The rest pose (time 0), for Pref: positions that move with each object as it animates.
+  const std::vector<Mat4> rest = seconds == 0 ? world : world_at(0);
 
   Scene scene;
   scene.materials = impl.materials;
@@ -884,6 +890,7 @@ Scene SceneFile::evaluate(double seconds) const {
       // The file's vertex behind vertex v of this mesh.
       auto file_vertex = [&](unsigned v) { return smooth ? smooth->source_vertex[v] : v; };
       mesh.positions.resize(vertices);
+      mesh.rest_positions.resize(vertices);
       mesh.normals.resize(vertices);
       for (unsigned v = 0; v < vertices; ++v) {
         const Vec3 p = to_world.transform_point(to_vec3(am.mVertices[file_vertex(v)]));
@@ -900,6 +907,8 @@ Scene SceneFile::evaluate(double seconds) const {
                                        kOutOfRange);
         }
         mesh.positions[v] = p;
+        const Vec3 r = rest[i].transform_point(to_vec3(am.mVertices[file_vertex(v)]));
+        mesh.rest_positions[v] = is_finite(r) && within_scene_range(r) ? r : p;
         const Vec3 n = smooth ? smooth->normals[v] : to_vec3(am.mNormals[v]);
         const Vec3 world_n = normalize(normal_to_world.apply(n));
         // Zero only on triangles a singular transform collapsed: they are never hit.

@@ -181,14 +181,14 @@ TEST(GraphEdit, ReplacesAnExistingPositionAndTheLastEditWins) {
 TEST(GraphEdit, AppliesTwoEditsOnOneLine) {
   std::string text = read_sample("toon.jsonc");
   std::string expected = replaced(
-      text, "{ \"shades_s\": 0, \"shades_l\": 4, \"softness\": 0.08, \"min_lightness\": 0.12 }",
-      "{ \"shades_s\": 0, \"shades_l\": 5, \"softness\": 0.1, \"min_lightness\": 0.12, "
+      text, "{ \"shades_s\": 0, \"shades_l\": 4, \"softness_px\": 1, \"min_lightness\": 0.12 }",
+      "{ \"shades_s\": 0, \"shades_l\": 5, \"softness_px\": 2.5, \"min_lightness\": 0.12, "
       "\"rounding\": 1 }");
-  EXPECT_EQ(apply(text, {param("cel", "shades_l", 5), param("cel", "softness", 0.1),
+  EXPECT_EQ(apply(text, {param("cel", "shades_l", 5), param("cel", "softness_px", 2.5),
                          param("cel", "rounding", 1)}),
             expected);
   // The order of the edits in the call does not matter for values at different places.
-  EXPECT_EQ(apply(text, {param("cel", "rounding", 1), param("cel", "softness", 0.1),
+  EXPECT_EQ(apply(text, {param("cel", "rounding", 1), param("cel", "softness_px", 2.5),
                          param("cel", "shades_l", 5)}),
             expected);
 }
@@ -215,7 +215,7 @@ TEST(GraphEdit, AnUnknownNodeIsAFailure) {
     EXPECT_EQ(f.exit_code(), ExitCode::usage);
     EXPECT_EQ(f.diagnostic().code, "graph-edit");
     EXPECT_EQ(f.diagnostic().format(),
-              "samples/graphs/toon.jsonc:14:3: error[graph-edit]: cannot write parameter "
+              "samples/graphs/toon.jsonc:16:3: error[graph-edit]: cannot write parameter "
               "'inq.width_px': the graph has no node 'inq'\n  hint: did you mean 'ink'?");
   }
   EXPECT_THROW(apply_graph_edits(text, doc, {position("nope", Json::array({1, 2}))}), Failure);
@@ -278,9 +278,9 @@ TEST(GraphEdit, WritesNumbersInTheShortestFormThatReadsBack) {
   }
   // In a file: 3.0 for an integer parameter (a browser has no integers) reads back as one.
   std::string text = read_sample("toon.jsonc");
-  std::string out = apply(text, {param("cel", "shades_s", 3.0), param("cel", "softness", 0.1)});
-  EXPECT_EQ(out, replaced(text, "\"shades_s\": 0, \"shades_l\": 4, \"softness\": 0.08",
-                          "\"shades_s\": 3, \"shades_l\": 4, \"softness\": 0.1"));
+  std::string out = apply(text, {param("cel", "shades_s", 3.0), param("cel", "softness_px", 0.1)});
+  EXPECT_EQ(out, replaced(text, "\"shades_s\": 0, \"shades_l\": 4, \"softness_px\": 1",
+                          "\"shades_s\": 3, \"shades_l\": 4, \"softness_px\": 0.1"));
   EXPECT_TRUE(parse_ok(out).value["nodes"]["cel"]["params"]["shades_s"].is_number_integer());
 }
 

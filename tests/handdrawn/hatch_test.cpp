@@ -136,6 +136,82 @@ Plane hatch_over_uv(const Image& uv) {
   return test::run_graph(text, dir.file("g.jsonc"), "h", cache)->plane("R");
 }
 
+// Object space (issue 15): strokes follow the rest position, not the screen. A tilted flat
+// object, moved 13 px right between two frames: each pixel of the moved frame equals the pixel
+// 13 to its left in the first (the strokes ride along, bit for bit); in screen space they
+// stay put. The surface, which has no UVs, is hatched with strokes, not a flat tone.
+TEST(Hatch, ObjectSpaceStrokesMoveWithTheObject) {
+  constexpr int kW = 96, kH = 64, kShift = 13;
+  test::ScratchDir dir;
+  auto write_frame = [&](int offset, const std::string& name) {
+    Image aovs(kW, kH);
+    Plane& x_rest = aovs.add_channel("Pref.X");
+    Plane& y_rest = aovs.add_channel("Pref.Y");
+    Plane& z_rest = aovs.add_channel("Pref.Z");
+    for (int y = 0; y < kH; ++y)
+      for (int x = 0; x < kW; ++x) {
+        x_rest.at(x, y) = float(x - offset) / 40.0f;
+        y_rest.at(x, y) = float(y) / 40.0f;
+        z_rest.at(x, y) = 0.25f * float(x - offset) / 40.0f;
+      }
+    for (const char* c : {"light.R", "light.G", "light.B"}) aovs.add_channel(c).fill(0.35f);
+    test::write_float_exr(aovs, dir.file(name));
+  };
+  write_frame(0, "a.exr");
+  write_frame(kShift, "b.exr");
+  auto hatch = [&](const std::string& file, const std::string& space) {
+    const std::string text = R"({"format": "inkpass-graph", "version": 1, "nodes": {
+      "r": {"type": "Read", "params": {"path": ")" +
+                             file + R"("}},
+      "h": {"type": "Hatch", "inputs": {"light": "r.light", "pref": "r.pref"},
+            "params": {"space": ")" +
+                             space + R"(", "repeat": 2, "scale_px": 48,
+                       "tone_table": "measured", "tam": )" +
+                             kSmallTam + R"(}},
+      "out": {"type": "Write", "inputs": {"image": "h"}, "params": {"path": "h.exr", "type": "float"}}}})";
+    graph::Cache cache;
+    return test::run_graph(text, dir.file("g.jsonc"), "h", cache)->plane("R");
+  };
+  auto moved_pixels_differing = [&](const Plane& a, const Plane& b) {
+    int differ = 0;
+    for (int y = 2; y < kH - 2; ++y)
+      for (int x = 2; x < kW - kShift - 2; ++x) differ += a.at(x, y) != b.at(x + kShift, y) ? 1 : 0;
+    return differ;
+  };
+  const Plane object_a = hatch("a.exr", "object"), object_b = hatch("b.exr", "object");
+  EXPECT_EQ(moved_pixels_differing(object_a, object_b), 0);
+  float darkest = 1, lightest = 0;
+  for (int y = 0; y < kH; ++y)
+    for (int x = 0; x < kW; ++x) {
+      darkest = std::min(darkest, object_a.at(x, y));
+      lightest = std::max(lightest, object_a.at(x, y));
+    }
+  EXPECT_LT(darkest, 0.3f) << "strokes";
+  EXPECT_GT(lightest, 0.9f) << "paper between them";
+  const Plane screen_a = hatch("a.exr", "screen"), screen_b = hatch("b.exr", "screen");
+  EXPECT_GT(moved_pixels_differing(screen_a, screen_b), (kH - 4) * (kW - kShift - 4) / 10);
+}
+
+// space object without the pref input is a validation error naming it.
+TEST(Hatch, ObjectSpaceNeedsPref) {
+  test::ScratchDir dir;
+  Image aovs(8, 8);
+  for (const char* c : {"light.R", "light.G", "light.B"}) aovs.add_channel(c).fill(0.35f);
+  test::write_float_exr(aovs, dir.file("a.exr"));
+  const std::string text = R"({"format": "inkpass-graph", "version": 1, "nodes": {
+    "r": {"type": "Read", "params": {"path": "a.exr"}},
+    "h": {"type": "Hatch", "inputs": {"light": "r.light"}, "params": {"space": "object"}},
+    "out": {"type": "Write", "inputs": {"image": "h"}, "params": {"path": "h.exr"}}}})";
+  graph::Cache cache;
+  try {
+    test::run_graph(text, dir.file("g.jsonc"), "h", cache);
+    ADD_FAILURE() << "space object without pref ran";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("space 'object' needs the pref input"), std::string::npos)
+        << e.what();
+  }
+}
+
 // A mesh without texture coordinates gives UVs that do not vary (derivatives all 0). A
 // UV-space Hatch hatches those covered pixels in screen space, as a screen-space Hatch
 // does, and warns once with how many there were; pixels whose UVs vary keep UV space, and

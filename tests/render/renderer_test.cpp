@@ -220,6 +220,32 @@ TEST(Renderer, TerminatorOffsetRemovesTheFacetsSelfShadowing) {
   EXPECT_EQ(after, 0) << before << " before";
 }
 
+// Pref is the rest position interpolated over the hit triangle: a sphere moved 0.5 along x
+// from its rest pose has Pref = P - (0.5, 0, 0) wherever it is hit, and 0 elsewhere.
+TEST(Renderer, PrefIsTheRestPositionOfTheHitPoint) {
+  render::Mesh moved = test::uv_sphere("ball", {0.5f, 0, -5}, 1, 24, 12);
+  moved.rest_positions = test::uv_sphere("ball", {0, 0, -5}, 1, 24, 12).positions;
+  const Scene scene = scene_of({moved});
+  const RayScene rays(scene, {});
+  RenderSettings settings = small(64, 48);
+  settings.aovs = {Aov::position, Aov::rest_position};
+  const Image image = render_frame(rays, kCamera, settings);
+  int hit = 0;
+  for (int y = 0; y < 48; ++y)
+    for (int x = 0; x < 64; ++x) {
+      const float px = image.plane("P.X").at(x, y), prefx = image.plane("Pref.X").at(x, y);
+      if (image.plane("P.Z").at(x, y) == 0) {
+        EXPECT_EQ(prefx, 0.0f);
+        continue;
+      }
+      ++hit;
+      EXPECT_NEAR(prefx, px - 0.5f, 1e-4f) << x << "," << y;
+      EXPECT_NEAR(image.plane("Pref.Y").at(x, y), image.plane("P.Y").at(x, y), 1e-4f);
+      EXPECT_NEAR(image.plane("Pref.Z").at(x, y), image.plane("P.Z").at(x, y), 1e-4f);
+    }
+  EXPECT_GT(hit, 200);
+}
+
 TEST(Renderer, IdenticalForAnyThreadCountAndAcrossRuns) {
   const Scene scene =
       scene_of({uv_sphere("a", {-0.6f, 0, -5}, 0.8f), uv_sphere("b", {0.7f, 0.2f, -6}, 1)});

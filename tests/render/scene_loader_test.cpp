@@ -626,6 +626,10 @@ TEST(SceneLoader, AnimatedNodeIsInterpolatedAndClamped) {
   EXPECT_TRUE(near(at(2), {10, 1, 0}));
   EXPECT_TRUE(near(at(7), {10, 1, 0}));
   EXPECT_TRUE(near(at(std::numeric_limits<double>::quiet_NaN()), {1, 0, 0}));
+  // The rest pose (Pref) is time 0's at every time: it moves with the object.
+  for (double seconds : {0.0, 1.0, 2.0})
+    EXPECT_TRUE(near(file.evaluate(seconds).meshes.at(0).rest_positions.at(0), {1, 0, 0}))
+        << seconds;
   // Cameras (and lights) follow their animated nodes.
   const Camera eye_late = file.evaluate(3).cameras.at(0);
   EXPECT_TRUE(near(eye_late.camera_to_world.transform_point({0, 0, 0}), {10, 0, 5}));
