@@ -157,6 +157,7 @@ HWY_AFTER_NAMESPACE();
 #if HWY_ONCE
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include "core/simd.h"
 #include "nodes/node_support.h"
@@ -181,6 +182,43 @@ float sobel_magnitude(const Plane& p, int x, int y) {
   float gx = (v(1, -1) + 2 * v(1, 0) + v(1, 1)) - (v(-1, -1) + 2 * v(-1, 0) + v(-1, 1));
   float gy = (v(-1, 1) + 2 * v(0, 1) + v(1, 1)) - (v(-1, -1) + 2 * v(0, -1) + v(1, -1));
   return std::sqrt(gx * gx + gy * gy);
+}
+
+void color_edges_row(const std::vector<const Plane*>& channels, int y, float threshold,
+                     float* mask) {
+  const int w = channels.empty() ? 0 : channels[0]->width();
+  const int h = channels.empty() ? 0 : channels[0]->height();
+  // The largest Sobel gradient over the channels at (x, y), as (gx, gy); (0, 0) outside.
+  auto gradient = [&](int x, int y_at) -> std::pair<float, float> {
+    if (x < 0 || y_at < 0 || x >= w || y_at >= h) return {0.0f, 0.0f};
+    float best = -1, bx = 0, by = 0;
+    for (const Plane* p : channels) {
+      auto v = [&](int dx, int dy) { return clamped(*p, x + dx, y_at + dy); };
+      const float gx = (v(1, -1) + 2 * v(1, 0) + v(1, 1)) - (v(-1, -1) + 2 * v(-1, 0) + v(-1, 1));
+      const float gy = (v(-1, 1) + 2 * v(0, 1) + v(1, 1)) - (v(-1, -1) + 2 * v(0, -1) + v(1, -1));
+      const float m = gx * gx + gy * gy;
+      if (m > best) best = m, bx = gx, by = gy;
+    }
+    return {bx, by};
+  };
+  auto magnitude = [&](int x, int y_at) {
+    const auto [gx, gy] = gradient(x, y_at);
+    return std::sqrt(gx * gx + gy * gy);
+  };
+  for (int x = 0; x < w; ++x) {
+    const auto [gx, gy] = gradient(x, y);
+    const float m = std::sqrt(gx * gx + gy * gy);
+    if (!(m > threshold)) {
+      mask[x] = 0.0f;
+      continue;
+    }
+    // Across the edge, along the gradient's main axis: a maximum, and of two equal pixels
+    // (a step between them) the first, so a step draws one pixel column.
+    const bool across_x = std::fabs(gx) >= std::fabs(gy);
+    const float before = across_x ? magnitude(x - 1, y) : magnitude(x, y - 1);
+    const float after = across_x ? magnitude(x + 1, y) : magnitude(x, y + 1);
+    mask[x] = m > before && m >= after ? 1.0f : 0.0f;
+  }
 }
 
 float depth_edge_planar(const Plane& z, int x, int y) {
@@ -403,7 +441,11 @@ class OutlineNode : public graph::StencilNode {
         color_threshold_(float(p.number("color_threshold"))),
         width_px_(float(p.number("width_px"))),
         reference_depth_(float(p.number("width_reference_depth"))),
-        color_(p.color("color")) {}
+        color_(p.color("color")) {
+    for (LineStyle& style : styles_) style = {width_px_, color_};
+    hull_color_ = color_;
+    parse_styles(p.json("styles"));
+  }
 
   InferResult infer(const InferArgs& args) override {
     InferResult result;
@@ -420,6 +462,9 @@ class OutlineNode : public graph::StencilNode {
                                             "depth and normal give silhouettes and creases"});
       return result;
     }
+    if (!styles_problem_.empty())
+      result.problems.push_back(
+          NodeProblem{"param-range", styles_problem_, "styles", {}, styles_hint_});
     if (linked_[kColor]) {
       const ImageFormat& c = *args.inputs[kColor];
       color_channels_ = {c.channel_index("R"), c.channel_index("G"), c.channel_index("B")};
@@ -428,8 +473,15 @@ class OutlineNode : public graph::StencilNode {
     return result;
   }
 
-  float max_width() const { return reference_depth_ > 0 ? width_px_ * kMaxDepthScale : width_px_; }
+  float max_width() const {
+    float widest = 0;
+    for (const LineStyle& style : styles_) widest = std::max(widest, style.width_px);
+    return reference_depth_ > 0 ? widest * kMaxDepthScale : widest;
+  }
   int linking() const { return hysteresis_ < 1.0f ? hysteresis_px_ : 0; }
+  // The splat's reach (an edge contributes only within reach - 1), plus 1 for the edge tests
+  // (a colour edge compares its neighbours' Sobel, which reach 2 further), plus the
+  // hysteresis's steps.
   int halo_px() const override { return int(std::ceil(max_width() / 2 + 0.5f)) + 1 + linking(); }
 
   // Works in the input window's coordinates (every input has the same window, RunArgs):
@@ -451,7 +503,13 @@ class OutlineNode : public graph::StencilNode {
     // and weak, and each source's weak edges within `link` steps of its strong ones join.
     const int link = linking();
     const int m0 = std::max(0, e0 - link), m1 = std::min(h, e1 + link);
-    Plane mask(w, m1 - m0), widths(w, e1 - e0), coverage(w, y1 - y0);
+    // One mask per edge kind (rows [m0, m1)); the strip's layers are splatted from them.
+    std::array<std::optional<Plane>, kKinds> masks;
+    auto mask_of = [&](Kind kind) -> Plane& {
+      auto& m = masks[size_t(kind)];
+      if (!m) m.emplace(w, m1 - m0);
+      return *m;
+    };
     const Plane* z = linked_[kDepth] ? &args.inputs[kDepth]->channels()[0].plane : nullptr;
     const bool simd = simd_enabled();
     Plane row_mask(w, 1);  // aligned, as the SIMD kernels store whole vectors
@@ -472,70 +530,165 @@ class OutlineNode : public graph::StencilNode {
       (simd ? kernels::normal_edges_row_simd : kernels::normal_edges_row_reference)(
           n[0].plane, n[1].plane, n[2].plane, y, crease, edges);
     };
-    auto merge = [&](const Plane& source) {
-      for (int y = 0; y < mask.height(); ++y)
-        for (int x = 0; x < w; ++x) mask.at(x, y) = std::max(mask.at(x, y), source.at(x, y));
-    };
     // A thresholded source over rows [m0, m1), linked by hysteresis when it is on.
-    auto add_linked = [&](auto&& detect, float threshold, float weak_threshold) {
-      Plane strong(w, m1 - m0);
+    auto add_linked = [&](Kind kind, auto&& detect, float threshold, float weak_threshold) {
+      Plane& strong = mask_of(kind);
       for (int y = m0; y < m1; ++y) detect(y, threshold, strong.row(y - m0));
       if (link > 0) {
         Plane weak(w, m1 - m0);
         for (int y = m0; y < m1; ++y) detect(y, weak_threshold, weak.row(y - m0));
         kernels::link_weak_edges(strong, weak, link);
       }
-      merge(strong);
     };
     if (z && depth_threshold_ > 0)
-      add_linked(depth_edges, depth_threshold_, depth_threshold_ * hysteresis_);
-    if (linked_[kNormal] && crease_ > 0) add_linked(crease_edges, crease_, weak_crease_);
+      add_linked(kSilhouette, depth_edges, depth_threshold_, depth_threshold_ * hysteresis_);
+    if (linked_[kNormal] && crease_ > 0) add_linked(kCrease, crease_edges, crease_, weak_crease_);
     for (int y = e0; y < e1; ++y) {
-      float* edges = mask.row(y - m0);
       if (linked_[kColor] && color_threshold_ > 0) {
-        for (int k : color_channels_) {
-          (simd ? kernels::sobel_edges_row_simd : kernels::sobel_edges_row_reference)(
-              args.inputs[kColor]->channels()[size_t(k)].plane, y, color_threshold_,
-              row_mask.row(0));
-          for (int x = 0; x < w; ++x) edges[x] = std::max(edges[x], row_mask.at(x, 0));
-        }
+        std::vector<const Plane*> planes;
+        for (int k : color_channels_)
+          planes.push_back(&args.inputs[kColor]->channels()[size_t(k)].plane);
+        kernels::color_edges_row(planes, y, color_threshold_, mask_of(kColorEdge).row(y - m0));
       }
-      if (linked_[kId]) {
+      if (linked_[kId])
         (simd ? kernels::id_edges_row_simd : kernels::id_edges_row_reference)(
-            args.inputs[kId]->channels()[0].plane, y, row_mask.row(0));
-        for (int x = 0; x < w; ++x) edges[x] = std::max(edges[x], row_mask.at(x, 0));
-      }
-      for (int x = 0; x < w; ++x) {
-        bool edge = edges[x] > 0;
-        edges[x] = edge ? 1.0f : 0.0f;
-        float width = width_px_;
-        if (reference_depth_ > 0 && z && z->at(x, y) > 0)
-          width *=
-              std::clamp(reference_depth_ / z->at(x, y), 1.0f / kMaxDepthScale, kMaxDepthScale);
-        widths.at(x, y - e0) = width;
-      }
+            args.inputs[kId]->channels()[0].plane, y, mask_of(kIdEdge).row(y - m0));
     }
-    // The rows [e0, e1) of the mask, as the splat reads them.
-    const Plane lines = Plane::view(mask, 0, e0 - m0, w, e1 - e0);
-    (simd ? kernels::splat_coverage_simd : kernels::splat_coverage)(lines, widths, e0, max_width(),
-                                                                    coverage, y0, y1);
+    // Kinds of one colour are one layer: one splat of their edges, each edge pixel as wide as
+    // the widest kind found there (scaled by depth). Layers are drawn over each other in kind
+    // order, over the hull.
+    struct Layer {
+      std::array<float, 4> color;
+      Plane coverage;
+    };
+    std::vector<Layer> layers;
+    std::array<bool, kKinds> drawn{};
+    for (int first = 0; first < kKinds; ++first) {
+      if (drawn[size_t(first)] || !masks[size_t(first)]) continue;
+      const std::array<float, 4>& colour = styles_[size_t(first)].color;
+      Plane lines(w, e1 - e0), widths(w, e1 - e0);
+      for (int kind = first; kind < kKinds; ++kind) {
+        if (!masks[size_t(kind)] || styles_[size_t(kind)].color != colour) continue;
+        drawn[size_t(kind)] = true;
+        const Plane& m = *masks[size_t(kind)];
+        for (int y = e0; y < e1; ++y)
+          for (int x = 0; x < w; ++x)
+            if (m.at(x, y - m0) > 0) {
+              lines.at(x, y - e0) = 1.0f;
+              widths.at(x, y - e0) = std::max(widths.at(x, y - e0), styles_[size_t(kind)].width_px);
+            }
+      }
+      if (reference_depth_ > 0 && z)
+        for (int y = e0; y < e1; ++y)
+          for (int x = 0; x < w; ++x)
+            if (z->at(x, y) > 0)
+              widths.at(x, y - e0) *=
+                  std::clamp(reference_depth_ / z->at(x, y), 1.0f / kMaxDepthScale, kMaxDepthScale);
+      Layer layer{colour, Plane(w, y1 - y0)};
+      (simd ? kernels::splat_coverage_simd : kernels::splat_coverage)(
+          lines, widths, e0, max_width(), layer.coverage, y0, y1);
+      layers.push_back(std::move(layer));
+    }
     const Plane* hull = linked_[kHull] ? &args.inputs[kHull]->channels()[0].plane : nullptr;
     auto& channels = out.channels();
+    const bool one_colour =
+        layers.size() <= 1 && (layers.empty() || layers[0].color == hull_color_);
     for (int y = y0; y < y1; ++y) {
-      const float* c = coverage.row(y - y0);
       for (int x = 0; x < region.width(); ++x) {
         const int lx = x + ox;
-        float a = hull ? std::max(c[lx], std::clamp(hull->at(lx, y), 0.0f, 1.0f)) : c[lx];
-        a *= color_[3];
-        // Premultiplied: the colour is given unpremultiplied, as a user picks it.
-        for (int k = 0; k < 3; ++k) channels[size_t(k)].plane.at(x, y - oy) = color_[size_t(k)] * a;
-        channels[3].plane.at(x, y - oy) = a;
+        const float h_cover = hull ? std::clamp(hull->at(lx, y), 0.0f, 1.0f) : 0.0f;
+        std::array<float, 4> c{};  // premultiplied RGBA
+        if (one_colour) {
+          // The lines and the hull as one coverage (their maximum), in one colour.
+          const std::array<float, 4>& colour = layers.empty() ? hull_color_ : layers[0].color;
+          float a = layers.empty() ? h_cover : layers[0].coverage.at(lx, y - y0);
+          if (hull) a = std::max(a, h_cover);
+          a *= colour[3];
+          // Premultiplied: the colour is given unpremultiplied, as a user picks it.
+          for (int k = 0; k < 3; ++k) c[size_t(k)] = colour[size_t(k)] * a;
+          c[3] = a;
+        } else {
+          auto over = [&](const std::array<float, 4>& colour, float coverage) {
+            const float a = coverage * colour[3];
+            for (int k = 0; k < 3; ++k)
+              c[size_t(k)] = colour[size_t(k)] * a + c[size_t(k)] * (1 - a);
+            c[3] = a + c[3] * (1 - a);
+          };
+          if (hull) over(hull_color_, h_cover);
+          for (const Layer& layer : layers) over(layer.color, layer.coverage.at(lx, y - y0));
+        }
+        for (int k = 0; k < 4; ++k) channels[size_t(k)].plane.at(x, y - oy) = c[size_t(k)];
       }
     }
   }
 
  private:
   static constexpr float kMaxDepthScale = 4.0f;
+
+  // The edge kinds with a style of their own, in drawing order (the last on top).
+  enum Kind { kCrease, kColorEdge, kIdEdge, kSilhouette, kKinds };
+  static constexpr std::array<const char*, kKinds> kKindNames = {"crease", "color", "id",
+                                                                 "silhouette"};
+  struct LineStyle {
+    float width_px;
+    std::array<float, 4> color;
+  };
+
+  // `styles`: {"crease": {"width_px": 1, "color": [r, g, b(, a)]}, ..., "hull": {"color": ...}};
+  // what is wrong is kept for infer() to report.
+  void parse_styles(const Json& styles) {
+    auto fail = [&](std::string message, std::string hint) {
+      if (styles_problem_.empty())
+        styles_problem_ = std::move(message), styles_hint_ = std::move(hint);
+    };
+    std::vector<std::string> kinds(kKindNames.begin(), kKindNames.end());
+    kinds.push_back("hull");
+    for (const auto& [kind, style] : styles.items()) {
+      const auto known = std::find(kinds.begin(), kinds.end(), kind);
+      if (known == kinds.end()) {
+        const auto near = graph::did_you_mean(kind, kinds);
+        fail("styles: no edge kind '" + kind + "'",
+             near ? "did you mean '" + *near + "'?" : "kinds: crease, color, id, silhouette, hull");
+        continue;
+      }
+      const bool is_hull = kind == "hull";
+      if (!style.is_object()) {
+        fail("styles." + kind + " is not an object",
+             R"(write {"width_px": 2, "color": [0, 0, 0]})");
+        continue;
+      }
+      for (const auto& [field, value] : style.items()) {
+        if (field == "width_px" && !is_hull) {
+          if (!value.is_number() || !(value.get<double>() >= 0.5 && value.get<double>() <= 64)) {
+            fail("styles." + kind + ".width_px must be a number in [0.5, 64]", {});
+            continue;
+          }
+          styles_[size_t(known - kinds.begin())].width_px = value.get<float>();
+        } else if (field == "color") {
+          const bool ok =
+              value.is_array() && (value.size() == 3 || value.size() == 4) &&
+              std::all_of(value.begin(), value.end(), [](const Json& v) {
+                return v.is_number() && std::isfinite(v.get<double>()) && v.get<double>() >= 0;
+              });
+          if (!ok) {
+            fail("styles." + kind + ".color must be [r, g, b] or [r, g, b, a] of numbers >= 0", {});
+            continue;
+          }
+          std::array<float, 4> c = {value[0].get<float>(), value[1].get<float>(),
+                                    value[2].get<float>(),
+                                    value.size() == 4 ? value[3].get<float>() : 1.0f};
+          if (is_hull)
+            hull_color_ = c;
+          else
+            styles_[size_t(known - kinds.begin())].color = c;
+        } else {
+          fail("styles." + kind + ": no field '" + field + "'",
+               is_hull ? "the hull takes a color (its width is the renderer's --hull-width)"
+                       : "a style takes width_px and color");
+        }
+      }
+    }
+  }
 
   const Image& any_input(const RunArgs& args) const {
     for (const Image* in : args.inputs)
@@ -548,6 +701,9 @@ class OutlineNode : public graph::StencilNode {
   int hysteresis_px_;
   float color_threshold_, width_px_, reference_depth_;
   std::array<float, 4> color_;
+  std::array<LineStyle, kKinds> styles_;
+  std::array<float, 4> hull_color_;
+  std::string styles_problem_, styles_hint_;
   std::array<bool, 5> linked_{};
   std::vector<int> color_channels_;
 };
@@ -638,6 +794,17 @@ const NodeSpec& outline_spec() {
            "(at most 4x either way). 0: the same width everywhere.",
            0.0,
            1e9,
+           {}},
+       ParamSpec{
+           "styles",
+           ParamType::object,
+           Json::object(),
+           "Line styles per edge kind: {\"crease\": {\"width_px\": 1, \"color\": [r, g, b, a]}, "
+           "...} for crease, color, id and silhouette (depth), and a color for hull; a kind "
+           "not given uses width_px and color. Kinds of different colours are drawn "
+           "crease, color, id, silhouette, each over the last, over the hull.",
+           0,
+           0,
            {}},
        ParamSpec{"color",
                  ParamType::color,

@@ -50,6 +50,12 @@ void splat_coverage_simd(const Plane& mask, const Plane& width_px, int first_row
                          float max_width_px, Plane& coverage, int y0, int y1);
 
 // Object-ID edges: 1 where the right neighbour or the one below holds another ID.
+// Colour edges of row y: the paper's Sobel magnitude (the largest over `channels`) above
+// `threshold`, thinned to one pixel across the edge (a maximum along the gradient's main
+// axis, the first of two equal ones), so a colour line is as wide as its style says.
+void color_edges_row(const std::vector<const Plane*>& channels, int y, float threshold,
+                     float* mask);
+
 // Hysteresis: every pixel of `weak` (masks, > 0 an edge) within `steps` 8-connected steps of
 // a pixel of `strong` through weak pixels becomes strong (Canny's linking, bounded).
 void link_weak_edges(Plane& strong, const Plane& weak, int steps);

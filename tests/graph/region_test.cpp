@@ -42,9 +42,11 @@ std::string every_node_graph() {
                 "params": {"scale_px": 40, "tam": {"sizes": [16, 32, 64]}}},
     "ink":     {"type": "Outline", "inputs": {"depth": "aovs.depth", "normal": "aovs.normal",
                                               "color": "aovs.albedo", "id": "aovs.hull", "hull": "aovs.hull"},
-                "params": {"width_px": 3, "width_reference_depth": 4, "color_threshold": 0.3}},
-    "sobel":   {"type": "Outline", "inputs": {"depth": "aovs.depth"},
-                "params": {"depth_mode": "sobel", "depth_threshold": 0.05, "width_px": 1.5}},
+                "params": {"width_px": 3, "width_reference_depth": 4, "color_threshold": 0.3,
+                           "styles": {"crease": {"width_px": 2, "color": [1, 0, 0]}, "hull": {"color": [0, 0, 1, 0.5]}}}},
+    "sobel":   {"type": "Outline", "inputs": {"depth": "aovs.depth", "color": "aovs.albedo"},
+                "params": {"depth_mode": "sobel", "depth_threshold": 0.05, "width_px": 1.5,
+                           "color_threshold": 0.2, "hysteresis_px": 0}},
     "thick":   {"type": "Dilate", "inputs": {"image": "aovs.hull"}, "params": {"radius_px": 3}},
     "thin":    {"type": "Erode", "inputs": {"image": "thick"}, "params": {"radius_px": 2}},
     "mask":    {"type": "Shuffle", "inputs": {"image": "thin", "b": "sobel"},
@@ -166,7 +168,7 @@ TEST_F(Regions, EachNodeComputesOnlyWhatTheRequestNeeds) {
   EXPECT_EQ(regions[size_t(index("soft"))], aligned);
   const int outline_halo =
       static_cast<const StencilNode&>(*plan.nodes[size_t(index("ink"))].node).halo_px();
-  // Width 3 scaled up to 4x by depth: reach 7, plus the edge's 1, plus hysteresis's 6 steps.
+  // Width 3 scaled up to 4x by depth: reach 7, plus the edge tests' 1, plus hysteresis's 6.
   EXPECT_EQ(outline_halo, 14);
   // Outline reads the region grown by 14 (18 -> 16 aligned); Mix and the Shuffle read Erode's
   // output at the region, Erode reads Dilate's grown by 2 (30 -> 16), Dilate the Read's grown

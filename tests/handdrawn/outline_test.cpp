@@ -241,6 +241,87 @@ TEST(Outline, HysteresisMakesABevelOneLine) {
   EXPECT_EQ(line_pixels(creases_of(bevel_normals(4.0f), R"({"width_px": 1})")), 0);
 }
 
+// Line styles per edge kind (issue 15): each kind's lines are as wide as its style asks,
+// measured across a straight edge made by that kind alone, and drawn in its colour.
+TEST(Outline, EachEdgeKindDrawsItsOwnWidthAndColour) {
+  constexpr int kW = 64, kH = 32;
+  const std::string styles = R"({"crease": {"width_px": 1.5, "color": [1, 0, 0]},
+      "color": {"width_px": 3, "color": [0, 1, 0]}, "id": {"width_px": 2.5, "color": [0, 0, 1]},
+      "silhouette": {"width_px": 4}})";
+  struct Case {
+    const char* kind;
+    float width;
+    std::array<float, 3> colour;
+  };
+  for (const Case& c : {Case{"silhouette", 4, {0, 0, 0}}, Case{"crease", 1.5f, {1, 0, 0}},
+                        Case{"color", 3, {0, 1, 0}}, Case{"id", 2.5f, {0, 0, 1}}}) {
+    SCOPED_TRACE(c.kind);
+    const std::string kind = c.kind;
+    Image aovs(kW, kH);
+    Plane& z = aovs.add_channel("Z");
+    Plane& nx = aovs.add_channel("N.X");
+    aovs.add_channel("N.Y");
+    Plane& nz = aovs.add_channel("N.Z");
+    Plane& albedo = aovs.add_channel("albedo.R");
+    aovs.add_channel("albedo.G");
+    aovs.add_channel("albedo.B");
+    Plane& id = aovs.add_channel("CryptoObject00.R");
+    for (int y = 0; y < kH; ++y)
+      for (int x = 0; x < kW; ++x) {
+        const bool right = x >= kW / 2;
+        z.at(x, y) = kind == "silhouette" && right ? 6.0f : 2.0f;
+        const float turn = kind == "crease" && right ? 1.0f : 0.0f;  // 57 degrees
+        nx.at(x, y) = std::sin(turn);
+        nz.at(x, y) = std::cos(turn);
+        albedo.at(x, y) = kind == "color" && right ? 0.9f : 0.1f;
+        id.at(x, y) = kind == "id" && right ? 2.0f : 1.0f;
+      }
+    test::ScratchDir dir;
+    test::write_float_exr(aovs, dir.file("a.exr"));
+    const std::string text = R"({"format": "inkpass-graph", "version": 1, "nodes": {
+      "r": {"type": "Read", "params": {"path": "a.exr"}},
+      "ink": {"type": "Outline", "inputs": {"depth": "r.depth", "normal": "r.normal",
+                                             "color": "r.albedo", "id": "r.id"},
+              "params": {"styles": )" +
+                             styles + R"(}},
+      "out": {"type": "Write", "inputs": {"image": "ink"}, "params": {"path": "o.exr", "type": "float"}}}})";
+    graph::Cache cache;
+    const auto ink = test::run_graph(text, dir.file("g.jsonc"), "ink", cache);
+    for (int y = 6; y < kH - 6; ++y) {
+      float across = 0;
+      for (int x = 0; x < kW; ++x) across += ink->plane("A").at(x, y);
+      EXPECT_NEAR(across, c.width, 0.25) << "row " << y;
+    }
+    // The line's middle, in its colour (premultiplied by a coverage of 1 there).
+    int x_mid = 0;
+    for (int x = 0; x < kW; ++x)
+      if (ink->plane("A").at(x, kH / 2) > ink->plane("A").at(x_mid, kH / 2)) x_mid = x;
+    EXPECT_FLOAT_EQ(ink->plane("A").at(x_mid, kH / 2), 1.0f);
+    EXPECT_FLOAT_EQ(ink->plane("R").at(x_mid, kH / 2), c.colour[0]);
+    EXPECT_FLOAT_EQ(ink->plane("G").at(x_mid, kH / 2), c.colour[1]);
+    EXPECT_FLOAT_EQ(ink->plane("B").at(x_mid, kH / 2), c.colour[2]);
+  }
+}
+
+// A style for a kind that does not exist, or a bad field, is a validation error at styles.
+TEST(Outline, BadStylesAreRefusedWithTheKindNamed) {
+  Plane step(16, 8);
+  step.fill(2.0f);
+  for (const auto& [styles, expected] :
+       {std::pair{R"({"creese": {"width_px": 1}})", "no edge kind 'creese'"},
+        std::pair{R"({"crease": {"width_px": 100}})", "styles.crease.width_px must be"},
+        std::pair{R"({"hull": {"width_px": 2}})", "styles.hull: no field 'width_px'"},
+        std::pair{R"({"id": {"color": [1, "red", 0]}})", "styles.id.color must be"}}) {
+    try {
+      outline_of(step, std::string(R"({"styles": )") + styles + "}");
+      ADD_FAILURE() << styles << " was accepted";
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(expected), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("param-range"), std::string::npos) << e.what();
+    }
+  }
+}
+
 TEST(Outline, SimdRowKernelsEqualTheReferenceOnEveryTarget) {
   // Depth: a sphere and a tilted plane side by side with noise; normals: random unit vectors
   // in patches, with background holes. Widths around multiples of 16 (rows without padding).

@@ -645,6 +645,27 @@ TEST(SceneLoader, MissingFile) {
   expect_malformed(dir.path().string(), "file-is-folder");
 }
 
+// A GLB whose chunk declares more bytes than the file holds is refused before Assimp sees it:
+// Assimp 5.2 allocated a 4 GB chunk for a 1.8 KB file (fuzz_scene found it).
+TEST(SceneLoader, GlbChunkLongerThanTheFileIsMalformed) {
+  test::ScratchDir dir;
+  std::string glb =
+      test::read_bytes(std::string(INKPASS_SOURCE_DIR) +
+                       "/tests/fuzz/regressions/scene/glb-chunk-longer-than-the-file");
+  glb.erase(0, 1);  // the fuzzer's first byte picks the extension
+  test::write_bytes(dir.file("long.glb"), glb);
+  const Failure failure = load_failure(dir.file("long.glb"));
+  EXPECT_EQ(failure.exit_code(), ExitCode::malformed_input);
+  EXPECT_EQ(failure.diagnostic().message,
+            "malformed GLB: the header gives a length of 1900 bytes; the file has 1856");
+  // With the header's length mended, its first chunk's 4 GB.
+  glb[8] = char(1856 & 0xff);
+  glb[9] = char(1856 >> 8);
+  test::write_bytes(dir.file("long.glb"), glb);
+  EXPECT_EQ(load_failure(dir.file("long.glb")).diagnostic().message,
+            "malformed GLB: chunk 0 at byte 12 declares 4261412864 bytes; 1836 are left");
+}
+
 TEST(SceneLoader, OutOfRangeIndexIsMalformed) {
   test::ScratchDir dir;
   // glTF: Assimp drops the triangle, which leaves none.
