@@ -36,6 +36,9 @@ struct CelRow {
   // Per-pixel band-edge widths (band fractions, > 0) of the quantized values, rgb: R, G, B;
   // hsl: [1] S, [2] L. Null: the quantizer's softness.
   std::array<const float*, 3> edge{};
+  // This row's values from cel_values_row (rgb: R, G, B; hsl: H', S, L), when the caller has
+  // them (softness_px computes them for the gradients); null: computed from r, g, b.
+  std::array<const float*, 3> values{};
 };
 
 // One row into out_*.

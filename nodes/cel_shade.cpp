@@ -153,14 +153,18 @@ void CelRows(const kernels::CelRow& in, float* out_r, float* out_g, float* out_b
     const auto alpha = in.a ? hn::Load(d, in.a + x) : one;
     const auto has_alpha = hn::Gt(alpha, zero);
     V c[3];
-    LoadColour(d, in, p, x, alpha, c);
+    if (in.values[0]) {
+      for (int i = 0; i < 3; ++i) c[i] = hn::Load(d, in.values[size_t(i)] + x);
+    } else {
+      LoadColour(d, in, p, x, alpha, c);
+    }
     const auto floor_l = hn::Set(d, p.min_lightness);
     if (!p.hsl) {
       for (int i = 0; i < 3; ++i)
         c[i] = hn::Max(Quantize(d, c[i], p.rgb, in.edge[size_t(i)], x), floor_l);
     } else {
-      V h, s, l;
-      ToHsl(d, c, h, s, l);
+      V h = c[0], s = c[1], l = c[2];
+      if (!in.values[0]) ToHsl(d, c, h, s, l);
       s = Quantize(d, s, p.saturation, in.edge[1], x);
       l = hn::Max(Quantize(d, l, p.lightness, in.edge[2], x), floor_l);
       // HSL -> RGB, branch-free (CSS Color 4): f(n) = L - a max(-1, min(k - 3, 9 - k, 1)),
@@ -382,13 +386,15 @@ void cel_rows_reference(const CelRow& in, float* out_r, float* out_g, float* out
       out_r[x] = out_g[x] = out_b[x] = 0.0f;
       continue;
     }
-    std::array<float, 3> c = load_colour(in, p, x, alpha);
+    std::array<float, 3> c =
+        in.values[0] ? std::array<float, 3>{in.values[0][x], in.values[1][x], in.values[2][x]}
+                     : load_colour(in, p, x, alpha);
     if (!p.hsl) {
       for (int i = 0; i < 3; ++i)
         c[size_t(i)] =
             std::max(quantize_reference(c[size_t(i)], p.rgb, edge_at(in, i, x)), p.min_lightness);
     } else {
-      Hsl hsl = rgb_to_hsl(c[0], c[1], c[2]);
+      Hsl hsl = in.values[0] ? Hsl{c[0], c[1], c[2]} : rgb_to_hsl(c[0], c[1], c[2]);
       hsl.s = quantize_reference(hsl.s, p.saturation, edge_at(in, 1, x));
       hsl.l = std::max(quantize_reference(hsl.l, p.lightness, edge_at(in, 2, x)), p.min_lightness);
       c = hsl_to_rgb(hsl);
@@ -543,6 +549,8 @@ class CelShadeNode : public graph::StencilNode {
               rows, w, float(q->shades), q->softness, softness_px_, edges.row(i));
           in.edge[size_t(i)] = edges.row(i);
         }
+        compute_values(ly);
+        for (int i = 0; i < 3; ++i) in.values[size_t(i)] = values.row((ly % 3) * 4 + i) + kPad + ox;
       }
       for (size_t c = 0; c < channels_; ++c)
         if (int(c) != rgb_[0] && int(c) != rgb_[1] && int(c) != rgb_[2])

@@ -498,7 +498,9 @@ std::string toon_aov_file() {
   return path;
 }
 
-void graph_toon_rerun(benchmark::State& state) {
+// `plain`: CelShade without softness_px and Outline without hysteresis, to measure what
+// those two cost in the same run.
+void graph_toon_rerun(benchmark::State& state, bool plain) {
   inkpass::set_thread_count(2);
   inkpass::io::configure_codec_threads();
   const std::string graph_file = std::string(INKPASS_SOURCE_DIR) + "/samples/graphs/toon.jsonc";
@@ -509,6 +511,10 @@ void graph_toon_rerun(benchmark::State& state) {
       graph::parse_param_override("out.path=" + (bench_dir() / "toon.png").string())};
   if (!graph::load_graph(graph_file, inkpass::nodes::registry(), overrides, g, diagnostics))
     throw std::runtime_error("toon graph: " + diagnostics.front().format());
+  if (plain) {
+    node_of(g, "cel").params["softness_px"] = 0.0;
+    node_of(g, "ink").params["hysteresis"] = 1.0;
+  }
   // As graph_rerun: a 512 MiB cache, full before timing starts, so every run evicts older
   // runs' outputs and their planes are recycled (a viewer session after a few changes).
   graph::Cache cache(size_t(512) << 20);
@@ -588,7 +594,12 @@ void register_ms(const std::string& name, Run run, int iterations, bool manual_t
 }
 
 void register_graph() {
-  register_ms("Graph/toon_rerun_in_memory", graph_toon_rerun, 10, true);
+  register_ms(
+      "Graph/toon_rerun_in_memory", [](benchmark::State& s) { graph_toon_rerun(s, false); }, 10,
+      true);
+  register_ms(
+      "Graph/toon_rerun_in_memory/no_softness_px_no_hysteresis",
+      [](benchmark::State& s) { graph_toon_rerun(s, true); }, 10, true);
   register_ms("Graph/toon_cel_outline/opencv", graph_toon_opencv, 10);
   for (int divisor : {1, 2, 4})
     register_ms(

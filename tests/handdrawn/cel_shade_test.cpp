@@ -225,10 +225,20 @@ TEST(CelShade, ValuesEdgesAndAlbedoSimdMatchTheReferenceOnEveryTarget) {
       cel_values_row_reference(
           row, kWidth, p,
           {reference_values.row(0), reference_values.row(1), reference_values.row(2)});
-      Rows simd, reference;
+      Rows simd, reference, given_values;
       cel_rows_simd(row, simd.r.row(0), simd.g.row(0), simd.b.row(0), kWidth, p);
       cel_rows_reference(row, reference.r.row(0), reference.g.row(0), reference.b.row(0), kWidth,
                          p);
+      // The values handed in (as softness_px does) give the same bands as computing them.
+      CelRow with_values = row;
+      with_values.values = {simd_values.row(0), simd_values.row(1), simd_values.row(2)};
+      cel_rows_simd(with_values, given_values.r.row(0), given_values.g.row(0),
+                    given_values.b.row(0), kWidth, p);
+      for (int x = 0; x < kWidth; ++x) {
+        if (in.a.at(x, 0) > 0) {
+          EXPECT_EQ(given_values.g.at(x, 0), simd.g.at(x, 0)) << x;
+        }
+      }
       for (int x = 0; x < kWidth; ++x) {
         for (int k = 0; k < 3; ++k)
           EXPECT_NEAR(simd_values.at(x, k), reference_values.at(x, k), 2e-6f)
