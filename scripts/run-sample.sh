@@ -10,9 +10,10 @@ cmake --build --preset release -j "$(nproc)" --target inkpass
 inkpass=build/release/src/app/inkpass
 mkdir -p out/sample
 
-# Render the bundled still life (every AOV), then composite it with the sample graphs.
+# Render the bundled still life (every default AOV, and Pref for toon_object_space.jsonc),
+# then composite it with the sample graphs.
 "$inkpass" render samples/scenes/still_life.gltf -o out/sample/still_life.####.exr \
-  --size 960x720 --spp 4 --frames 1
+  --size 960x720 --spp 4 --frames 1 --aovs default,pref
 "$inkpass" info out/sample/still_life.0001.exr
 "$inkpass" convert out/sample/still_life.0001.exr out/sample/beauty.png
 for graph in samples/graphs/*.jsonc; do
