@@ -442,18 +442,7 @@ class CelShadeNode : public graph::StencilNode {
     alpha_linked_ = args.inputs[kAlpha].has_value();
     ImageFormat out = in;
     if (alpha_linked_) {
-      // Coverage: an image's A (aovs.beauty), or the one channel of a mask (as Hatch's).
-      const ImageFormat& alpha = *args.inputs[kAlpha];
-      alpha_channel_ = alpha.channel_index("A");
-      if (alpha_channel_ < 0 && alpha.channels.size() == 1) alpha_channel_ = 0;
-      if (alpha_channel_ < 0)
-        result.problems.push_back(
-            NodeProblem{"input-channels",
-                        "input 'alpha' has channels " + graph::describe_channels(alpha.channels) +
-                            ": it needs an A channel, or one channel",
-                        {},
-                        "alpha",
-                        "link the beauty (aovs.beauty), whose A is the coverage"});
+      alpha_channel_ = coverage_channel(*args.inputs[kAlpha], result);
       if (image_alpha_ < 0) out.channels.push_back("A");
     }
     result.outputs.push_back(out);

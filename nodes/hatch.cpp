@@ -512,20 +512,7 @@ class HatchNode : public graph::StencilNode {
       result.problems.push_back(
           NodeProblem{"input-missing", "space 'object' needs the pref input", "space", "pref",
                       "link it to aovs.pref (inkpass render --aovs default,pref writes it)"});
-    if (linked_[kAlpha]) {
-      // Coverage: an image's A (aovs.beauty), or the one channel of a mask.
-      const ImageFormat& alpha = *args.inputs[kAlpha];
-      alpha_channel_ = alpha.channel_index("A");
-      if (alpha_channel_ < 0 && alpha.channels.size() == 1) alpha_channel_ = 0;
-      if (alpha_channel_ < 0)
-        result.problems.push_back(
-            NodeProblem{"input-channels",
-                        "input 'alpha' has channels " + graph::describe_channels(alpha.channels) +
-                            ": it needs an A channel, or one channel",
-                        {},
-                        "alpha",
-                        "link the beauty (aovs.beauty), whose A is the coverage"});
-    }
+    if (linked_[kAlpha]) alpha_channel_ = coverage_channel(*args.inputs[kAlpha], result);
     // What validation needs of the TAM, without generating one (prepare() does that): a
     // folder is read (small files, checked whole), generation parameters only parsed.
     int tones = 0;

@@ -13,6 +13,20 @@ std::vector<int> match_channels(const ImageFormat& a, const ImageFormat& b) {
   return matched;
 }
 
+int coverage_channel(const ImageFormat& alpha, InferResult& result) {
+  int channel = alpha.channel_index("A");
+  if (channel < 0 && alpha.channels.size() == 1) channel = 0;
+  if (channel >= 0) return channel;
+  result.problems.push_back(NodeProblem{"input-channels",
+                                        "input 'alpha' has channels " +
+                                            graph::describe_channels(alpha.channels) +
+                                            ": it needs an A channel, or one channel",
+                                        {},
+                                        "alpha",
+                                        "link the beauty (aovs.beauty), whose A is the coverage"});
+  return 0;
+}
+
 InferResult BinaryMergeNode::infer(const InferArgs& args) {
   InferResult result;
   const ImageFormat& a = *args.inputs[0];

@@ -48,6 +48,10 @@ class BinaryMergeNode : public graph::PixelNode {
   std::vector<int> b_channel_;
 };
 
+// The channel of a coverage input (CelShade's and Hatch's `alpha`): an image's A (aovs.beauty),
+// or the one channel of a mask; otherwise 0, with an input-channels problem in `result`.
+int coverage_channel(const ImageFormat& alpha, InferResult& result);
+
 // The two standard inputs of a merge.
 std::vector<InputSpec> merge_inputs(const std::string& a_doc, const std::string& b_doc);
 

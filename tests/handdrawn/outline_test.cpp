@@ -54,19 +54,26 @@ Plane tilted_plane_depth(float angle_deg, float d) {
   return z;
 }
 
-// Runs an Outline on a depth plane through the engine; returns the A (coverage) plane.
-Plane outline_of(const Plane& depth, const std::string& params) {
+// Runs an Outline over `aovs` (written as a float EXR) with `inputs` (JSON members linking
+// its ports to the Read "r") and `params` (a JSON object), through the engine.
+std::shared_ptr<const Image> run_outline(const Image& aovs, const std::string& inputs,
+                                         const std::string& params) {
   test::ScratchDir dir;
-  Image image(depth.width(), depth.height());
-  image.add_channel("Z") = depth;
-  test::write_float_exr(image, dir.file("z.exr"));
+  test::write_float_exr(aovs, dir.file("a.exr"));
   std::string text = R"({"format": "inkpass-graph", "version": 1, "nodes": {
-    "r": {"type": "Read", "params": {"path": "z.exr"}},
-    "ink": {"type": "Outline", "inputs": {"depth": "r.depth"}, "params": )" +
-                     params + R"(},
+    "r": {"type": "Read", "params": {"path": "a.exr"}},
+    "ink": {"type": "Outline", "inputs": {)" +
+                     inputs + R"(}, "params": )" + params + R"(},
     "out": {"type": "Write", "inputs": {"image": "ink"}, "params": {"path": "ink.exr", "type": "float"}}}})";
   graph::Cache cache;
-  return test::run_graph(text, dir.file("g.jsonc"), "ink", cache)->plane("A");
+  return test::run_graph(text, dir.file("g.jsonc"), "ink", cache);
+}
+
+// An Outline on a depth plane; returns the A (coverage) plane.
+Plane outline_of(const Plane& depth, const std::string& params) {
+  Image image(depth.width(), depth.height());
+  image.add_channel("Z") = depth;
+  return run_outline(image, R"("depth": "r.depth")", params)->plane("A");
 }
 
 TEST(Outline, SobelOfAConstantImageIsZeroEverywhere) {
@@ -204,15 +211,7 @@ double share_in_short_runs(const Plane& a) {
 }
 
 Plane creases_of(const Image& normals, const std::string& params) {
-  test::ScratchDir dir;
-  test::write_float_exr(normals, dir.file("n.exr"));
-  std::string text = R"({"format": "inkpass-graph", "version": 1, "nodes": {
-    "r": {"type": "Read", "params": {"path": "n.exr"}},
-    "ink": {"type": "Outline", "inputs": {"normal": "r.normal"}, "params": )" +
-                     params + R"(},
-    "out": {"type": "Write", "inputs": {"image": "ink"}, "params": {"path": "ink.exr", "type": "float"}}}})";
-  graph::Cache cache;
-  return test::run_graph(text, dir.file("g.jsonc"), "ink", cache)->plane("A");
+  return run_outline(normals, R"("normal": "r.normal")", params)->plane("A");
 }
 
 // Continuous creases (issue 15): on a bevel whose turn between neighbours hovers at the crease
@@ -276,17 +275,9 @@ TEST(Outline, EachEdgeKindDrawsItsOwnWidthAndColour) {
         albedo.at(x, y) = kind == "color" && right ? 0.9f : 0.1f;
         id.at(x, y) = kind == "id" && right ? 2.0f : 1.0f;
       }
-    test::ScratchDir dir;
-    test::write_float_exr(aovs, dir.file("a.exr"));
-    const std::string text = R"({"format": "inkpass-graph", "version": 1, "nodes": {
-      "r": {"type": "Read", "params": {"path": "a.exr"}},
-      "ink": {"type": "Outline", "inputs": {"depth": "r.depth", "normal": "r.normal",
-                                             "color": "r.albedo", "id": "r.id"},
-              "params": {"styles": )" +
-                             styles + R"(}},
-      "out": {"type": "Write", "inputs": {"image": "ink"}, "params": {"path": "o.exr", "type": "float"}}}})";
-    graph::Cache cache;
-    const auto ink = test::run_graph(text, dir.file("g.jsonc"), "ink", cache);
+    const auto ink = run_outline(
+        aovs, R"("depth": "r.depth", "normal": "r.normal", "color": "r.albedo", "id": "r.id")",
+        R"({"styles": )" + styles + "}");
     for (int y = 6; y < kH - 6; ++y) {
       float across = 0;
       for (int x = 0; x < kW; ++x) across += ink->plane("A").at(x, y);
