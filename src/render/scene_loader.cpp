@@ -378,35 +378,41 @@ size_t ply_type_size(const std::string& type) {
 // claiming a billion vertices run for minutes through gigabytes) and a damaged header line
 // can make it loop forever or crash. So the header is checked here first: its grammar, and
 // counts the file can hold (a value takes at least 2 bytes in ASCII: a digit, a separator).
-// A binary glTF (GLB, by its magic) whose header or chunk lengths run past the file: Assimp
+// A binary glTF (GLB, by its magic) whose chunk lengths run past the end of the file: Assimp
 // 5.2 allocates a chunk's declared length before reading it, so a 1.8 KB file declaring a
-// 4 GB JSON chunk took 4 GB and 10 s to be refused (found by fuzz_scene).
+// 4 GB JSON chunk took 4 GB and 10 s to be refused (found by fuzz_scene). Only lengths past
+// the file are refused: the header's own total length is off by a few bytes in files Assimp
+// reads (assimp-testmodels' glTF 1 BoxTextured.glb).
 void check_glb_header(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
-  unsigned char header[12];
+  unsigned char header[20];
   if (!in.read(reinterpret_cast<char*>(header), 12) || std::memcmp(header, "glTF", 4) != 0) return;
   auto u32 = [](const unsigned char* b) {
     return uint32_t(b[0]) | uint32_t(b[1]) << 8 | uint32_t(b[2]) << 16 | uint32_t(b[3]) << 24;
   };
   std::error_code ec;
   const uint64_t file_size = std::filesystem::file_size(path, ec);
-  auto bad = [&](const std::string& why) {
-    fail_malformed(path, "scene-unreadable", "malformed GLB: " + why);
+  if (ec) return;  // Assimp says what is wrong
+  auto too_long = [&](const std::string& what, uint64_t at, uint64_t declared) {
+    fail_malformed(path, "scene-unreadable",
+                   "malformed GLB: " + what + " at byte " + std::to_string(at) + " declares " +
+                       std::to_string(declared) + " bytes; " +
+                       std::to_string(file_size - std::min(file_size, at + 8)) + " are left");
   };
-  const uint64_t length = u32(header + 8);
-  if (length > file_size)
-    bad("the header gives a length of " + std::to_string(length) + " bytes; the file has " +
-        std::to_string(file_size));
-  uint64_t at = 12;
-  for (int chunk = 0; at + 8 <= length; ++chunk) {
+  if (u32(header + 4) == 1) {  // glTF 1: one content block after a 20-byte header
+    if (in.read(reinterpret_cast<char*>(header + 12), 8) &&
+        20 + uint64_t(u32(header + 12)) > file_size)
+      too_long("the content", 12, u32(header + 12));
+    return;
+  }
+  uint64_t at = 12;  // glTF 2: chunks of (length, type, data)
+  for (int chunk = 0; at + 8 <= file_size; ++chunk) {
     unsigned char chunk_header[8];
     in.seekg(std::streamoff(at));
     if (!in.read(reinterpret_cast<char*>(chunk_header), 8)) break;
     const uint64_t chunk_length = u32(chunk_header);
-    if (at + 8 + chunk_length > length)
-      bad("chunk " + std::to_string(chunk) + " at byte " + std::to_string(at) + " declares " +
-          std::to_string(chunk_length) + " bytes; " + std::to_string(length - at - 8) +
-          " are left");
+    if (at + 8 + chunk_length > file_size)
+      too_long("chunk " + std::to_string(chunk), at, chunk_length);
     at += 8 + chunk_length;
   }
 }

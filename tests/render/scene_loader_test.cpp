@@ -646,7 +646,8 @@ TEST(SceneLoader, MissingFile) {
 }
 
 // A GLB whose chunk declares more bytes than the file holds is refused before Assimp sees it:
-// Assimp 5.2 allocated a 4 GB chunk for a 1.8 KB file (fuzz_scene found it).
+// Assimp 5.2 allocated a 4 GB chunk for a 1.8 KB file (fuzz_scene found it). A header whose
+// total length is a little off is left to Assimp, which reads such files.
 TEST(SceneLoader, GlbChunkLongerThanTheFileIsMalformed) {
   test::ScratchDir dir;
   std::string glb =
@@ -657,13 +658,23 @@ TEST(SceneLoader, GlbChunkLongerThanTheFileIsMalformed) {
   const Failure failure = load_failure(dir.file("long.glb"));
   EXPECT_EQ(failure.exit_code(), ExitCode::malformed_input);
   EXPECT_EQ(failure.diagnostic().message,
-            "malformed GLB: the header gives a length of 1900 bytes; the file has 1856");
-  // With the header's length mended, its first chunk's 4 GB.
-  glb[8] = char(1856 & 0xff);
-  glb[9] = char(1856 >> 8);
-  test::write_bytes(dir.file("long.glb"), glb);
-  EXPECT_EQ(load_failure(dir.file("long.glb")).diagnostic().message,
             "malformed GLB: chunk 0 at byte 12 declares 4261412864 bytes; 1836 are left");
+  // glTF 1's one content block, likewise.
+  std::string v1 = glb;
+  v1[4] = 1;
+  test::write_bytes(dir.file("v1.glb"), v1);
+  EXPECT_EQ(load_failure(dir.file("v1.glb")).diagnostic().message,
+            "malformed GLB: the content at byte 12 declares 4261412864 bytes; 1836 are left");
+  // assimp-testmodels' glTF 1 box, whose header's length is 33 bytes past its end, reaches
+  // Assimp (whose Debian build has no glTF 1 reader: what it says is its own).
+  const std::string box = (kModels / "glTF/BoxTextured-glTF-Binary/BoxTextured.glb").string();
+  if (!std::filesystem::exists(box)) INKPASS_SKIP_OPTIONAL("assimp-testmodels is not installed");
+  try {
+    SceneFile::load(box, LoadOptions{});
+  } catch (const Failure& f) {
+    EXPECT_EQ(f.diagnostic().message.find("malformed GLB"), std::string::npos)
+        << f.diagnostic().message;
+  }
 }
 
 TEST(SceneLoader, OutOfRangeIndexIsMalformed) {
