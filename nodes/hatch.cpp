@@ -695,8 +695,8 @@ class HatchNode : public graph::StencilNode {
     return light.channels()[size_t(light_rgb_[size_t(k)])].plane;
   }
 
-  // Object space: rows of triplanar scratch, the three planes' u, v and derivatives (6), the
-  // three blend weights, and the value of one plane.
+  // Object space: rows of triplanar scratch, the rest position's derivatives in x and y per
+  // axis (6), the three blend weights, and the value of one plane.
   static constexpr int kTriplanarRows = 6 + 3 + 1;
 
   // Triplanar projection of the TAM (Hatch in object space): each of the planes YZ, XZ, XY of
@@ -721,12 +721,14 @@ class HatchNode : public graph::StencilNode {
       if (!usable(bx, by)) bx = x, by = ly, span = span - 1;
       return span > 0 ? (p.at(bx, by) - p.at(ax, ay)) / span : 0.0f;
     };
+    // dPref/dx of axis a in row a, dPref/dy in row 3 + a: once per pixel, for the weights
+    // and for each plane's UV derivatives.
     float* weight[3] = {scratch.row(6), scratch.row(7), scratch.row(8)};
     for (int x = 0; x < w; ++x) {
       float ddx[3], ddy[3];
       for (int a = 0; a < 3; ++a) {
-        ddx[a] = derivative(x + ox, 1, 0, a);
-        ddy[a] = derivative(x + ox, 0, 1, a);
+        scratch.at(x, a) = ddx[a] = derivative(x + ox, 1, 0, a);
+        scratch.at(x, 3 + a) = ddy[a] = derivative(x + ox, 0, 1, a);
       }
       const float n[3] = {ddx[1] * ddy[2] - ddx[2] * ddy[1], ddx[2] * ddy[0] - ddx[0] * ddy[2],
                           ddx[0] * ddy[1] - ddx[1] * ddy[0]};
@@ -740,18 +742,12 @@ class HatchNode : public graph::StencilNode {
     static constexpr int kAxes[3][2] = {{1, 2}, {0, 2}, {0, 1}};  // the plane normal to axis i
     for (int i = 0; i < 3; ++i) {
       const int a = kAxes[i][0], b = kAxes[i][1];
-      for (int x = 0; x < w; ++x) {
-        scratch.at(x, 2) = derivative(x + ox, 1, 0, a);
-        scratch.at(x, 3) = derivative(x + ox, 0, 1, a);
-        scratch.at(x, 4) = derivative(x + ox, 1, 0, b);
-        scratch.at(x, 5) = derivative(x + ox, 0, 1, b);
-      }
       setup.u = pref[size_t(a)].plane.row(ly) + ox;
       setup.v = pref[size_t(b)].plane.row(ly) + ox;
-      setup.dudx = scratch.row(2);
-      setup.dudy = scratch.row(3);
-      setup.dvdx = scratch.row(4);
-      setup.dvdy = scratch.row(5);
+      setup.dudx = scratch.row(a);
+      setup.dudy = scratch.row(3 + a);
+      setup.dvdx = scratch.row(b);
+      setup.dvdy = scratch.row(3 + b);
       look_up(plane_value);
       for (int x = 0; x < w; ++x) value[x] += weight[i][x] * plane_value[x];
     }
