@@ -131,6 +131,12 @@ grep -q "comp.sbatch: error\[farm-submit\]: sbatch refused the comp step: " err.
   fail "the refusal does not name the step and its script"
 render_job=$(sed -n 's/.*cancelled what was submitted (render \([0-9]*\)).*/\1/p' err.txt)
 [ -n "$render_job" ] || fail "the hint does not name the cancelled render job"
+# scancel returns before the job settles: a job that had already started passes through
+# COMPLETING (killed by SIGTERM) on its way to CANCELLED, so wait for the final state.
+for _ in $(seq 1 60); do
+  scontrol -o show job "$render_job" | grep -q "JobState=CANCELLED" && break
+  sleep 0.5
+done
 scontrol -o show job "$render_job" | grep -q "JobState=CANCELLED" ||
   fail "render job $render_job was left queued: $(scontrol -o show job "$render_job")"
 [ ! -e farm/shot.json ] || fail "the refused shot's manifest is left behind"
