@@ -18,6 +18,8 @@
 #include "app/commands.h"
 #include "app/graph_support.h"
 #include "app/progress.h"
+#include "core/byte_size.h"
+#include "core/image.h"
 #include "graph/engine.h"
 #include "io/atomic_file.h"
 
@@ -35,7 +37,7 @@ struct Options {
   std::string missing_frame = "error";
   int parallel_frames = 1;
   bool stats = false;
-  size_t cache_mb = 2048;
+  std::optional<size_t> cache_mb;  // unset: one frame's images
   std::string memory_limit;
 };
 
@@ -60,6 +62,21 @@ void print_stats(const graph::RunStats& stats) {
   std::cerr.unsetf(std::ios::fixed);
 }
 
+// Whether a batch may overlap its frames' stages (run_comp): 3 x `parallel` frames in flight
+// hold at most `parallel` x (a frame's peak + its sources' outputs + its sinks' inputs). When
+// that is over the memory limit, each batch of frames runs its stages in turn.
+bool pipeline_fits(const graph::MemoryEstimate& frame, int parallel, size_t limit,
+                   const std::string& graph_path) {
+  const size_t overlapped =
+      size_t(parallel) * (frame.peak_bytes + frame.source_bytes + frame.sink_input_bytes);
+  if (limit == 0 || overlapped <= limit) return true;
+  std::cerr << "inkpass: " << graph_path << ": info[pipeline-off]: frames run one stage at a "
+            << "time: overlapping reads, kernels and writes would hold up to "
+            << describe_bytes(overlapped) << ", over the memory limit of " << describe_bytes(limit)
+            << "\n";
+  return false;
+}
+
 int run_comp(const Options& o) {
   graph::Graph graph;
   if (!load_graph_for_run(o.graph, o.set, graph)) return int(ExitCode::usage);
@@ -82,7 +99,7 @@ int run_comp(const Options& o) {
   // two frames' plans share. Until a second frame is compiled nothing is kept, so memory
   // stays one frame's however long the batch (issue 13); every other output is freed after
   // its last reader in the frame.
-  graph::Cache cache(o.cache_mb << 20);
+  graph::Cache cache(o.cache_mb ? *o.cache_mb << 20 : size_t(2) << 30);
   cache.keep_only({});
   std::mutex hashes_mutex;
   std::optional<std::unordered_set<uint64_t>> first_frame_hashes;
@@ -108,87 +125,176 @@ int run_comp(const Options& o) {
   compile_options.memory_limit_bytes = parse_memory_limit(o.memory_limit);
   compile_options.frames_at_once = std::max(1, o.parallel_frames);
 
-  std::mutex output_mutex;
   graph::RunStats total_stats;
   int done = 0, failed = 0;
   ExitCode first_failure = ExitCode::ok;
-  bool stop = false;
 
-  // One frame: compile (headers), run, report. Graph-level problems in the first frame are
-  // usage errors (exit 2, before any pixel); later, a problem fails only that frame.
-  auto run_frame = [&](int frame, bool first) -> ExitCode {
-    std::vector<std::string> outputs = written_files(graph, frame);
-    if (o.skip_existing && all_exist(outputs)) {
-      // A resumed batch clears what killed runs left, also in folders it writes nothing to.
-      for (const auto& f : outputs)
-        io::remove_stale_temporaries(std::filesystem::path(f).parent_path());
-      std::lock_guard lock(output_mutex);
-      ++done;
-      std::cerr << "inkpass: info[skip-existing]: frame " << frame << ": output exists, skipped\n";
-      print_progress(std::cout, done + failed, int(frames.size()));
-      return ExitCode::ok;
-    }
+  // Each frame goes through three stages, its reads, its kernels and its writes
+  // (graph::FrameExecution), and a batch overlaps them: while frames n compute, frames n+1
+  // read and frames n-1 write, `parallel` frames to a stage (--parallel-frames). The stages
+  // advance together, so at most 3 x `parallel` frames are in flight. Frames are reported
+  // in order as they leave the pipeline, failed ones too.
+  struct FrameWork {
+    int frame = 0;
+    std::vector<std::string> outputs;
+    bool skipped = false;  // --skip-existing
     graph::Plan plan;
+    graph::RunStats stats;
+    std::unique_ptr<graph::FrameExecution> execution;
     std::vector<Diagnostic> diagnostics;
     ExitCode code = ExitCode::ok;
-    bool ok = graph::compile(graph, frame, compile_options, plan, diagnostics, code);
-    graph::RunStats frame_stats;
-    if (ok) {
-      try {
-        learn_shared_outputs(plan);
-        graph::execute(plan, cache, frame_stats);
-      } catch (const Failure& f) {
-        diagnostics.push_back(f.diagnostic());
-        code = f.exit_code() == ExitCode::usage ? ExitCode::frame_failed : f.exit_code();
-        ok = false;
-      }
-    } else if (code == ExitCode::usage && !first) {
-      code = ExitCode::frame_failed;
+  };
+  using Batch = std::vector<std::unique_ptr<FrameWork>>;
+  auto failed_with = [](FrameWork& w, const Failure& f) {
+    w.diagnostics.push_back(f.diagnostic());
+    w.code = f.exit_code() == ExitCode::usage ? ExitCode::frame_failed : f.exit_code();
+    w.execution.reset();
+  };
+  // Compile (headers only). Graph-level problems in the first frame are usage errors (exit 2,
+  // before any pixel); later, a problem fails only that frame.
+  auto compile_frame = [&](int frame, bool first) {
+    auto w = std::make_unique<FrameWork>();
+    w->frame = frame;
+    w->outputs = written_files(graph, frame);
+    if (o.skip_existing && all_exist(w->outputs)) {
+      w->skipped = true;
+      return w;
     }
-    std::lock_guard lock(output_mutex);
-    print_diagnostics(diagnostics);
-    print_diagnostics(frame_stats.warnings);
-    if (!ok) {
-      std::cerr << "inkpass: error[frame-failed]: frame " << frame << " failed\n";
-      if (first && code == ExitCode::usage) return code;  // the run ends before it starts
-      ++failed;  // a failed frame is finished too: --skip-bad-frames ends at 100%
+    if (!graph::compile(graph, frame, compile_options, w->plan, w->diagnostics, w->code)) {
+      if (w->code == ExitCode::usage && !first) w->code = ExitCode::frame_failed;
+      return w;
+    }
+    learn_shared_outputs(w->plan);
+    w->execution = std::make_unique<graph::FrameExecution>(w->plan, cache, w->stats);
+    return w;
+  };
+  auto run_phase = [&](FrameWork& w, graph::FrameExecution::Phase phase) {
+    if (!w.execution) return;  // skipped or failed
+    try {
+      w.execution->run(phase);
+    } catch (const Failure& f) {
+      failed_with(w, f);
+    }
+  };
+  // A frame that left the pipeline: its messages, its files, the progress line.
+  auto report = [&](FrameWork& w) {
+    if (w.skipped) {
+      // A resumed batch clears what killed runs left, also in folders it writes nothing to.
+      for (const auto& f : w.outputs)
+        io::remove_stale_temporaries(std::filesystem::path(f).parent_path());
+      ++done;
+      std::cerr << "inkpass: info[skip-existing]: frame " << w.frame
+                << ": output exists, skipped\n";
       print_progress(std::cout, done + failed, int(frames.size()));
-      return code;
+      return;
+    }
+    print_diagnostics(w.diagnostics);
+    print_diagnostics(w.stats.warnings);
+    if (w.code != ExitCode::ok) {
+      std::cerr << "inkpass: error[frame-failed]: frame " << w.frame << " failed\n";
+      ++failed;  // a failed frame is finished too: --skip-bad-frames ends at 100%
+      if (first_failure == ExitCode::ok) first_failure = w.code;
+      print_progress(std::cout, done + failed, int(frames.size()));
+      return;
     }
     ++done;
-    for (const auto& f : outputs) std::cout << "Saved: '" << f << "'\n";
+    for (const auto& f : w.outputs) std::cout << "Saved: '" << f << "'\n";
     print_progress(std::cout, done + failed, int(frames.size()));
     if (total_stats.nodes.empty()) {
-      total_stats = frame_stats;
+      total_stats = w.stats;
     } else {
-      for (size_t i = 0; i < total_stats.nodes.size() && i < frame_stats.nodes.size(); ++i) {
-        total_stats.nodes[i].executions += frame_stats.nodes[i].executions;
-        total_stats.nodes[i].cache_hits += frame_stats.nodes[i].cache_hits;
-        total_stats.nodes[i].seconds += frame_stats.nodes[i].seconds;
-        total_stats.nodes[i].pixels += frame_stats.nodes[i].pixels;
+      for (size_t i = 0; i < total_stats.nodes.size() && i < w.stats.nodes.size(); ++i) {
+        total_stats.nodes[i].executions += w.stats.nodes[i].executions;
+        total_stats.nodes[i].cache_hits += w.stats.nodes[i].cache_hits;
+        total_stats.nodes[i].seconds += w.stats.nodes[i].seconds;
+        total_stats.nodes[i].pixels += w.stats.nodes[i].pixels;
       }
-      total_stats.seconds += frame_stats.seconds;
+      total_stats.seconds += w.stats.seconds;
     }
-    return ExitCode::ok;
   };
 
-  auto record = [&](ExitCode code) {
-    if (code == ExitCode::ok) return;
-    std::lock_guard lock(output_mutex);  // run_frame counted it in `failed`
-    if (first_failure == ExitCode::ok) first_failure = code;
-    if (!o.skip_bad_frames) stop = true;
-  };
+  // The first frame is compiled alone, so graph problems stop the run before any pixel.
+  std::unique_ptr<FrameWork> first = compile_frame(frames.front(), true);
+  if (first->code == ExitCode::usage) {
+    print_diagnostics(first->diagnostics);
+    std::cerr << "inkpass: error[frame-failed]: frame " << first->frame << " failed\n";
+    return int(ExitCode::usage);
+  }
+  const int parallel = std::max(1, o.parallel_frames);
+  // Memory is sized from the frame: the cache holds at most what one frame makes, and freed
+  // planes are kept for the next frames up to one frame's images.
+  const graph::MemoryEstimate frame_memory = graph::estimate_memory(first->plan);
+  if (!o.cache_mb) cache.set_budget(std::max(frame_memory.peak_bytes, size_t(64) << 20));
+  set_plane_recycling_limit(std::min(kDefaultPlaneRecyclingBytes, frame_memory.peak_bytes));
+  const bool pipelined =
+      pipeline_fits(frame_memory, parallel, compile_options.memory_limit_bytes, o.graph);
 
-  // The first frame alone, so graph problems stop the run before any other frame starts.
-  ExitCode first_code = run_frame(frames.front(), true);
-  if (first_code == ExitCode::usage) return int(ExitCode::usage);
-  record(first_code);
-  const int batch = std::max(1, o.parallel_frames);
-  for (size_t i = 1; i < frames.size() && !stop; i += size_t(batch)) {
+  // Without --skip-bad-frames the batch ends at its first failed frame: the frames before it
+  // are still written, none after it.
+  size_t stop_at = frames.size();  // index of the first failed frame, when it ends the batch
+  if (first->code != ExitCode::ok && !o.skip_bad_frames) stop_at = 0;
+
+  auto note_failures = [&](const Batch& batch, size_t first_index) {
+    if (o.skip_bad_frames) return;
+    for (size_t i = 0; i < batch.size(); ++i)
+      if (batch[i] && batch[i]->code != ExitCode::ok) stop_at = std::min(stop_at, first_index + i);
+  };
+  // Batches in the read, compute and write stages, and the frame index each starts at.
+  Batch reading, computing, writing;
+  size_t reading_at = 0, computing_at = 0, writing_at = 0;
+  size_t next = 0;  // the next frame to read
+  auto take_batch = [&](Batch& batch, size_t& at) {
+    at = next;
+    for (; next < frames.size() && next <= stop_at && batch.size() < size_t(parallel); ++next)
+      batch.push_back(next == 0 ? std::move(first) : nullptr);  // compiled in its read stage
+  };
+  using Phase = graph::FrameExecution::Phase;
+  // A frame past the end of the batch is dropped from every stage, its work unused.
+  auto abandoned = [&](size_t index) { return index > stop_at; };
+  take_batch(reading, reading_at);
+  while (!reading.empty() || !computing.empty() || !writing.empty()) {
     tbb::task_group group;
-    for (size_t j = i; j < std::min(frames.size(), i + size_t(batch)); ++j)
-      group.run([&, j] { record(run_frame(frames[j], false)); });
+    for (size_t i = 0; i < writing.size(); ++i)
+      if (!abandoned(writing_at + i)) group.run([&, i] { run_phase(*writing[i], Phase::sinks); });
+    for (size_t i = 0; i < computing.size(); ++i)
+      if (!abandoned(computing_at + i))
+        group.run([&, i] { run_phase(*computing[i], Phase::compute); });
+    for (size_t i = 0; i < reading.size(); ++i) {
+      group.run([&, i] {
+        auto& w = reading[i];
+        if (!w) w = compile_frame(frames[reading_at + i], false);
+        run_phase(*w, Phase::sources);
+      });
+    }
     group.wait();
+    note_failures(writing, writing_at);
+    note_failures(computing, computing_at);
+    note_failures(reading, reading_at);
+    for (size_t i = 0; i < writing.size(); ++i)
+      if (!abandoned(writing_at + i)) report(*writing[i]);
+    if (pipelined) {
+      writing = std::move(computing);
+      writing_at = computing_at;
+      computing = std::move(reading);
+      computing_at = reading_at;
+      reading.clear();
+      take_batch(reading, reading_at);
+    } else {
+      // Over the memory limit when overlapped: each batch through its stages before the next.
+      for (auto phase : {Phase::compute, Phase::sinks}) {
+        tbb::task_group stage;
+        for (auto& w : reading)
+          stage.run([&run_phase, fw = w.get(), phase] { run_phase(*fw, phase); });
+        stage.wait();
+      }
+      note_failures(reading, reading_at);
+      for (size_t i = 0; i < reading.size(); ++i)
+        if (!abandoned(reading_at + i)) report(*reading[i]);
+      writing.clear();
+      computing.clear();
+      reading.clear();
+      take_batch(reading, reading_at);
+    }
   }
   if (o.stats) print_stats(total_stats);
   if (failed == 0) return int(ExitCode::ok);
@@ -224,8 +330,8 @@ Subcommand add_comp_command(CLI::App& root) {
                 "Print per-node runs, cache hits, time and Mpixel/s to stderr");
   cli->add_option(
          "--cache-mb", o->cache_mb,
-         "Memory for cached node outputs, MiB (default 2048; a batch keeps only the outputs "
-         "that do not depend on the frame)")
+         "Memory for cached node outputs, MiB (default: what one frame's images take; a batch "
+         "keeps only the outputs that do not depend on the frame)")
       ->check(CLI::Range(0, 1 << 20));
   cli->add_option("--memory-limit", o->memory_limit, kMemoryLimitHelp);
   return {cli, [o]() { return run_comp(*o); }};

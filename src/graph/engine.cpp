@@ -6,6 +6,7 @@
 #include <functional>
 #include <map>
 #include <optional>
+#include <set>
 #include <stdexcept>
 
 #include "core/byte_size.h"
@@ -465,6 +466,16 @@ void Cache::insert(uint64_t hash, std::shared_ptr<const Image> image) {
   }
 }
 
+void Cache::set_budget(size_t budget_bytes) {
+  std::lock_guard lock(mutex_);
+  budget_ = budget_bytes;
+  while (bytes_ > budget_) {
+    bytes_ -= entries_.back().bytes;
+    index_.erase(entries_.back().hash);
+    entries_.pop_back();
+  }
+}
+
 void Cache::erase(uint64_t hash) {
   std::lock_guard lock(mutex_);
   if (auto it = index_.find(hash); it != index_.end()) {
@@ -723,17 +734,36 @@ PlanStep chain_up_to(const Plan& plan, const PlanStep& step, int node) {
   return cut;
 }
 
-// execute() (target null: every sink, whole frames) and evaluate() (one output, a region).
-std::shared_ptr<const Image> run_plan(const Plan& plan, Cache& cache, RunStats& stats,
-                                      const Request* target) {
-  auto started = Clock::now();
-  if (stats.nodes.size() != plan.nodes.size()) {
-    stats.nodes.assign(plan.nodes.size(), {});
-    for (size_t p = 0; p < plan.nodes.size(); ++p) {
-      stats.nodes[p].id = plan.nodes[p].source->id;
-      stats.nodes[p].type = plan.nodes[p].source->type;
-    }
-  }
+}  // namespace
+
+// What one run of a plan knows between its steps: execute() (target null: every sink, whole
+// frames), evaluate() (one output, a region) and FrameExecution (execute() in phases).
+struct PlanRun {
+  PlanRun(const Plan& plan, Cache& cache, RunStats& stats, const Request* target);
+  // Runs, in order, the needed uncached steps whose root is of one of `kinds`.
+  void run_steps(std::initializer_list<NodeKind> kinds);
+  void run_step(size_t s);
+
+  const Plan& plan;
+  Cache& cache;
+  RunStats& stats;
+  std::optional<Request> target;
+  std::vector<PlanStep> steps;
+  StepLayout layout;
+  std::vector<std::vector<uint64_t>> hashes;
+  std::vector<Region> regions;
+  std::map<std::pair<int, int>, std::shared_ptr<const Image>> materialized;
+  std::vector<bool> cached, needed;
+  // Readers still to come, so buffers go as soon as their last reader has run.
+  std::map<std::pair<int, int>, int> pending;
+};
+
+namespace {
+
+constexpr std::initializer_list<NodeKind> kEveryKind = {NodeKind::source, NodeKind::pixel,
+                                                        NodeKind::stencil, NodeKind::sink};
+
+std::vector<PlanStep> steps_for(const Plan& plan, const Request* target) {
   std::vector<PlanStep> steps = plan.steps;
   if (target) {
     if (target->node < 0 || size_t(target->node) >= plan.nodes.size() || target->port < 0 ||
@@ -744,20 +774,36 @@ std::shared_ptr<const Image> run_plan(const Plan& plan, Cache& cache, RunStats& 
           std::find(step.nodes.begin(), step.nodes.end(), target->node) != step.nodes.end())
         step = chain_up_to(plan, step, target->node);
   }
-  const StepLayout layout(plan, steps);
-  const auto hashes = output_hashes(plan);
-  const std::vector<Region> regions =
-      target ? requested_regions(plan, {*target}) : requested_regions(plan, {});
-  const std::vector<int>& step_of = layout.step_of;
+  return steps;
+}
 
-  std::map<std::pair<int, int>, std::shared_ptr<const Image>> materialized;
-  std::vector<bool> cached(steps.size(), false);
+}  // namespace
+
+PlanRun::PlanRun(const Plan& of, Cache& with, RunStats& into, const Request* request)
+    : plan(of),
+      cache(with),
+      stats(into),
+      target(request ? std::optional<Request>(*request) : std::nullopt),
+      steps(steps_for(of, request)),
+      layout(of, steps),
+      hashes(output_hashes(of)),
+      regions(request ? requested_regions(of, {*request}) : requested_regions(of, {})),
+      cached(steps.size(), false),
+      needed(steps.size(), false) {
+  if (stats.nodes.size() != plan.nodes.size()) {
+    stats.nodes.assign(plan.nodes.size(), {});
+    for (size_t p = 0; p < plan.nodes.size(); ++p) {
+      stats.nodes[p].id = plan.nodes[p].source->id;
+      stats.nodes[p].type = plan.nodes[p].source->type;
+    }
+  }
+  const Request* request_ptr = target ? &*target : nullptr;
   for (size_t s = 0; s < steps.size(); ++s) {
     const PlanStep& step = steps[s];
     if (layout.kind_of(step.nodes.back()) == NodeKind::sink) continue;
     bool all = true;
     std::vector<std::pair<std::pair<int, int>, std::shared_ptr<const Image>>> found;
-    for (auto out : layout.outputs(step, target)) {
+    for (auto out : layout.outputs(step, request_ptr)) {
       auto image = cache.find(hashes[size_t(out.first)][size_t(out.second)]);
       // A cached image made for a smaller region does not serve a larger one.
       if (!image || !image->data_window().contains(regions[size_t(out.first)])) {
@@ -772,7 +818,7 @@ std::shared_ptr<const Image> run_plan(const Plan& plan, Cache& cache, RunStats& 
     }
   }
   // Demand: the sinks (or the request), and what uncached needed steps read.
-  std::vector<bool> needed(steps.size(), false);
+  const std::vector<int>& step_of = layout.step_of;
   if (target) needed[size_t(step_of[size_t(target->node)])] = true;
   for (size_t s = steps.size(); s-- > 0;) {
     const PlanStep& step = steps[s];
@@ -780,111 +826,112 @@ std::shared_ptr<const Image> run_plan(const Plan& plan, Cache& cache, RunStats& 
     if (!needed[s] || cached[s]) continue;
     for (auto in : layout.inputs(step)) needed[size_t(step_of[size_t(in.first)])] = true;
   }
-  // Readers still to come, so buffers go as soon as their last reader has run.
-  std::map<std::pair<int, int>, int> pending;
   for (size_t s = 0; s < steps.size(); ++s)
     if (needed[s] && !cached[s])
       for (auto in : layout.inputs(steps[s])) ++pending[in];
-
-  for (size_t s = 0; s < steps.size(); ++s) {
-    const PlanStep& step = steps[s];
-    if (cached[s]) {
-      // A hit only where the output was wanted: what the request does not reach stays idle.
-      if (needed[s])
-        for (int p : step.nodes) ++stats.nodes[size_t(p)].cache_hits;
-      continue;
-    }
-    if (!needed[s]) continue;
-    const int root_index = step.nodes.back();
-    const PlanNode& root = plan.nodes[size_t(root_index)];
-    const NodeKind kind = layout.kind_of(root_index);
-    const Region region = layout.produced_region(root_index, regions);
-    auto step_started = Clock::now();
-    for (int p : step.nodes) {
-      const PlanNode& n = plan.nodes[size_t(p)];
-      if (n.prepared) continue;
-      try {
-        n.node->prepare();
-      } catch (...) {
-        rethrow_for_node(*n.source, plan.frame);
-      }
-      n.prepared = true;
-    }
-    std::vector<std::pair<std::pair<int, int>, std::shared_ptr<Image>>> produced;
-    std::vector<NodeProblem> warnings;
-    try {
-      if (kind == NodeKind::pixel) {
-        auto out = allocate(root.output_formats[0], region, true);
-        run_pixel_step(plan, step, materialized, *out);
-        produced.emplace_back(std::pair{root_index, 0}, out);
-      } else {
-        RunArgs args;
-        args.frame = plan.frame;
-        args.warnings = &warnings;
-        std::vector<std::shared_ptr<const Image>> windows;  // keep the input views alive
-        for (const auto& in : root.inputs) {
-          if (in.node < 0) {
-            args.inputs.push_back(nullptr);
-            continue;
-          }
-          const auto& image = materialized.at({in.node, in.port});
-          const ImageFormat& format = plan.nodes[size_t(in.node)].output_formats[size_t(in.port)];
-          windows.push_back(window_of(image, kind == NodeKind::stencil
-                                                 ? stencil_window(root, region, format)
-                                                 : display_of(format)));
-          args.inputs.push_back(windows.back().get());
-        }
-        for (auto out : layout.outputs(step, target)) {
-          args.outputs.resize(size_t(out.second), nullptr);
-          auto image = allocate(root.output_formats[size_t(out.second)], region, false);
-          args.outputs.push_back(image.get());
-          produced.emplace_back(out, image);
-        }
-        args.outputs.resize(root.output_formats.size(), nullptr);
-        if (root.black) {
-          // --missing-frame black: the outputs stay as allocated, zero.
-        } else if (kind == NodeKind::stencil) {
-          std::array<std::atomic<int64_t>, RunArgs::kTallies> tallies{};
-          args.tallies = tallies.data();
-          const auto& stencil = static_cast<const StencilNode&>(*root.node);
-          parallel_rows(region.y0, region.y1, kDefaultRowsPerTask,
-                        [&](int y0, int y1) { stencil.run_rows(args, y0, y1); });
-          stencil.finish_rows(args);
-        } else {
-          run_whole(*root.node, args);
-        }
-      }
-    } catch (...) {
-      rethrow_for_node(*root.source, plan.frame);
-    }
-    for (auto& w : warnings)
-      stats.warnings.push_back(Diagnostic{
-          Severity::warning,
-          std::move(w.code),
-          node_name(*root.source) + ", frame " + std::to_string(plan.frame) + ": " + w.message,
-          {},
-          std::move(w.hint)});
-    double seconds = std::chrono::duration<double>(Clock::now() - step_started).count();
-    for (int p : step.nodes) {
-      NodeStats& ns = stats.nodes[size_t(p)];
-      ++ns.executions;
-      ns.seconds += seconds / double(step.nodes.size());
-      ns.pixels +=
-          kind == NodeKind::sink ? int64_t(plan.width) * plan.height : region.pixel_count();
-    }
-    for (auto& [key, image] : produced) {
-      cache.insert(hashes[size_t(key.first)][size_t(key.second)], image);
-      materialized[key] = std::move(image);
-    }
-    for (auto in : layout.inputs(step))
-      if (--pending[in] == 0) materialized.erase(in);
-  }
-  stats.seconds += std::chrono::duration<double>(Clock::now() - started).count();
-  if (!target) return nullptr;
-  return materialized.at({target->node, target->port});
 }
 
-}  // namespace
+void PlanRun::run_steps(std::initializer_list<NodeKind> kinds) {
+  auto started = Clock::now();
+  for (size_t s = 0; s < steps.size(); ++s)
+    if (std::find(kinds.begin(), kinds.end(), layout.kind_of(steps[s].nodes.back())) != kinds.end())
+      run_step(s);
+  stats.seconds += std::chrono::duration<double>(Clock::now() - started).count();
+}
+
+void PlanRun::run_step(size_t s) {
+  const PlanStep& step = steps[s];
+  if (cached[s]) {
+    // A hit only where the output was wanted: what the request does not reach stays idle.
+    if (needed[s])
+      for (int p : step.nodes) ++stats.nodes[size_t(p)].cache_hits;
+    return;
+  }
+  if (!needed[s]) return;
+  const Request* request_ptr = target ? &*target : nullptr;
+  const int root_index = step.nodes.back();
+  const PlanNode& root = plan.nodes[size_t(root_index)];
+  const NodeKind kind = layout.kind_of(root_index);
+  const Region region = layout.produced_region(root_index, regions);
+  auto step_started = Clock::now();
+  for (int p : step.nodes) {
+    const PlanNode& n = plan.nodes[size_t(p)];
+    if (n.prepared) continue;
+    try {
+      n.node->prepare();
+    } catch (...) {
+      rethrow_for_node(*n.source, plan.frame);
+    }
+    n.prepared = true;
+  }
+  std::vector<std::pair<std::pair<int, int>, std::shared_ptr<Image>>> produced;
+  std::vector<NodeProblem> warnings;
+  try {
+    if (kind == NodeKind::pixel) {
+      auto out = allocate(root.output_formats[0], region, true);
+      run_pixel_step(plan, step, materialized, *out);
+      produced.emplace_back(std::pair{root_index, 0}, out);
+    } else {
+      RunArgs args;
+      args.frame = plan.frame;
+      args.warnings = &warnings;
+      std::vector<std::shared_ptr<const Image>> windows;  // keep the input views alive
+      for (const auto& in : root.inputs) {
+        if (in.node < 0) {
+          args.inputs.push_back(nullptr);
+          continue;
+        }
+        const auto& image = materialized.at({in.node, in.port});
+        const ImageFormat& format = plan.nodes[size_t(in.node)].output_formats[size_t(in.port)];
+        windows.push_back(window_of(image, kind == NodeKind::stencil
+                                               ? stencil_window(root, region, format)
+                                               : display_of(format)));
+        args.inputs.push_back(windows.back().get());
+      }
+      for (auto out : layout.outputs(step, request_ptr)) {
+        args.outputs.resize(size_t(out.second), nullptr);
+        auto image = allocate(root.output_formats[size_t(out.second)], region, false);
+        args.outputs.push_back(image.get());
+        produced.emplace_back(out, image);
+      }
+      args.outputs.resize(root.output_formats.size(), nullptr);
+      if (root.black) {
+        // --missing-frame black: the outputs stay as allocated, zero.
+      } else if (kind == NodeKind::stencil) {
+        std::array<std::atomic<int64_t>, RunArgs::kTallies> tallies{};
+        args.tallies = tallies.data();
+        const auto& stencil = static_cast<const StencilNode&>(*root.node);
+        parallel_rows(region.y0, region.y1, kDefaultRowsPerTask,
+                      [&](int y0, int y1) { stencil.run_rows(args, y0, y1); });
+        stencil.finish_rows(args);
+      } else {
+        run_whole(*root.node, args);
+      }
+    }
+  } catch (...) {
+    rethrow_for_node(*root.source, plan.frame);
+  }
+  for (auto& w : warnings)
+    stats.warnings.push_back(Diagnostic{
+        Severity::warning,
+        std::move(w.code),
+        node_name(*root.source) + ", frame " + std::to_string(plan.frame) + ": " + w.message,
+        {},
+        std::move(w.hint)});
+  double seconds = std::chrono::duration<double>(Clock::now() - step_started).count();
+  for (int p : step.nodes) {
+    NodeStats& ns = stats.nodes[size_t(p)];
+    ++ns.executions;
+    ns.seconds += seconds / double(step.nodes.size());
+    ns.pixels += kind == NodeKind::sink ? int64_t(plan.width) * plan.height : region.pixel_count();
+  }
+  for (auto& [key, image] : produced) {
+    cache.insert(hashes[size_t(key.first)][size_t(key.second)], image);
+    materialized[key] = std::move(image);
+  }
+  for (auto in : layout.inputs(step))
+    if (--pending[in] == 0) materialized.erase(in);
+}
 
 std::vector<Region> requested_regions(const Plan& plan, const std::vector<Request>& requests) {
   std::vector<Region> regions(plan.nodes.size());
@@ -933,6 +980,7 @@ MemoryEstimate estimate_memory(const Plan& plan) {
         (size_t(std::max(0, r.width())) + kRowAlignFloats - 1) / kRowAlignFloats * kRowAlignFloats;
     return row * size_t(std::max(0, r.height())) * f.channels.size() * sizeof(float);
   };
+  std::set<std::pair<int, int>> sink_inputs;
   for (const PlanStep& step : plan.steps) {
     const int root = step.nodes.back();
     if (layout.kind_of(root) != NodeKind::sink) {
@@ -940,6 +988,10 @@ MemoryEstimate estimate_memory(const Plan& plan) {
       for (auto out : layout.outputs(step)) bytes += output_bytes(out);
       if (bytes > 0) held.emplace_back(root, bytes);
       live += bytes;
+      if (layout.kind_of(root) == NodeKind::source) estimate.source_bytes += bytes;
+    } else {
+      for (auto in : layout.inputs(step))
+        if (sink_inputs.insert(in).second) estimate.sink_input_bytes += output_bytes(in);
     }
     if (live > estimate.peak_bytes) {
       estimate.peak_bytes = live;
@@ -959,12 +1011,40 @@ MemoryEstimate estimate_memory(const Plan& plan) {
 }
 
 void execute(const Plan& plan, Cache& cache, RunStats& stats) {
-  run_plan(plan, cache, stats, nullptr);
+  PlanRun(plan, cache, stats, nullptr).run_steps(kEveryKind);
 }
 
 std::shared_ptr<const Image> evaluate(const Plan& plan, Cache& cache, RunStats& stats,
                                       const Request& request) {
-  return run_plan(plan, cache, stats, &request);
+  PlanRun run(plan, cache, stats, &request);
+  run.run_steps(kEveryKind);
+  return run.materialized.at({request.node, request.port});
+}
+
+FrameExecution::FrameExecution(const Plan& plan, Cache& cache, RunStats& stats)
+    : run_(std::make_unique<PlanRun>(plan, cache, stats, nullptr)) {}
+
+FrameExecution::~FrameExecution() = default;
+
+void FrameExecution::run(Phase phase) {
+  if (phase != next_)
+    throw std::logic_error("FrameExecution: phases run once each, sources, compute, sinks");
+  switch (phase) {
+    case Phase::sources:
+      run_->run_steps({NodeKind::source});
+      next_ = Phase::compute;
+      break;
+    case Phase::compute:
+      run_->run_steps({NodeKind::pixel, NodeKind::stencil});
+      next_ = Phase::sinks;
+      break;
+    case Phase::sinks:
+      run_->run_steps({NodeKind::sink});
+      next_ = Phase::done;
+      break;
+    case Phase::done:
+      break;
+  }
 }
 
 }  // namespace inkpass::graph

@@ -80,6 +80,8 @@ bool compile(const Graph& graph, int frame, const CompileOptions& options, Plan&
 class Cache {
  public:
   explicit Cache(size_t budget_bytes = size_t(2) << 30) : budget_(budget_bytes) {}
+  // A new budget; entries over it are dropped, least recently used first.
+  void set_budget(size_t budget_bytes);
   std::shared_ptr<const Image> find(uint64_t hash);
   void insert(uint64_t hash, std::shared_ptr<const Image> image);
   // Drops one entry (a viewer drops the outputs an edit superseded, so their planes go back
@@ -128,6 +130,29 @@ struct RunStats {
 // Failure for run-time errors, which name the node.
 void execute(const Plan& plan, Cache& cache, RunStats& stats);
 
+struct PlanRun;  // engine.cpp: what one run of a plan knows between its steps
+
+// execute() cut at the file work, for a pipelined batch (inkpass comp): run(sources) makes
+// the outputs of the frame's sources (its file reads), run(compute) runs its pixel and
+// stencil steps, run(sinks) its sinks (its file writes), so one frame can write while the
+// next computes and the one after that reads. The three phases, called once each in that
+// order, do exactly what execute() does; each may run on another thread, one at a time. The
+// plan, cache and stats must outlive the object. Throws as execute().
+class FrameExecution {
+ public:
+  enum class Phase { sources, compute, sinks, done };
+  FrameExecution(const Plan& plan, Cache& cache, RunStats& stats);
+  ~FrameExecution();
+  FrameExecution(const FrameExecution&) = delete;
+  FrameExecution& operator=(const FrameExecution&) = delete;
+  // Throws std::logic_error for a phase out of order.
+  void run(Phase phase);
+
+ private:
+  std::unique_ptr<PlanRun> run_;
+  Phase next_ = Phase::sources;
+};
+
 // One node output, for a region of its display window (a viewer's crop).
 struct Request {
   int node = -1;  // plan index
@@ -156,6 +181,10 @@ struct MemoryEstimate {
   size_t peak_bytes = 0;
   // The nodes whose outputs are held then: plan index and bytes.
   std::vector<std::pair<int, size_t>> held_at_peak;
+  // What a frame holds after its sources have run (their outputs) and while its sinks run
+  // (their inputs): with the peak, the bound of a pipelined batch (FrameExecution).
+  size_t source_bytes = 0;
+  size_t sink_input_bytes = 0;
 };
 MemoryEstimate estimate_memory(const Plan& plan);
 

@@ -19,12 +19,14 @@
 #include <OpenEXR/ImfTestFile.h>
 #include <OpenEXR/ImfTileDescriptionAttribute.h>
 #include <OpenEXR/ImfTiledInputPart.h>
+#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <exception>
 #include <fstream>
 #include <map>
 #include <memory>
@@ -625,8 +627,11 @@ Image read_exr(const std::string& path, const ReadOptions& options) {
   for (const auto& w : wanted) image.add_channel(w);
 
   const Imath::Box2i display = file->header(0).displayWindow();
-  // Parts are decoded through the C core, ZIP and ZIPS with libdeflate (exr_chunks.h).
+  // Parts are decoded through the C core, ZIP and ZIPS with libdeflate (exr_chunks.h), all at
+  // once: each part's chunks in parallel, and the parts beside each other (a multi-part AOV
+  // file's layers are small parts, one per layer).
   std::unique_ptr<ExrChunkReader> chunk_reader;
+  std::vector<const PartInfo*> core_parts;
   for (const PartInfo& part_plan : plan) {
     // A part that holds none of the channels asked for is not decoded (a multi-part AOV
     // file: one part per layer).
@@ -636,8 +641,7 @@ Image read_exr(const std::string& path, const ReadOptions& options) {
     if (!options.exr_through_openexr_cpp) {
       if (!chunk_reader) chunk_reader = std::make_unique<ExrChunkReader>(path, options.limits);
       if (chunk_reader->decodes(part_plan.index)) {
-        chunk_reader->read_part(part_plan.index, part_plan.channels, display.min.x, display.min.y,
-                                image);
+        core_parts.push_back(&part_plan);
         continue;
       }
     }
@@ -703,6 +707,19 @@ Image read_exr(const std::string& path, const ReadOptions& options) {
       }
     }
   }
+  // Every part's error is kept and the first part's rethrown, so a file damaged in several
+  // parts gives the same message however the decodes were scheduled.
+  std::vector<std::exception_ptr> part_errors(core_parts.size());
+  tbb::parallel_for(size_t(0), core_parts.size(), [&](size_t i) {
+    try {
+      chunk_reader->read_part(core_parts[i]->index, core_parts[i]->channels, display.min.x,
+                              display.min.y, image);
+    } catch (...) {
+      part_errors[i] = std::current_exception();
+    }
+  });
+  for (const auto& error : part_errors)
+    if (error) std::rethrow_exception(error);
   return image;
 }
 

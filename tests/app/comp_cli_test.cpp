@@ -511,6 +511,52 @@ TEST_F(CompCli, SkipBadFramesGoesOnAndStillExitsOne) {
   EXPECT_NE(r.err.find("error[frames-failed]: 1 of 4 frames failed"), std::string::npos) << r.err;
 }
 
+// A batch overlaps its frames (one writes while the next computes and the one after reads),
+// but it ends at its first failed frame as a serial one does: every frame before it is
+// written, none after it, whatever was already read or computed. Here frame 2's write fails
+// (its name is a folder) while frame 3 computes and frame 4 reads.
+TEST_F(CompCli, ABatchEndsAtItsFirstFailedFrameWithNothingWrittenAfterIt) {
+  for (int f : {5, 6}) write_frame(f);
+  write_graph("g.jsonc", "1-6");
+  std::filesystem::create_directories(out(2));
+  auto r = run_inkpass({"comp", dir.file("g.jsonc")});
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_TRUE(exists(out(1)));
+  for (int f : {3, 4, 5, 6}) EXPECT_FALSE(exists(out(f))) << f;
+  EXPECT_EQ(r.out.find("comp.0003"), std::string::npos) << r.out;
+  EXPECT_NE(r.err.find("error[frame-failed]: frame 2 failed"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("frame 3"), std::string::npos) << r.err;
+  // Nothing is left beside the outputs: no temporary of an abandoned frame.
+  int files = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir.path() / "out")) {
+    ++files;
+    EXPECT_TRUE(e.path() == out(1) || e.path() == out(2)) << e.path();
+  }
+  EXPECT_EQ(files, 2);
+
+  auto go_on = run_inkpass({"comp", dir.file("g.jsonc"), "--skip-bad-frames"});
+  EXPECT_EQ(go_on.exit_code, 1) << go_on.err;
+  for (int f : {1, 3, 4, 5, 6}) EXPECT_TRUE(exists(out(f))) << f;
+  EXPECT_NE(go_on.err.find("error[frames-failed]: 1 of 6 frames failed"), std::string::npos)
+      << go_on.err;
+}
+
+// Frames leave the pipeline in order, so the Saved and progress lines are in frame order
+// even with several frames at once.
+TEST_F(CompCli, FramesAreReportedInOrderWithSeveralAtOnce) {
+  for (int f = 5; f <= 9; ++f) write_frame(f);
+  write_graph("g.jsonc", "1-9");
+  auto r = run_inkpass({"comp", dir.file("g.jsonc"), "--parallel-frames", "2", "--threads", "2"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::vector<std::string> saved;
+  std::istringstream lines(r.out);
+  for (std::string line; std::getline(lines, line);)
+    if (line.rfind("Saved: ", 0) == 0) saved.push_back(line);
+  std::vector<std::string> expected;
+  for (int f = 1; f <= 9; ++f) expected.push_back("Saved: '" + out(f) + "'");
+  EXPECT_EQ(saved, expected) << r.out;
+}
+
 TEST_F(CompCli, NoClobberRefusesBeforeAnyFrame) {
   std::filesystem::create_directories(dir.path() / "out");
   test::write_bytes(out(3), "keep me");

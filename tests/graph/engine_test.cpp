@@ -184,6 +184,45 @@ TEST_F(Engine, ChangedInputFileIsReadAgain) {
   EXPECT_EQ(executions(second)["paper"], 0);
 }
 
+// A pipelined batch runs a frame in three phases on different threads (inkpass comp): the
+// reads, then the kernels, then the writes. Together they do what execute() does, step for
+// step, and nothing of a later phase runs early.
+TEST_F(Engine, FramePhasesDoWhatExecuteDoes) {
+  Graph graph = load();
+  const Plan plan = compile_ok(graph);
+  Cache whole_cache;
+  RunStats whole;
+  execute(plan, whole_cache, whole);
+  const Image written = io::read_image(dir.file("comp.exr"));
+  std::filesystem::remove(dir.file("comp.exr"));
+  std::filesystem::remove(dir.file("mask.exr"));
+
+  const Plan again = compile_ok(graph);
+  Cache cache;
+  RunStats phased;
+  FrameExecution frame(again, cache, phased);
+  frame.run(FrameExecution::Phase::sources);
+  EXPECT_EQ(executions(phased), (std::map<std::string, int>{{"r", 1},
+                                                            {"blur", 0},
+                                                            {"grade", 0},
+                                                            {"paper", 1},
+                                                            {"tint", 0},
+                                                            {"hull", 0},
+                                                            {"ink", 0},
+                                                            {"comp", 0},
+                                                            {"out", 0},
+                                                            {"mask", 0}}));
+  EXPECT_THROW(frame.run(FrameExecution::Phase::sinks), std::logic_error);
+  frame.run(FrameExecution::Phase::compute);
+  EXPECT_EQ(executions(phased)["comp"], 1);
+  EXPECT_EQ(executions(phased)["out"], 0);
+  EXPECT_FALSE(std::filesystem::exists(dir.file("comp.exr")));
+  frame.run(FrameExecution::Phase::sinks);
+  EXPECT_EQ(executions(phased), executions(whole));
+  expect_identical(io::read_image(dir.file("comp.exr")), written);
+  EXPECT_THROW(frame.run(FrameExecution::Phase::sources), std::logic_error);
+}
+
 TEST_F(Engine, FusedAndUnfusedGiveIdenticalOutput) {
   Graph graph = load();
   Cache cache_fused, cache_unfused;
@@ -302,6 +341,9 @@ TEST(MemoryEstimate, HoldsEachOutputUntilItsLastReader) {
   EXPECT_EQ(plan.nodes[size_t(estimate.held_at_peak[0].first)].source->id, "c");
   EXPECT_EQ(plan.nodes[size_t(estimate.held_at_peak[2].first)].source->id, "b2");
   EXPECT_EQ(estimate.held_at_peak[1].second, image);
+  // A pipelined batch's figures: after its reads a frame holds c; while it writes, grade.
+  EXPECT_EQ(estimate.source_bytes, image);
+  EXPECT_EQ(estimate.sink_input_bytes, image);
 }
 
 TEST(MemoryEstimate, AChainOf10000StencilsHoldsTwoImages) {
