@@ -255,6 +255,11 @@ class ReadNode : public graph::SourceNode {
         for (const auto& entry : plan_[p])
           for (const auto& file_name : entry.files)
             if (uses[file_name]++ == 0) options.channels.push_back(file_name);
+    // The outputs' planes are replaced by the decoded ones: freed first, so the decode can
+    // take their memory (core/image.h's recycling) rather than map more beside it.
+    for (size_t p = 0; p < plan_.size(); ++p)
+      if (args.outputs[p])
+        for (const auto& entry : plan_[p]) args.outputs[p]->plane(entry.name) = Plane();
     Image decoded = io::read_image(path_, options);
     if (decoded.width() != args.outputs[first_used(args)]->width() ||
         decoded.height() != args.outputs[first_used(args)]->height())

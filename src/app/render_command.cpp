@@ -50,7 +50,7 @@ struct Options {
   std::string overrides;
   std::string isa;
   std::string compression = "zip";
-  std::string layout = "single";
+  std::string layout;  // empty: multipart for zip and zips, else single
   bool stats = false;
   bool skip_existing = false;
   bool any_scene_format = false;
@@ -318,7 +318,9 @@ int run_render(const Options& o) {
   const bool animated = file.animation_duration() > 0;
   io::WriteOptions write;
   write.compression = io::parse_compression(o.compression);
-  write.exr_multipart = o.layout == "multipart";
+  write.exr_multipart =
+      o.layout == "multipart" || (o.layout.empty() && (write.compression == io::Compression::zip ||
+                                                       write.compression == io::Compression::zips));
   if (write.exr_multipart && write.compression != io::Compression::zip &&
       write.compression != io::Compression::zips)
     fail_usage("exr-multipart-compression",
@@ -491,11 +493,10 @@ Subcommand add_render_command(CLI::App& root) {
   cli->add_option("--compression", o->compression, "EXR compression: zip, zips, piz, none, rle")
       ->capture_default_str();
   cli->add_option("--layout", o->layout,
-                  "EXR layout: single (one part, every AOV) or multipart (one part per AOV layer, "
-                  "as Nuke and Arnold write: a compositor decodes only the layers it reads; zip "
-                  "or zips)")
-      ->check(CLI::IsMember({"single", "multipart"}))
-      ->capture_default_str();
+                  "EXR layout: multipart (one part per AOV layer, as Nuke and Arnold write: a "
+                  "compositor decodes only the layers it reads; zip or zips) or single (one "
+                  "part, every AOV) (default: multipart for zip and zips, else single)")
+      ->check(CLI::IsMember({"single", "multipart"}));
   cli->add_flag("--stats", o->stats, "Print time and rays per second for each frame");
   cli->add_flag("--skip-existing", o->skip_existing,
                 "Skip frames whose output exists (writes are atomic, so it is complete): a "

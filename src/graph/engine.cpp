@@ -888,9 +888,11 @@ void PlanRun::run_step(size_t s) {
                                                : display_of(format)));
         args.inputs.push_back(windows.back().get());
       }
+      // A source writes its outputs whole (SourceNode), so only a black one needs them clear.
+      const bool written_whole = kind == NodeKind::source && !root.black;
       for (auto out : layout.outputs(step, request_ptr)) {
         args.outputs.resize(size_t(out.second), nullptr);
-        auto image = allocate(root.output_formats[size_t(out.second)], region, false);
+        auto image = allocate(root.output_formats[size_t(out.second)], region, written_whole);
         args.outputs.push_back(image.get());
         produced.emplace_back(out, image);
       }

@@ -203,7 +203,8 @@ class Node {
   virtual std::vector<std::string> files_written() const { return {}; }
 };
 
-// Makes images from nothing but its parameters and files (Read, Constant).
+// Makes images from nothing but its parameters and files (Read, Constant). Its outputs come
+// uninitialized: run() writes every pixel of them, or replaces their planes.
 class SourceNode : public Node {
  public:
   NodeKind kind() const final { return NodeKind::source; }

@@ -69,15 +69,19 @@ TEST(RenderCli, SampleSceneWritesEveryAov) {
   EXPECT_GT(hull, 0);
 }
 
-// --layout multipart: one part per AOV layer (Nuke's and Arnold's layout), the same
-// channels, pixels and metadata as the single-part file; zip or zips only.
+// --layout multipart, the default for zip and zips: one part per AOV layer (Nuke's and
+// Arnold's layout), the same channels, pixels and metadata as the single-part file; zip or
+// zips only, so another compression writes one part unless multipart is asked for.
 TEST(RenderCli, MultipartLayoutHasOnePartPerLayerAndTheSamePixels) {
   test::ScratchDir dir;
   const std::string single = dir.file("single.exr"), multi = dir.file("multi.exr");
-  ASSERT_EQ(test::run_inkpass({"render", kSample, "-o", single, "--size", "40x30"}).exit_code, 0);
-  const auto r = test::run_inkpass(
-      {"render", kSample, "-o", multi, "--size", "40x30", "--layout", "multipart"});
+  ASSERT_EQ(
+      test::run_inkpass({"render", kSample, "-o", single, "--size", "40x30", "--layout", "single"})
+          .exit_code,
+      0);
+  const auto r = test::run_inkpass({"render", kSample, "-o", multi, "--size", "40x30"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_FALSE(io::read_header(single).metadata.count("inkpass/parts"));
   const io::ImageHeader h = io::read_header(multi);
   auto sorted = [](std::vector<io::ChannelInfo> c) {  // in file order: by part, then by name
     std::sort(c.begin(), c.end(), [](const auto& a, const auto& b) { return a.name < b.name; });
@@ -97,6 +101,10 @@ TEST(RenderCli, MultipartLayoutHasOnePartPerLayerAndTheSamePixels) {
   EXPECT_EQ(piz.exit_code, 2);
   EXPECT_NE(piz.err.find("exr-multipart-compression"), std::string::npos) << piz.err;
   EXPECT_FALSE(std::filesystem::exists(dir.file("piz.exr")));
+  const auto piz_default = test::run_inkpass(
+      {"render", kSample, "-o", dir.file("piz.exr"), "--size", "40x30", "--compression", "piz"});
+  ASSERT_EQ(piz_default.exit_code, 0) << piz_default.err;
+  EXPECT_FALSE(io::read_header(dir.file("piz.exr")).metadata.count("inkpass/parts"));
 }
 
 // The header's camera follows OpenEXR's standard attributes, as Nuke's camera-from-metadata
