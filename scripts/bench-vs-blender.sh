@@ -4,7 +4,8 @@
 #
 #   scripts/bench-vs-blender.sh [--install] [--frames N] [--runs N] [--workdir DIR]
 #
-# Makes one 1920x1080 Cycles multilayer EXR (combined, depth, normal) with Blender, copies it
+# Makes one 1920x1080 Cycles multilayer EXR with Blender (15 float channels: combined, depth,
+# normal, diffuse colour, diffuse direct, mist; the compositing reads 8 of them), copies it
 # to N frames (24), then runs Blender's compositor (Separate Color HSL, multiply-round-divide
 # on S and L, Combine Color, two Sobel filters, maximum, threshold, mix, File Output float
 # zip EXR) and the equivalent inkpass graph (Read with Blender's channel names, CelShade,
@@ -17,7 +18,7 @@ cd "$(dirname "$0")/.."
 
 frames=24
 runs=2
-workdir=/tmp/inkpass-bench-vs-blender
+workdir=/tmp/inkpass-bench-vs-blender-15
 install=0
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -46,7 +47,8 @@ inkpass=build/release/src/app/inkpass
 mkdir -p "$workdir/in" "$workdir/blender" "$workdir/inkpass"
 
 # 1. The input: a Cycles render of Blender's default scene plus a sphere and a ground
-# plane, as a multilayer EXR with combined, depth and normal.
+# plane, as a multilayer EXR of 15 channels, as a lighting department writes passes beside
+# the ones a comp uses.
 if [ ! -f "$workdir/in/shot.0001.exr" ]; then
   cat >"$workdir/make_scene.py" <<'EOF'
 import bpy, sys
@@ -62,6 +64,9 @@ bpy.ops.mesh.primitive_plane_add(size=20, location=(0, 0, -1))
 layer = scene.view_layers[0]
 layer.use_pass_z = True
 layer.use_pass_normal = True
+layer.use_pass_diffuse_color = True
+layer.use_pass_diffuse_direct = True
+layer.use_pass_mist = True
 settings = scene.render.image_settings
 settings.file_format = 'OPEN_EXR_MULTILAYER'
 settings.color_depth = '32'

@@ -323,6 +323,34 @@ TEST(MemoryLimit, AGraphThatWouldNotFitIsRefusedWithTheFigureItNeeds) {
       << bad.err;
 }
 
+// A batch overlaps its frames' reads, kernels and writes only when that fits the memory
+// limit: here a frame needs 32 MiB (the Constant and its Blur), overlapped frames 64 MiB
+// (the next frame's Constant and the last one's Blur beside them), and a limit between the
+// two runs the frames' stages in turn, says so, and writes the same files.
+TEST(MemoryLimit, ABatchThatWouldNotFitOverlappedRunsItsStagesInTurn) {
+  test::ScratchDir dir;
+  const std::string graph = dir.file("g.jsonc");
+  std::ofstream(graph) << R"({"format": "inkpass-graph", "version": 1, "nodes": {
+      "c": {"type": "Constant", "params": {"size": [1024, 1024], "color": [0.5, 0.25, 0.125, 1]}},
+      "b": {"type": "Blur", "inputs": {"image": "c"}, "params": {"sigma_px": 1}},
+      "out": {"type": "Write", "inputs": {"image": "b"}, "params": {"path": "o.####.exr", "compression": "none"}}}})";
+  auto overlapped = run_inkpass({"comp", graph, "--frames", "1-3"});
+  ASSERT_EQ(overlapped.exit_code, 0) << overlapped.err;
+  EXPECT_EQ(overlapped.err.find("pipeline-off"), std::string::npos) << overlapped.err;
+  const std::string first = test::read_bytes(dir.file("o.0001.exr"));
+  for (int f : {1, 2, 3}) fs::remove(dir.file("o.000" + std::to_string(f) + ".exr"));
+
+  auto in_turn = run_inkpass({"comp", graph, "--frames", "1-3", "--memory-limit", "48M"});
+  ASSERT_EQ(in_turn.exit_code, 0) << in_turn.err;
+  EXPECT_NE(in_turn.err.find("g.jsonc: info[pipeline-off]: frames run one stage at a time: "
+                             "overlapping reads, kernels and writes would hold up to 64 MiB, "
+                             "over the memory limit of 48 MiB"),
+            std::string::npos)
+      << in_turn.err;
+  for (int f : {1, 2, 3})
+    EXPECT_EQ(test::read_bytes(dir.file("o.000" + std::to_string(f) + ".exr")), first) << f;
+}
+
 TEST(Diagnostics, ControlCharactersAreShownAsEscapes) {
   const Diagnostic d{Severity::error,
                      "link-bad",
