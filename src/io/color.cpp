@@ -11,6 +11,7 @@
 #include <cstring>
 #include <filesystem>
 #include <functional>
+#include <limits>
 #include <map>
 #include <mutex>
 
@@ -25,6 +26,9 @@ namespace fs = std::filesystem;
 struct ColorTransform::Impl {
   OCIO::ConstCPUProcessorRcPtr cpu;
   bool noop = false;
+  bool crosstalk = true;
+  mutable std::once_flag codes_once;
+  mutable std::unique_ptr<const DisplayCodes8> codes;
 };
 
 ColorTransform make_color_transform(std::shared_ptr<const ColorTransform::Impl> impl) {
@@ -113,6 +117,7 @@ std::shared_ptr<const ColorTransform::Impl> compile(
   auto impl = std::make_shared<ColorTransform::Impl>();
   OCIO::ConstProcessorRcPtr processor = build(config);
   impl->noop = processor->isNoOp();
+  impl->crosstalk = processor->hasChannelCrosstalk();
   impl->cpu = processor->getOptimizedCPUProcessor(OCIO::BIT_DEPTH_F32, OCIO::BIT_DEPTH_F32,
                                                   OCIO::OPTIMIZATION_DEFAULT);
   g_processors.emplace(key, impl);
@@ -172,6 +177,116 @@ void ColorTransform::apply(Plane& r, Plane& g, Plane& b, Plane* alpha) const {
 
 bool ColorTransform::is_noop() const {
   return !impl_ || impl_->noop;
+}
+
+namespace {
+
+float float_of_ordered(uint32_t key) {
+  const uint32_t bits = (key & 0x80000000u) ? key & 0x7fffffffu : ~key;
+  float f;
+  std::memcpy(&f, &bits, sizeof f);
+  return f;
+}
+
+uint8_t quantized(float f) {
+  f = std::isnan(f) ? 0.0f : std::clamp(f, 0.0f, 1.0f);
+  return uint8_t(std::nearbyint(f * 255.0f));
+}
+
+// The codes of `inputs` (ordered bit patterns) per channel: channel c of pixel i is input
+// inputs[c][i]; the transform's channels do not mix, so each is a function of its own input.
+void codes_of(const ColorTransform& t, const std::array<std::vector<uint32_t>, 3>& inputs,
+              std::array<std::vector<uint8_t>, 3>& codes) {
+  const int n = int(inputs[0].size());
+  std::array<std::vector<float>, 3> v;
+  for (size_t c = 0; c < 3; ++c) {
+    v[c].resize(size_t(n));
+    for (int i = 0; i < n; ++i) v[c][size_t(i)] = float_of_ordered(inputs[c][size_t(i)]);
+  }
+  t.apply_rows(v[0].data(), v[1].data(), v[2].data(), nullptr, n, 1, n);
+  for (size_t c = 0; c < 3; ++c) {
+    codes[c].resize(size_t(n));
+    for (int i = 0; i < n; ++i) codes[c][size_t(i)] = quantized(v[c][size_t(i)]);
+  }
+}
+
+std::unique_ptr<const DisplayCodes8> build_codes8(const ColorTransform& t) {
+  auto table = std::make_unique<DisplayCodes8>();
+  constexpr uint32_t kLowest = 0x007fffffu;   // ordered -inf
+  constexpr uint32_t kHighest = 0xff800000u;  // ordered +inf
+  // Bisection for every channel and code at once: step[k] is the least input whose code is
+  // >= k, or one past +inf when no input reaches k.
+  std::array<std::array<uint64_t, 256>, 3> lo{}, hi{};
+  for (auto& c : lo) c.fill(kLowest);
+  for (auto& c : hi) c.fill(uint64_t(kHighest) + 1);
+  std::array<std::vector<uint32_t>, 3> inputs;
+  std::array<std::vector<uint8_t>, 3> codes;
+  for (int round = 0; round < 34; ++round) {
+    for (size_t c = 0; c < 3; ++c) {
+      inputs[c].assign(255, kLowest);
+      for (size_t k = 1; k < 256; ++k)
+        inputs[c][k - 1] = uint32_t(std::min<uint64_t>((lo[c][k] + hi[c][k]) / 2, kHighest));
+    }
+    codes_of(t, inputs, codes);
+    for (size_t c = 0; c < 3; ++c)
+      for (size_t k = 1; k < 256; ++k) {
+        if (lo[c][k] >= hi[c][k]) continue;
+        const uint64_t mid = (lo[c][k] + hi[c][k]) / 2;
+        if (mid <= kHighest && codes[c][k - 1] >= k)
+          hi[c][k] = mid;
+        else
+          lo[c][k] = mid + 1;
+      }
+  }
+  for (size_t c = 0; c < 3; ++c) {
+    auto& ch = table->channels_[c];
+    ch.step[0] = 0;
+    for (size_t k = 1; k < 256; ++k) {
+      if (lo[c][k] != hi[c][k]) return nullptr;  // did not converge: not a step function
+      ch.step[k] = uint32_t(std::min<uint64_t>(hi[c][k], 0xffffffffu));
+      if (ch.step[k] < ch.step[k - 1]) return nullptr;
+    }
+    ch.bucket_code.resize(65536);
+    unsigned k = 0;
+    for (uint32_t bucket = 0; bucket < 65536; ++bucket) {
+      const uint64_t least = uint64_t(bucket) << 16;
+      while (k < 255 && least >= ch.step[k + 1]) ++k;
+      ch.bucket_code[bucket] = uint8_t(k);
+    }
+  }
+  // The steps hold only if each channel's code never falls as its input rises. Checked on
+  // every step's neighbours and on 8 inputs in each bucket that finite inputs fall in: any
+  // disagreement with the transform and the table is not used.
+  std::vector<uint32_t> probe;
+  for (size_t c = 0; c < 3; ++c)
+    for (size_t k = 1; k < 256; ++k)
+      for (int64_t d : {-2, -1, 0, 1})
+        probe.push_back(uint32_t(
+            std::clamp<int64_t>(int64_t(table->channels_[c].step[k]) + d, kLowest, kHighest)));
+  for (uint32_t bucket = kLowest >> 16; bucket <= (kHighest >> 16); ++bucket)
+    for (uint32_t i = 0; i < 8; ++i)
+      probe.push_back(std::clamp((bucket << 16) + i * 8191u + 4095u, kLowest, kHighest));
+  for (size_t c = 0; c < 3; ++c) inputs[c] = probe;
+  codes_of(t, inputs, codes);
+  for (size_t c = 0; c < 3; ++c)
+    for (size_t i = 0; i < probe.size(); ++i)
+      if (table->code(int(c), float_of_ordered(probe[i])) != codes[c][i]) return nullptr;
+  // NaN inputs: whatever the transform makes of them.
+  std::array<std::vector<float>, 3> nan;
+  for (auto& v : nan) v.assign(1, std::numeric_limits<float>::quiet_NaN());
+  t.apply_rows(nan[0].data(), nan[1].data(), nan[2].data(), nullptr, 1, 1, 1);
+  for (size_t c = 0; c < 3; ++c) table->nan_code_[c] = quantized(nan[c][0]);
+  return table;
+}
+
+}  // namespace
+
+const DisplayCodes8* ColorTransform::codes8() const {
+  if (!impl_) return nullptr;
+  std::call_once(impl_->codes_once, [&] {
+    if (!impl_->crosstalk) impl_->codes = build_codes8(*this);
+  });
+  return impl_->codes.get();
 }
 
 ColorTransform display_transform(const std::string& display, const std::string& view) {

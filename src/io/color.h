@@ -3,7 +3,10 @@
 // Config lookup, as design.md fixes it: --colorconfig, then $OCIO, then the bundled
 // samples/ocio/config.ocio (scene-linear Rec.709, sRGB display).
 
+#include <array>
 #include <cstddef>
+#include <cstdint>
+#include <cstring>
 #include <memory>
 #include <optional>
 #include <string>
@@ -31,6 +34,40 @@ ColorConfigInfo color_config_info();
 // True when the config has this colour space (by name, alias or role).
 bool is_known_colorspace(const std::string& name);
 
+// A display transform's 8-bit codes, exactly what apply_rows and then the Write node's
+// quantisation (NaN as 0, clamped to [0, 1], x 255, rounded to nearest even) give, without the
+// transform per pixel. It exists for transforms whose channels do not mix (OCIO's
+// hasChannelCrosstalk() is false): each channel's code is then a function of its own input
+// alone, which for a display curve steps up 255 times. The 255 least inputs at which it
+// steps are found once, by bisection over the float bit patterns through the transform
+// itself; a table over the top 16 bits of the (order-preserving) bit pattern gives the code at
+// the bottom of each bucket, so a lookup compares against at most the few steps inside one.
+class DisplayCodes8 {
+ public:
+  uint8_t code(int channel, float value) const {
+    uint32_t bits;
+    std::memcpy(&bits, &value, sizeof bits);
+    if ((bits & 0x7fffffffu) > 0x7f800000u) return nan_code_[size_t(channel)];
+    const uint32_t key = ordered(bits);
+    const Channel& c = channels_[size_t(channel)];
+    unsigned k = c.bucket_code[key >> 16];
+    while (k < 255 && key >= c.step[k + 1]) ++k;
+    return uint8_t(k);
+  }
+
+  // Bit patterns in the order of the floats they are: -inf < ... < -0 < +0 < ... < +inf.
+  static uint32_t ordered(uint32_t bits) {
+    return (bits & 0x80000000u) ? ~bits : bits | 0x80000000u;
+  }
+
+  struct Channel {
+    std::array<uint32_t, 256> step{};  // step[k]: the least input (ordered) whose code is >= k
+    std::vector<uint8_t> bucket_code;  // per key >> 16: the code of the bucket's least input
+  };
+  std::array<Channel, 3> channels_;
+  std::array<uint8_t, 3> nan_code_{};
+};
+
 // A colour transform compiled for float RGB(A), safe to apply from many threads.
 class ColorTransform {
  public:
@@ -40,6 +77,9 @@ class ColorTransform {
   void apply_rows(float* r, float* g, float* b, float* a, int width, int rows,
                   std::ptrdiff_t stride) const;
   bool is_noop() const;
+  // The transform's exact 8-bit codes, built on first use (a few ms) and kept with the
+  // transform; null when its channels mix or a channel's codes do not rise with its input.
+  const DisplayCodes8* codes8() const;
 
   struct Impl;
 

@@ -367,8 +367,48 @@ void write_oiio(const Image& image, CheckedFile& file, const std::string& final_
   // Copy, unpremultiply, display transform and quantise rows [y0, y1) into `samples`,
   // interleaved; thread-safe for disjoint rows (the OCIO processor is). `again`: rows given
   // a second time (to the PNG filters), not counted twice.
+  // 8-bit colour through the display transform's exact code table (color.h), when it has
+  // one: the same codes as the transform and the quantisation below, at a table lookup each.
+  const DisplayCodes8* codes = !options.data && bits == 8 ? display.codes8() : nullptr;
   auto quantize_rows = [&](int y0, int y1, void* samples, bool again) {
     const int rows = y1 - y0;
+    if (options.non_finite_pixels && !again) {
+      size_t count = 0;
+      for (int r = 0; r < rows; ++r)
+        for (int x = 0; x < w; ++x) {
+          bool finite = true;
+          for (int c = 0; c < nch; ++c)
+            finite = finite && std::isfinite(planes[size_t(c)]->row(y0 + r)[x]);
+          count += !finite;
+        }
+      non_finite += count;
+    }
+    if (codes) {
+      const int colour_channels = colour_rgb ? 3 : 1;
+      auto* codes_out = static_cast<uint8_t*>(samples);
+      for (int r = 0; r < rows; ++r) {
+        const float* av = keep_alpha ? alpha->row(y0 + r) : nullptr;
+        for (int c = 0; c < nch; ++c) {
+          const float* v = planes[size_t(c)]->row(y0 + r);
+          uint8_t* o = codes_out + size_t(r) * size_t(w) * size_t(nch) + size_t(c);
+          if (c >= colour_channels) {
+            for (int x = 0; x < w; ++x) {
+              const float f = std::isnan(v[x]) ? 0.0f : std::clamp(v[x], 0.0f, 1.0f);
+              o[size_t(x) * size_t(nch)] = uint8_t(std::nearbyint(f * 255.0f));
+            }
+          } else {
+            // A grey image's one channel goes through the transform as R = G = B; the
+            // channels do not mix, so its code is the red channel's.
+            const int channel = colour_rgb ? c : 0;
+            for (int x = 0; x < w; ++x) {
+              const float f = av && av[x] > 0.0f ? v[x] / av[x] : v[x];
+              o[size_t(x) * size_t(nch)] = codes->code(channel, f);
+            }
+          }
+        }
+      }
+      return;
+    }
     // Scratch planes: the colour path modifies values. A grey image goes through the
     // display transform as R = G = B (two more planes).
     Image scratch(w, rows);
@@ -377,16 +417,6 @@ void write_oiio(const Image& image, CheckedFile& file, const std::string& final_
     for (int c = 0; c < nch; ++c)
       for (int r = 0; r < rows; ++r)
         std::copy_n(planes[size_t(c)]->row(y0 + r), w, work[size_t(c)]->row(r));
-    if (options.non_finite_pixels && !again) {
-      size_t count = 0;
-      for (int r = 0; r < rows; ++r)
-        for (int x = 0; x < w; ++x) {
-          bool finite = true;
-          for (int c = 0; c < nch; ++c) finite = finite && std::isfinite(work[size_t(c)]->at(x, r));
-          count += !finite;
-        }
-      non_finite += count;
-    }
     if (!options.data) {
       const int colour_channels = colour_rgb ? 3 : 1;
       // Only a file that keeps alpha stores unassociated colour; without it (JPEG) the

@@ -173,6 +173,7 @@ DisplayImage to_display(const Image& image, const DisplayRequest& request) {
   }
 
   const io::ColorTransform display = io::display_transform(request.display, request.view);
+  const io::DisplayCodes8* codes = display.codes8();
   parallel_rows(0, out.height, 16, [&](int y0, int y1) {
     const int rows = y1 - y0;
     // Scratch rows for this strip: R, G, B and alpha, filtered down to the output's scale.
@@ -209,7 +210,8 @@ DisplayImage to_display(const Image& image, const DisplayRequest& request) {
           for (int x = 0; x < w; ++x)
             if (alpha[x] > 0.0f) v[x] /= alpha[x];
     }
-    display.apply_rows(r.row(0), g.row(0), b.row(0), nullptr, w, rows, r.stride());
+    // The Write node's 8-bit codes: its exact code table when the transform has one.
+    if (!codes) display.apply_rows(r.row(0), g.row(0), b.row(0), nullptr, w, rows, r.stride());
     for (int sy = 0; sy < rows; ++sy) {
       const float* rr = r.row(sy);
       const float* gr = g.row(sy);
@@ -217,9 +219,9 @@ DisplayImage to_display(const Image& image, const DisplayRequest& request) {
       const float* ar = a.row(sy);
       uint8_t* px = &out.rgba[size_t(y0 + sy) * size_t(w) * 4];
       for (int x = 0; x < w; ++x, px += 4) {
-        px[0] = code_of(rr[x]);
-        px[1] = code_of(gr[x]);
-        px[2] = code_of(br[x]);
+        px[0] = codes ? codes->code(0, rr[x]) : code_of(rr[x]);
+        px[1] = codes ? codes->code(1, gr[x]) : code_of(gr[x]);
+        px[2] = codes ? codes->code(2, br[x]) : code_of(br[x]);
         px[3] = source.alpha ? code_of(ar[x]) : 255;
       }
     }

@@ -6,9 +6,12 @@
 #include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
+#include <limits>
 #include <vector>
 
 #include "core/diagnostics.h"
@@ -36,6 +39,46 @@ Image flat_rgb(float r, float g, float b, int w = 4, int h = 3) {
   image.add_channel("G").fill(g);
   image.add_channel("B").fill(b);
   return image;
+}
+
+// The Write node's and the viewer's 8-bit codes come from the display transform's code
+// table (color.h) where it has one: it must give exactly what the transform and the
+// quantisation give, for every input. Checked on every 251st float from 0 to 2 (the display
+// range and past it: 4.3 million, a prime stride so every mantissa position is met), on
+// negatives, the extremes, NaN and denormals; a transform that mixes channels has no table.
+TEST(ColorIo, DisplayCodeTableEqualsTheTransformForEveryInput) {
+  for (const char* view : {"Standard", "Raw"}) {
+    const io::ColorTransform t = io::display_transform("sRGB", view);
+    const io::DisplayCodes8* codes = t.codes8();
+    ASSERT_NE(codes, nullptr) << view;
+    std::vector<float> inputs;
+    for (uint32_t bits = 0; bits <= 0x40000000u; bits += 251) {
+      float f;
+      std::memcpy(&f, &bits, sizeof f);
+      inputs.push_back(f);
+    }
+    for (float f : {-0.0f, -1e-30f, -0.5f, -1e30f, 1e30f, 3.0f, 1e-45f,
+                    std::numeric_limits<float>::infinity(), -std::numeric_limits<float>::infinity(),
+                    std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::min()})
+      inputs.push_back(f);
+    const int n = int(inputs.size());
+    std::vector<float> r = inputs, g = inputs, b = inputs;
+    // Channels differ so each is checked at another input than its neighbours.
+    std::reverse(g.begin(), g.end());
+    std::rotate(b.begin(), b.begin() + n / 3, b.end());
+    const std::vector<float> in[3] = {r, g, b};
+    t.apply_rows(r.data(), g.data(), b.data(), nullptr, n, 1, n);
+    const std::vector<float>* out[3] = {&r, &g, &b};
+    size_t wrong = 0;
+    for (int c = 0; c < 3; ++c)
+      for (int i = 0; i < n; ++i) {
+        float f = (*out[c])[size_t(i)];
+        f = std::isnan(f) ? 0.0f : std::clamp(f, 0.0f, 1.0f);
+        wrong += codes->code(c, in[c][size_t(i)]) != uint8_t(std::nearbyint(f * 255.0f));
+      }
+    EXPECT_EQ(wrong, 0u) << view;
+  }
+  EXPECT_EQ(io::colorspace_transform("lin_rec709", "ACES2065-1").codes8(), nullptr);
 }
 
 TEST(ColorIo, BundledConfigIsFoundAndNamed) {
