@@ -223,14 +223,18 @@ int run_comp(const Options& o) {
   const int parallel = std::max(1, o.parallel_frames);
   // Memory is sized from the frame: the cache holds at most what one frame makes, and freed
   // planes are kept for the next frames up to one frame's images.
+  // (A first frame skipped or failed has no plan: the defaults stay.)
   const graph::MemoryEstimate frame_memory = graph::estimate_memory(first->plan);
-  if (!o.cache_mb) cache.set_budget(std::max(frame_memory.peak_bytes, size_t(64) << 20));
-  set_plane_recycling_limit(std::min(kDefaultPlaneRecyclingBytes, frame_memory.peak_bytes));
+  if (frame_memory.peak_bytes > 0) {
+    if (!o.cache_mb) cache.set_budget(std::max(frame_memory.peak_bytes, size_t(64) << 20));
+    set_plane_recycling_limit(std::min(kDefaultPlaneRecyclingBytes, frame_memory.peak_bytes));
+  }
   const bool pipelined =
       pipeline_fits(frame_memory, parallel, compile_options.memory_limit_bytes, o.graph);
 
   // Without --skip-bad-frames the batch ends at its first failed frame: the frames before it
-  // are still written, none after it.
+  // are still written, none after it but those of its own batch (--parallel-frames) that
+  // were written beside it.
   size_t stop_at = frames.size();  // index of the first failed frame, when it ends the batch
   if (first->code != ExitCode::ok && !o.skip_bad_frames) stop_at = 0;
 
@@ -249,10 +253,13 @@ int run_comp(const Options& o) {
       batch.push_back(next == 0 ? std::move(first) : nullptr);  // compiled in its read stage
   };
   using Phase = graph::FrameExecution::Phase;
-  // A frame past the end of the batch is dropped from every stage, its work unused.
-  auto abandoned = [&](size_t index) { return index > stop_at; };
+  // A frame past the end of the batch, as it was known when a step started, is dropped from
+  // every stage, its work unused; a frame that ran its writes is reported.
+  size_t end_known = stop_at;
+  auto abandoned = [&](size_t index) { return index > end_known; };
   take_batch(reading, reading_at);
   while (!reading.empty() || !computing.empty() || !writing.empty()) {
+    end_known = stop_at;
     tbb::task_group group;
     for (size_t i = 0; i < writing.size(); ++i)
       if (!abandoned(writing_at + i)) group.run([&, i] { run_phase(*writing[i], Phase::sinks); });
@@ -267,11 +274,11 @@ int run_comp(const Options& o) {
       });
     }
     group.wait();
+    for (size_t i = 0; i < writing.size(); ++i)
+      if (!abandoned(writing_at + i)) report(*writing[i]);
     note_failures(writing, writing_at);
     note_failures(computing, computing_at);
     note_failures(reading, reading_at);
-    for (size_t i = 0; i < writing.size(); ++i)
-      if (!abandoned(writing_at + i)) report(*writing[i]);
     if (pipelined) {
       writing = std::move(computing);
       writing_at = computing_at;
@@ -282,14 +289,17 @@ int run_comp(const Options& o) {
     } else {
       // Over the memory limit when overlapped: each batch through its stages before the next.
       for (auto phase : {Phase::compute, Phase::sinks}) {
+        end_known = stop_at;
         tbb::task_group stage;
-        for (auto& w : reading)
-          stage.run([&run_phase, fw = w.get(), phase] { run_phase(*fw, phase); });
+        for (size_t i = 0; i < reading.size(); ++i)
+          if (!abandoned(reading_at + i))
+            stage.run([&run_phase, fw = reading[i].get(), phase] { run_phase(*fw, phase); });
         stage.wait();
+        if (phase == Phase::sinks)
+          for (size_t i = 0; i < reading.size(); ++i)
+            if (!abandoned(reading_at + i)) report(*reading[i]);
+        note_failures(reading, reading_at);
       }
-      note_failures(reading, reading_at);
-      for (size_t i = 0; i < reading.size(); ++i)
-        if (!abandoned(reading_at + i)) report(*reading[i]);
       writing.clear();
       computing.clear();
       reading.clear();
