@@ -188,11 +188,6 @@ float float_of_ordered(uint32_t key) {
   return f;
 }
 
-uint8_t quantized(float f) {
-  f = std::isnan(f) ? 0.0f : std::clamp(f, 0.0f, 1.0f);
-  return uint8_t(std::nearbyint(f * 255.0f));
-}
-
 // The codes of `inputs` (ordered bit patterns) per channel: channel c of pixel i is input
 // inputs[c][i]; the transform's channels do not mix, so each is a function of its own input.
 void codes_of(const ColorTransform& t, const std::array<std::vector<uint32_t>, 3>& inputs,
@@ -206,7 +201,7 @@ void codes_of(const ColorTransform& t, const std::array<std::vector<uint32_t>, 3
   t.apply_rows(v[0].data(), v[1].data(), v[2].data(), nullptr, n, 1, n);
   for (size_t c = 0; c < 3; ++c) {
     codes[c].resize(size_t(n));
-    for (int i = 0; i < n; ++i) codes[c][size_t(i)] = quantized(v[c][size_t(i)]);
+    for (int i = 0; i < n; ++i) codes[c][size_t(i)] = code8(v[c][size_t(i)]);
   }
 }
 
@@ -275,7 +270,7 @@ std::unique_ptr<const DisplayCodes8> build_codes8(const ColorTransform& t) {
   std::array<std::vector<float>, 3> nan;
   for (auto& v : nan) v.assign(1, std::numeric_limits<float>::quiet_NaN());
   t.apply_rows(nan[0].data(), nan[1].data(), nan[2].data(), nullptr, 1, 1, 1);
-  for (size_t c = 0; c < 3; ++c) table->nan_code_[c] = quantized(nan[c][0]);
+  for (size_t c = 0; c < 3; ++c) table->nan_code_[c] = code8(nan[c][0]);
   return table;
 }
 

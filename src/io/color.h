@@ -3,7 +3,9 @@
 // Config lookup, as design.md fixes it: --colorconfig, then $OCIO, then the bundled
 // samples/ocio/config.ocio (scene-linear Rec.709, sRGB display).
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
@@ -33,6 +35,13 @@ ColorConfigInfo color_config_info();
 
 // True when the config has this colour space (by name, alias or role).
 bool is_known_colorspace(const std::string& name);
+
+// A value's 8-bit code as the Write node quantises: NaN as 0, clamped to [0, 1], x 255,
+// rounded to nearest even.
+inline uint8_t code8(float f) {
+  f = std::isnan(f) ? 0.0f : std::clamp(f, 0.0f, 1.0f);
+  return uint8_t(std::nearbyint(f * 255.0f));
+}
 
 // A display transform's 8-bit codes, exactly what apply_rows and then the Write node's
 // quantisation (NaN as 0, clamped to [0, 1], x 255, rounded to nearest even) give, without the

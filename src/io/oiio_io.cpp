@@ -392,10 +392,7 @@ void write_oiio(const Image& image, CheckedFile& file, const std::string& final_
           const float* v = planes[size_t(c)]->row(y0 + r);
           uint8_t* o = codes_out + size_t(r) * size_t(w) * size_t(nch) + size_t(c);
           if (c >= colour_channels) {
-            for (int x = 0; x < w; ++x) {
-              const float f = std::isnan(v[x]) ? 0.0f : std::clamp(v[x], 0.0f, 1.0f);
-              o[size_t(x) * size_t(nch)] = uint8_t(std::nearbyint(f * 255.0f));
-            }
+            for (int x = 0; x < w; ++x) o[size_t(x) * size_t(nch)] = code8(v[x]);
           } else {
             // A grey image's one channel goes through the transform as R = G = B; the
             // channels do not mix, so its code is the red channel's.
