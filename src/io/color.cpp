@@ -205,7 +205,9 @@ void codes_of(const ColorTransform& t, const std::array<std::vector<uint32_t>, 3
   }
 }
 
-std::unique_ptr<const DisplayCodes8> build_codes8(const ColorTransform& t) {
+}  // namespace
+
+std::unique_ptr<const DisplayCodes8> DisplayCodes8::of(const ColorTransform& t) {
   auto table = std::make_unique<DisplayCodes8>();
   constexpr uint32_t kLowest = 0x007fffffu;   // ordered -inf
   constexpr uint32_t kHighest = 0xff800000u;  // ordered +inf
@@ -274,12 +276,10 @@ std::unique_ptr<const DisplayCodes8> build_codes8(const ColorTransform& t) {
   return table;
 }
 
-}  // namespace
-
 const DisplayCodes8* ColorTransform::codes8() const {
   if (!impl_) return nullptr;
   std::call_once(impl_->codes_once, [&] {
-    if (!impl_->crosstalk) impl_->codes = build_codes8(*this);
+    if (!impl_->crosstalk) impl_->codes = DisplayCodes8::of(*this);
   });
   return impl_->codes.get();
 }

@@ -51,8 +51,13 @@ inline uint8_t code8(float f) {
 // steps are found once, by bisection over the float bit patterns through the transform
 // itself; a table over the top 16 bits of the (order-preserving) bit pattern gives the code at
 // the bottom of each bucket, so a lookup compares against at most the few steps inside one.
+class ColorTransform;
 class DisplayCodes8 {
  public:
+  // Null when the transform mixes channels or a channel's codes do not rise with its input
+  // (checked against the transform on each step's neighbours and 8 inputs per bucket).
+  static std::unique_ptr<const DisplayCodes8> of(const ColorTransform& transform);
+
   uint8_t code(int channel, float value) const {
     uint32_t bits;
     std::memcpy(&bits, &value, sizeof bits);
@@ -69,6 +74,7 @@ class DisplayCodes8 {
     return (bits & 0x80000000u) ? ~bits : bits | 0x80000000u;
   }
 
+ private:
   struct Channel {
     std::array<uint32_t, 256> step{};  // step[k]: the least input (ordered) whose code is >= k
     std::vector<uint8_t> bucket_code;  // per key >> 16: the code of the bucket's least input
