@@ -279,32 +279,14 @@ int run_comp(const Options& o) {
     note_failures(writing, writing_at);
     note_failures(computing, computing_at);
     note_failures(reading, reading_at);
-    if (pipelined) {
-      writing = std::move(computing);
-      writing_at = computing_at;
-      computing = std::move(reading);
-      computing_at = reading_at;
-      reading.clear();
-      take_batch(reading, reading_at);
-    } else {
-      // Over the memory limit when overlapped: each batch through its stages before the next.
-      for (auto phase : {Phase::compute, Phase::sinks}) {
-        end_known = stop_at;
-        tbb::task_group stage;
-        for (size_t i = 0; i < reading.size(); ++i)
-          if (!abandoned(reading_at + i))
-            stage.run([&run_phase, fw = reading[i].get(), phase] { run_phase(*fw, phase); });
-        stage.wait();
-        if (phase == Phase::sinks)
-          for (size_t i = 0; i < reading.size(); ++i)
-            if (!abandoned(reading_at + i)) report(*reading[i]);
-        note_failures(reading, reading_at);
-      }
-      writing.clear();
-      computing.clear();
-      reading.clear();
-      take_batch(reading, reading_at);
-    }
+    writing = std::move(computing);
+    writing_at = computing_at;
+    computing = std::move(reading);
+    computing_at = reading_at;
+    reading.clear();
+    // Over the memory limit when overlapped, a batch goes through its three stages before
+    // the next one reads.
+    if (pipelined || (computing.empty() && writing.empty())) take_batch(reading, reading_at);
   }
   if (o.stats) print_stats(total_stats);
   if (failed == 0) return int(ExitCode::ok);

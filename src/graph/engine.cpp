@@ -459,16 +459,16 @@ void Cache::insert(uint64_t hash, std::shared_ptr<const Image> image) {
   entries_.push_front(Entry{hash, std::move(image), bytes});
   index_[hash] = entries_.begin();
   bytes_ += bytes;
-  while (bytes_ > budget_) {
-    bytes_ -= entries_.back().bytes;
-    index_.erase(entries_.back().hash);
-    entries_.pop_back();
-  }
+  evict_over_budget();
 }
 
 void Cache::set_budget(size_t budget_bytes) {
   std::lock_guard lock(mutex_);
   budget_ = budget_bytes;
+  evict_over_budget();
+}
+
+void Cache::evict_over_budget() {
   while (bytes_ > budget_) {
     bytes_ -= entries_.back().bytes;
     index_.erase(entries_.back().hash);
@@ -747,7 +747,7 @@ struct PlanRun {
   const Plan& plan;
   Cache& cache;
   RunStats& stats;
-  std::optional<Request> target;
+  const Request* target;  // null: every sink; else evaluate()'s request, which outlives the run
   std::vector<PlanStep> steps;
   StepLayout layout;
   std::vector<std::vector<uint64_t>> hashes;
@@ -783,7 +783,7 @@ PlanRun::PlanRun(const Plan& of, Cache& with, RunStats& into, const Request* req
     : plan(of),
       cache(with),
       stats(into),
-      target(request ? std::optional<Request>(*request) : std::nullopt),
+      target(request),
       steps(steps_for(of, request)),
       layout(of, steps),
       hashes(output_hashes(of)),
@@ -797,13 +797,12 @@ PlanRun::PlanRun(const Plan& of, Cache& with, RunStats& into, const Request* req
       stats.nodes[p].type = plan.nodes[p].source->type;
     }
   }
-  const Request* request_ptr = target ? &*target : nullptr;
   for (size_t s = 0; s < steps.size(); ++s) {
     const PlanStep& step = steps[s];
     if (layout.kind_of(step.nodes.back()) == NodeKind::sink) continue;
     bool all = true;
     std::vector<std::pair<std::pair<int, int>, std::shared_ptr<const Image>>> found;
-    for (auto out : layout.outputs(step, request_ptr)) {
+    for (auto out : layout.outputs(step, target)) {
       auto image = cache.find(hashes[size_t(out.first)][size_t(out.second)]);
       // A cached image made for a smaller region does not serve a larger one.
       if (!image || !image->data_window().contains(regions[size_t(out.first)])) {
@@ -848,7 +847,6 @@ void PlanRun::run_step(size_t s) {
     return;
   }
   if (!needed[s]) return;
-  const Request* request_ptr = target ? &*target : nullptr;
   const int root_index = step.nodes.back();
   const PlanNode& root = plan.nodes[size_t(root_index)];
   const NodeKind kind = layout.kind_of(root_index);
@@ -890,7 +888,7 @@ void PlanRun::run_step(size_t s) {
       }
       // A source writes its outputs whole (SourceNode), so only a black one needs them clear.
       const bool written_whole = kind == NodeKind::source && !root.black;
-      for (auto out : layout.outputs(step, request_ptr)) {
+      for (auto out : layout.outputs(step, target)) {
         args.outputs.resize(size_t(out.second), nullptr);
         auto image = allocate(root.output_formats[size_t(out.second)], region, written_whole);
         args.outputs.push_back(image.get());

@@ -96,6 +96,7 @@ class Cache {
   void keep_only(std::unordered_set<uint64_t> hashes);
 
  private:
+  void evict_over_budget();  // least recently used first; the mutex is held
   struct Entry {
     uint64_t hash;
     std::shared_ptr<const Image> image;

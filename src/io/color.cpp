@@ -220,7 +220,7 @@ std::unique_ptr<const DisplayCodes8> DisplayCodes8::of(const ColorTransform& t) 
   std::array<std::vector<uint8_t>, 3> codes;
   for (int round = 0; round < 34; ++round) {
     for (size_t c = 0; c < 3; ++c) {
-      inputs[c].assign(255, kLowest);
+      inputs[c].resize(255);
       for (size_t k = 1; k < 256; ++k)
         inputs[c][k - 1] = uint32_t(std::min<uint64_t>((lo[c][k] + hi[c][k]) / 2, kHighest));
     }
@@ -240,7 +240,7 @@ std::unique_ptr<const DisplayCodes8> DisplayCodes8::of(const ColorTransform& t) 
     ch.step[0] = 0;
     for (size_t k = 1; k < 256; ++k) {
       if (lo[c][k] != hi[c][k]) return nullptr;  // did not converge: not a step function
-      ch.step[k] = uint32_t(std::min<uint64_t>(hi[c][k], 0xffffffffu));
+      ch.step[k] = uint32_t(hi[c][k]);           // at most one past +inf
       if (ch.step[k] < ch.step[k - 1]) return nullptr;
     }
     ch.bucket_code.resize(65536);
