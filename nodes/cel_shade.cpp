@@ -30,21 +30,19 @@ V Clamp01(D d, V v) {
   return hn::Min(hn::Max(v, hn::Zero(d)), hn::Set(d, 1.0f));
 }
 
-// x^p for x > 0, 0 otherwise.
-V Power(D d, V x, float p) {
-  return hn::IfThenElseZero(hn::Gt(x, hn::Zero(d)), PowerOfPositive(d, x, hn::Set(d, p)));
-}
-
+// The sRGB curves for c in [0, 1] (the curve's lanes see x >= 0.0031308 and >= 0.052, where
+// FastPower holds; the others take the linear segment).
 V SrgbEncode(D d, V c) {
   const auto linear = hn::Mul(c, hn::Set(d, 12.92f));
   const auto curve =
-      hn::Sub(hn::Mul(hn::Set(d, 1.055f), Power(d, c, 1.0f / 2.4f)), hn::Set(d, 0.055f));
+      hn::MulSub(hn::Set(d, 1.055f), FastPower(d, c, 1.0f / 2.4f), hn::Set(d, 0.055f));
   return hn::IfThenElse(hn::Le(c, hn::Set(d, 0.0031308f)), linear, curve);
 }
 
 V SrgbDecode(D d, V c) {
-  const auto linear = hn::Div(c, hn::Set(d, 12.92f));
-  const auto curve = Power(d, hn::Div(hn::Add(c, hn::Set(d, 0.055f)), hn::Set(d, 1.055f)), 2.4f);
+  const auto linear = hn::Mul(c, hn::Set(d, 1.0f / 12.92f));
+  const auto curve =
+      FastPower(d, hn::Mul(hn::Add(c, hn::Set(d, 0.055f)), hn::Set(d, 1.0f / 1.055f)), 2.4f);
   return hn::IfThenElse(hn::Le(c, hn::Set(d, 0.04045f)), linear, curve);
 }
 
@@ -194,12 +192,12 @@ void LightnessRow(const float* r, const float* g, const float* b, int width, boo
                   float* out) {
   const D d;
   for (int x = 0; x < width; x += int(hn::Lanes(d))) {
-    V c[3] = {Clamp01(d, hn::Load(d, r + x)), Clamp01(d, hn::Load(d, g + x)),
-              Clamp01(d, hn::Load(d, b + x))};
-    if (srgb)
-      for (auto& v : c) v = SrgbEncode(d, v);
-    const auto M = hn::Max(hn::Max(c[0], c[1]), c[2]);
-    const auto m = hn::Min(hn::Min(c[0], c[1]), c[2]);
+    const auto cr = Clamp01(d, hn::Load(d, r + x)), cg = Clamp01(d, hn::Load(d, g + x)),
+               cb = Clamp01(d, hn::Load(d, b + x));
+    // The curve is increasing: the encoded max and min are the max and min encoded.
+    auto M = hn::Max(hn::Max(cr, cg), cb);
+    auto m = hn::Min(hn::Min(cr, cg), cb);
+    if (srgb) M = SrgbEncode(d, M), m = SrgbEncode(d, m);
     hn::Store(hn::Mul(hn::Add(M, m), hn::Set(d, 0.5f)), d, out + x);
   }
 }

@@ -129,23 +129,22 @@ int IdEdgesRow(const float* id, const float* below, int width, float* mask) {
   return x;
 }
 
-// kernels::splat_coverage as a gather: every output pixel takes the maximum over the offsets
+// kernels::splat_coverage as a gather: every output pixel takes the maximum over the taps
 // (dx, dy) of clamp(reach(x + dx, y + dy) - |(dx, dy)|, 0, 1), where reach is w / 2 + 0.5 at
-// an edge pixel and -1e30 elsewhere (rows padded by `pad` with -1e30 on both sides).
-void SplatRow(const float* const* reach_rows, int rows, int pad, int width, float* out) {
+// an edge pixel and -1e30 elsewhere (rows padded with -1e30 on both sides). Only taps nearer
+// than the largest reach can add anything (farther ones clamp to 0, and 0 is where coverage
+// starts), so the caller passes only those: 9 of the 25 offsets for 2 px lines.
+void SplatRow(const float* const* reach_rows, const kernels::SplatTap* taps, int tap_count,
+              int width, float* out) {
   const D d;
   const auto zero = hn::Zero(d), one = hn::Set(d, 1.0f);
-  const int centre = rows / 2;
   for (int x = 0; x < width; x += int(hn::Lanes(d))) {
     auto coverage = zero;
-    for (int r = 0; r < rows; ++r) {
-      if (!reach_rows[r]) continue;  // outside the image
-      const float dy = float(r - centre);
-      for (int dx = -pad; dx <= pad; ++dx) {
-        const float distance = std::sqrt(float(dx) * float(dx) + dy * dy);
-        const auto c = hn::Sub(hn::LoadU(d, reach_rows[r] + x + dx), hn::Set(d, distance));
-        coverage = hn::Max(coverage, hn::Min(hn::Max(c, zero), one));
-      }
+    for (int t = 0; t < tap_count; ++t) {
+      const float* row = reach_rows[taps[t].row];
+      if (!row) continue;  // outside the image
+      const auto c = hn::Sub(hn::LoadU(d, row + x + taps[t].dx), hn::Set(d, taps[t].distance));
+      coverage = hn::Max(coverage, hn::Min(hn::Max(c, zero), one));
     }
     hn::Store(coverage, d, out + x);
   }
@@ -298,13 +297,23 @@ void splat_coverage_simd(const Plane& mask, const Plane& width_px, int first_row
     for (int x = 0; x < w; ++x)
       row[x] = mask.at(x, ey - first_row) > 0 ? width_px.at(x, ey - first_row) / 2 + 0.5f : -1e30f;
   }
+  // The taps nearer than the largest reach a pixel can have (the distance computed as the
+  // reference computes it).
+  const float max_reach = max_width_px / 2 + 0.5f;
+  std::vector<SplatTap> taps;
+  for (int dy = -reach; dy <= reach; ++dy)
+    for (int dx = -pad; dx <= pad; ++dx) {
+      const float distance = std::sqrt(float(dx) * float(dx) + float(dy) * float(dy));
+      if (distance < max_reach) taps.push_back({dy + reach, dx, distance});
+    }
   std::vector<const float*> window(size_t(2 * reach + 1));
   for (int y = y0; y < y1; ++y) {
     for (int k = -reach; k <= reach; ++k) {
       const int ey = y + k;
       window[size_t(k + reach)] = ey >= e0 && ey < e1 ? rows.row(ey - e0) + margin : nullptr;
     }
-    HWY_DYNAMIC_DISPATCH(SplatRow)(window.data(), 2 * reach + 1, pad, w, coverage.row(y - y0));
+    HWY_DYNAMIC_DISPATCH(SplatRow)
+    (window.data(), taps.data(), int(taps.size()), w, coverage.row(y - y0));
   }
 }
 
@@ -571,12 +580,17 @@ class OutlineNode : public graph::StencilNode {
         if (!masks[size_t(kind)] || styles_[size_t(kind)].color != colour) continue;
         drawn[size_t(kind)] = true;
         const Plane& m = *masks[size_t(kind)];
-        for (int y = e0; y < e1; ++y)
-          for (int x = 0; x < w; ++x)
-            if (m.at(x, y - m0) > 0) {
-              lines.at(x, y - e0) = 1.0f;
-              widths.at(x, y - e0) = std::max(widths.at(x, y - e0), styles_[size_t(kind)].width_px);
-            }
+        const float width_px = styles_[size_t(kind)].width_px;
+        for (int y = e0; y < e1; ++y) {  // branch-free, so the compiler vectorises it
+          const float* edge = m.row(y - m0);
+          float* line = lines.row(y - e0);
+          float* width = widths.row(y - e0);
+          for (int x = 0; x < w; ++x) {
+            const bool on = edge[x] > 0;
+            line[x] = on ? 1.0f : line[x];
+            width[x] = on ? std::max(width[x], width_px) : width[x];
+          }
+        }
       }
       if (reference_depth_ > 0 && z)
         for (int y = e0; y < e1; ++y)
@@ -593,31 +607,39 @@ class OutlineNode : public graph::StencilNode {
     auto& channels = out.channels();
     const bool one_colour =
         layers.size() <= 1 && (layers.empty() || layers[0].color == hull_color_);
+    const int rw = region.width();
     for (int y = y0; y < y1; ++y) {
-      for (int x = 0; x < region.width(); ++x) {
+      std::array<float*, 4> out_row;
+      for (int k = 0; k < 4; ++k) out_row[size_t(k)] = channels[size_t(k)].plane.row(y - oy);
+      if (one_colour) {
+        // The lines and the hull as one coverage (their maximum), in one colour; premultiplied
+        // (the colour is given unpremultiplied, as a user picks it). Branch-free per pixel.
+        const std::array<float, 4>& colour = layers.empty() ? hull_color_ : layers[0].color;
+        const float* line = layers.empty() ? nullptr : layers[0].coverage.row(y - y0) + ox;
+        const float* hull_row = hull ? hull->row(y) + ox : nullptr;
+        float* alpha = out_row[3];
+        for (int x = 0; x < rw; ++x) {
+          const float h_cover = hull_row ? std::clamp(hull_row[x], 0.0f, 1.0f) : 0.0f;
+          float a = line ? line[x] : h_cover;
+          if (hull_row) a = std::max(a, h_cover);
+          alpha[x] = a * colour[3];
+        }
+        for (int k = 0; k < 3; ++k)
+          for (int x = 0; x < rw; ++x) out_row[size_t(k)][x] = colour[size_t(k)] * alpha[x];
+        continue;
+      }
+      for (int x = 0; x < rw; ++x) {
         const int lx = x + ox;
         const float h_cover = hull ? std::clamp(hull->at(lx, y), 0.0f, 1.0f) : 0.0f;
         std::array<float, 4> c{};  // premultiplied RGBA
-        if (one_colour) {
-          // The lines and the hull as one coverage (their maximum), in one colour.
-          const std::array<float, 4>& colour = layers.empty() ? hull_color_ : layers[0].color;
-          float a = layers.empty() ? h_cover : layers[0].coverage.at(lx, y - y0);
-          if (hull) a = std::max(a, h_cover);
-          a *= colour[3];
-          // Premultiplied: the colour is given unpremultiplied, as a user picks it.
-          for (int k = 0; k < 3; ++k) c[size_t(k)] = colour[size_t(k)] * a;
-          c[3] = a;
-        } else {
-          auto over = [&](const std::array<float, 4>& colour, float coverage) {
-            const float a = coverage * colour[3];
-            for (int k = 0; k < 3; ++k)
-              c[size_t(k)] = colour[size_t(k)] * a + c[size_t(k)] * (1 - a);
-            c[3] = a + c[3] * (1 - a);
-          };
-          if (hull) over(hull_color_, h_cover);
-          for (const Layer& layer : layers) over(layer.color, layer.coverage.at(lx, y - y0));
-        }
-        for (int k = 0; k < 4; ++k) channels[size_t(k)].plane.at(x, y - oy) = c[size_t(k)];
+        auto over = [&](const std::array<float, 4>& colour, float coverage) {
+          const float a = coverage * colour[3];
+          for (int k = 0; k < 3; ++k) c[size_t(k)] = colour[size_t(k)] * a + c[size_t(k)] * (1 - a);
+          c[3] = a + c[3] * (1 - a);
+        };
+        if (hull) over(hull_color_, h_cover);
+        for (const Layer& layer : layers) over(layer.color, layer.coverage.at(lx, y - y0));
+        for (int k = 0; k < 4; ++k) out_row[size_t(k)][x] = c[size_t(k)];
       }
     }
   }

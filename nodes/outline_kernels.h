@@ -46,6 +46,10 @@ void normal_edges_row_reference(const Plane& nx, const Plane& ny, const Plane& n
 void splat_coverage(const Plane& mask, const Plane& width_px, int first_row, float max_width_px,
                     Plane& coverage, int y0, int y1);
 // The same as a gather over the disk's offsets, a Highway row kernel: equal bit for bit.
+struct SplatTap {  // one offset of the gather: source row (0 is y - reach), dx, |(dx, dy)|
+  int row, dx;
+  float distance;
+};
 void splat_coverage_simd(const Plane& mask, const Plane& width_px, int first_row,
                          float max_width_px, Plane& coverage, int y0, int y1);
 

@@ -582,8 +582,9 @@ Region stencil_window(const PlanNode& n, const Region& region, const ImageFormat
   return aligned(grown.intersect(display_of(input)));
 }
 
-// Pixel steps write every row of every output channel (process_row's contract), so their
-// outputs need no zero fill; other nodes get zero-filled outputs.
+// Pixel steps, stencils and sources write every pixel of every output channel (their
+// contracts in node.h), so their outputs need no zero fill; `written_whole` false gives
+// zero-filled outputs.
 std::shared_ptr<Image> allocate(const ImageFormat& format, const Region& window,
                                 bool written_whole) {
   auto image = std::make_shared<Image>(format.width, format.height, window);
@@ -886,8 +887,10 @@ void PlanRun::run_step(size_t s) {
                                                : display_of(format)));
         args.inputs.push_back(windows.back().get());
       }
-      // A source writes its outputs whole (SourceNode), so only a black one needs them clear.
-      const bool written_whole = kind == NodeKind::source && !root.black;
+      // Sources and stencils write their outputs whole (SourceNode, StencilNode), so only a
+      // black source needs them clear.
+      const bool written_whole =
+          (kind == NodeKind::source || kind == NodeKind::stencil) && !root.black;
       for (auto out : layout.outputs(step, target)) {
         args.outputs.resize(size_t(out.second), nullptr);
         auto image = allocate(root.output_formats[size_t(out.second)], region, written_whole);

@@ -219,7 +219,9 @@ class PixelNode : public Node {
 };
 
 // Output rows [y0, y1) (display coordinates, inside the outputs' data window) from input
-// windows that reach halo_px() pixels beyond the outputs' on every side (RunArgs).
+// windows that reach halo_px() pixels beyond the outputs' on every side (RunArgs). run_rows
+// writes every pixel of those rows in every output channel: outputs come uninitialized (a
+// recycled block keeps its old pixels; Regions.EveryNodeWritesAllOfItsRecycledOutputs).
 class StencilNode : public Node {
  public:
   NodeKind kind() const final { return NodeKind::stencil; }

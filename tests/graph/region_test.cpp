@@ -11,7 +11,9 @@
 #include <string>
 
 #include "graph/engine.h"
+#include "io/image_io.h"
 #include "nodes/all_nodes.h"
+#include "nodes/node_test_support.h"
 #include "support/test_support.h"
 
 namespace inkpass::graph {
@@ -20,12 +22,12 @@ namespace {
 const std::string kAovs =
     std::string(INKPASS_SOURCE_DIR) + "/tests/data/comp/still_life_128x96.exr";
 
-// Every node type of the registry on a real 128x96 render; the test below checks that none
-// is missing, so a new node type must be added here.
-std::string every_node_graph() {
+// Every node type of the registry on a real 128x96 render (or `aovs`); the test below checks
+// that none is missing, so a new node type must be added here.
+std::string every_node_graph(const std::string& aovs = kAovs) {
   return R"({"format": "inkpass-graph", "version": 1, "nodes": {
     "aovs":    {"type": "Read", "params": {"path": ")" +
-         kAovs + R"("}},
+         aovs + R"("}},
     "paper":   {"type": "Constant", "params": {"color": [0.95, 0.9, 0.8, 1]}},
     "soft":    {"type": "Blur", "inputs": {"image": "aovs.beauty"}, "params": {"sigma_px": 2.5}},
     "graded":  {"type": "Grade", "inputs": {"image": "soft"}, "params": {"gamma": 1.2, "lift": 0.02}},
@@ -68,9 +70,9 @@ class Regions : public ::testing::Test {
   Graph graph;
   Plan plan;
 
-  void load(bool fuse = true) {
+  void load(bool fuse = true, const std::string& aovs = kAovs) {
     std::vector<Diagnostic> diagnostics;
-    ASSERT_TRUE(load_graph_text(every_node_graph(), dir.file("g.jsonc"), nodes::registry(), {},
+    ASSERT_TRUE(load_graph_text(every_node_graph(aovs), dir.file("g.jsonc"), nodes::registry(), {},
                                 graph, diagnostics))
         << diagnostics.front().format();
     ExitCode code;
@@ -224,6 +226,59 @@ TEST_F(Regions, InsideAFusedChainAndOutsideTheFrame) {
   EXPECT_TRUE(outside->data_window().empty());
   EXPECT_THROW(evaluate(plan, cache, stats, Request{int(plan.nodes.size()), 0, {}}),
                std::invalid_argument);
+}
+
+// Pixel steps, stencils and sources get their outputs uninitialized (engine.cpp, allocate):
+// recycled blocks keep their old pixels, so every node must write all of each output. Every
+// node type, unfused so each output is its own allocation, on the render scaled up to 640x480
+// so planes are big enough to be recycled (core/image.h), with the pool full of NaN blocks:
+// every node's output equals the run on fresh pages, bit for bit.
+TEST_F(Regions, EveryNodeWritesAllOfItsRecycledOutputs) {
+  constexpr int kScale = 5, kW = 128 * kScale, kH = 96 * kScale;
+  const Image small = io::read_image(kAovs);
+  Image big(kW, kH);
+  big.metadata() = small.metadata();
+  for (const Channel& c : small.channels()) {
+    Plane& p = big.add_channel(c.name);
+    for (int y = 0; y < kH; ++y)
+      for (int x = 0; x < kW; ++x) p.at(x, y) = c.plane.at(x / kScale, y / kScale);
+  }
+  const std::string path = dir.file("big_aovs.exr");
+  io::WriteOptions options;
+  options.default_type = io::PixelType::float32;
+  io::write_image(big, path, options);
+  load(false, path);
+  auto outputs = [&] {
+    Cache cache;
+    RunStats stats;
+    std::vector<std::shared_ptr<const Image>> images;
+    for (size_t p = 0; p < plan.nodes.size(); ++p)
+      if (plan.nodes[p].source->spec->kind != NodeKind::sink)
+        images.push_back(evaluate(plan, cache, stats, Request{int(p), 0, big.region()}));
+    return images;
+  };
+  set_plane_recycling_limit(0);
+  const auto fresh = outputs();
+  set_plane_recycling_limit(kDefaultPlaneRecyclingBytes);
+  {
+    std::vector<Plane> poison;
+    for (int i = 0; i < 90; ++i) {  // one run allocates about 80 planes of that size
+      poison.push_back(Plane::uninitialized(kW, kH));
+      poison.back().fill(std::numeric_limits<float>::quiet_NaN());
+    }
+  }
+  ASSERT_GE(recycled_plane_bytes(), size_t(90) << 20);
+  const auto recycled = outputs();
+  ASSERT_EQ(recycled.size(), fresh.size());
+  size_t compared = 0;
+  for (size_t p = 0, i = 0; p < plan.nodes.size(); ++p) {
+    if (plan.nodes[p].source->spec->kind == NodeKind::sink) continue;
+    EXPECT_EQ(test::first_bit_difference(*recycled[i], *fresh[i]), "")
+        << plan.nodes[p].source->id << " (" << plan.nodes[p].source->type << ")";
+    compared += fresh[i]->channels().size();
+    ++i;
+  }
+  EXPECT_GT(compared, 50u);
 }
 
 }  // namespace

@@ -240,8 +240,19 @@ TEST(CelShade, ValuesEdgesAndAlbedoSimdMatchTheReferenceOnEveryTarget) {
         }
       }
       for (int x = 0; x < kWidth; ++x) {
+        // rgb: the encoded colour. hsl: L, and the colour H', S, L stand for (H' and S are
+        // ill-conditioned where chroma or 1 - |2L - 1| is near 0: a last-bit difference in
+        // the sRGB curve moves them far there, but not the colour).
+        std::array<float, 3> s{simd_values.at(x, 0), simd_values.at(x, 1), simd_values.at(x, 2)};
+        std::array<float, 3> r{reference_values.at(x, 0), reference_values.at(x, 1),
+                               reference_values.at(x, 2)};
+        if (p.hsl) {
+          EXPECT_NEAR(s[2], r[2], 2e-6f) << hwy::TargetName(target) << " x=" << x;
+          s = hsl_to_rgb({s[0], s[1], s[2]});
+          r = hsl_to_rgb({r[0], r[1], r[2]});
+        }
         for (int k = 0; k < 3; ++k)
-          EXPECT_NEAR(simd_values.at(x, k), reference_values.at(x, k), 2e-6f)
+          EXPECT_NEAR(s[size_t(k)], r[size_t(k)], 2e-6f)
               << hwy::TargetName(target) << " hsl=" << p.hsl << " x=" << x;
         // Soft edges everywhere: no band flips, only the sRGB curves' last bits.
         EXPECT_NEAR(simd.r.at(x, 0), reference.r.at(x, 0), 2e-5f) << x;

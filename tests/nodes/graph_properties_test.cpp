@@ -260,43 +260,6 @@ TEST_F(CompGraph, InkpassSimdOffEnvironmentSelectsTheReference) {
   EXPECT_NE(test::first_bit_difference(io::read_image(dir_.file("out.exr")), reference), "");
 }
 
-// The engine gives pixel steps recycled planes without a zero fill (core/image.h): every pixel
-// node must write all of each output row. Every pixel node type, unfused so each output is
-// its own allocation, on planes big enough to be recycled, with the pool full of NaN blocks:
-// the output equals the run without recycling, bit for bit.
-TEST_F(CompGraph, PixelNodesWriteAllOfTheirRecycledOutputs) {
-  constexpr int width = 600, height = 500;  // 1.2 MB planes: mmap'd blocks, recycled
-  input("a.exr", test::random_image(width, height, {"R", "G", "B", "A"}, 0, 1, 21));
-  input("b.exr", test::random_image(width, height, {"R", "G", "B", "A"}, 0, 1, 22));
-  const std::string nodes = read_of("a", "a.exr") + "," + read_of("b", "b.exr") + R"(,
-      "grade": { "type": "Grade", "inputs": { "image": "a.beauty" }, "params": { "gamma": 1.3 } },
-      "cel": { "type": "CelShade", "inputs": { "image": "grade" } },
-      "xyz": { "type": "ColorSpace", "inputs": { "image": "cel" }, "params": { "to": "cie_xyz_d65" } },
-      "multiply": { "type": "Multiply", "inputs": { "a": "xyz", "b": "b.beauty" } },
-      "add": { "type": "Add", "inputs": { "a": "multiply", "b": "b.beauty" } },
-      "screen": { "type": "Screen", "inputs": { "a": "add", "b": "b.beauty" } },
-      "mix": { "type": "Mix", "inputs": { "a": "screen", "b": "b.beauty" }, "params": { "mix": 0.4 } },
-      "over": { "type": "Over", "inputs": { "fg": "mix", "bg": "b.beauty" } },
-      "shuffle": { "type": "Shuffle", "inputs": { "image": "over", "b": "a.beauty" },
-                   "params": { "map": { "R": "G", "G": "b.R", "B": "B", "A": 1 } } }, )" +
-                            write_of("shuffle");
-  graph::CompileOptions unfused;
-  unfused.fuse = false;
-  set_plane_recycling_limit(0);
-  auto fresh = run(nodes, "shuffle", unfused);
-  set_plane_recycling_limit(kDefaultPlaneRecyclingBytes);
-  {
-    std::vector<Plane> poison;
-    for (int i = 0; i < 80; ++i) {
-      poison.push_back(Plane::uninitialized(width, height));
-      poison.back().fill(std::numeric_limits<float>::quiet_NaN());
-    }
-  }
-  ASSERT_GE(recycled_plane_bytes(), size_t(80) << 20);
-  auto recycled = run(nodes, "shuffle", unfused);
-  EXPECT_EQ(test::first_bit_difference(*recycled, *fresh), "");
-}
-
 }  // namespace
 
 }  // namespace inkpass
