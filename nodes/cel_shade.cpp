@@ -26,20 +26,20 @@ namespace hn = hwy::HWY_NAMESPACE;
 using D = hn::ScalableTag<float>;
 using V = hn::Vec<D>;
 
-V Clamp01(D d, V v) {
+HWY_INLINE V Clamp01(D d, V v) {
   return hn::Min(hn::Max(v, hn::Zero(d)), hn::Set(d, 1.0f));
 }
 
 // The sRGB curves for c in [0, 1] (the curve's lanes see x >= 0.0031308 and >= 0.052, where
 // FastPower holds; the others take the linear segment).
-V SrgbEncode(D d, V c) {
+HWY_INLINE V SrgbEncode(D d, V c) {
   const auto linear = hn::Mul(c, hn::Set(d, 12.92f));
   const auto curve =
       hn::MulSub(hn::Set(d, 1.055f), FastPower(d, c, 1.0f / 2.4f), hn::Set(d, 0.055f));
   return hn::IfThenElse(hn::Le(c, hn::Set(d, 0.0031308f)), linear, curve);
 }
 
-V SrgbDecode(D d, V c) {
+HWY_INLINE V SrgbDecode(D d, V c) {
   const auto linear = hn::Mul(c, hn::Set(d, 1.0f / 12.92f));
   const auto curve =
       FastPower(d, hn::Mul(hn::Add(c, hn::Set(d, 0.055f)), hn::Set(d, 1.0f / 1.055f)), 2.4f);
@@ -49,7 +49,7 @@ V SrgbDecode(D d, V c) {
 // The staircase of method.md §2 with smooth steps: t = c*n (+0.5 for nearest); the step
 // nearest to t is at m = round(t); value = m - 1 + smoothstep(-w/2, w/2, t - m), which is
 // floor(t) when w = 0. `edge`: per-pixel widths w, or null for the quantizer's softness.
-V Quantize(D d, V c, const kernels::CelParams::Quantizer& q, const float* edge, int x) {
+HWY_INLINE V Quantize(D d, V c, const kernels::CelParams::Quantizer& q, const float* edge, int x) {
   if (q.shades <= 0) return c;
   const auto n = hn::Set(d, float(q.shades));
   auto t = hn::Add(hn::Mul(c, n), hn::Set(d, q.nearest ? 0.5f : kernels::kFloorSlack));
@@ -67,19 +67,22 @@ V Quantize(D d, V c, const kernels::CelParams::Quantizer& q, const float* edge, 
 }
 
 // The pixel's colour unpremultiplied, scaled by the gain, clamped to [0, 1] and encoded.
-void LoadColour(D d, const kernels::CelRow& in, const kernels::CelParams& p, int x, V alpha,
-                V c[3]) {
+HWY_INLINE void LoadColour(D d, const kernels::CelRow& in, const kernels::CelParams& p, int x,
+                           V alpha, V c[3]) {
   const auto divisor = hn::IfThenElse(hn::Gt(alpha, hn::Zero(d)), alpha, hn::Set(d, 1.0f));
   const auto gain = hn::Set(d, p.gain);
   const float* rgb[3] = {in.r, in.g, in.b};
+  // Opaque and empty pixels divide by 1: skip the divisions where every lane does.
+  const bool unpremultiply = !hn::AllTrue(d, hn::Eq(divisor, hn::Set(d, 1.0f)));
   for (int i = 0; i < 3; ++i) {
-    c[i] = Clamp01(d, hn::Mul(hn::Div(hn::Load(d, rgb[i] + x), divisor), gain));
+    const auto v = hn::Load(d, rgb[i] + x);
+    c[i] = Clamp01(d, hn::Mul(unpremultiply ? hn::Div(v, divisor) : v, gain));
     if (p.srgb) c[i] = SrgbEncode(d, c[i]);
   }
 }
 
 // RGB -> HSL (method.md §2), ties resolved R, then G, then B as the reference does.
-void ToHsl(D d, const V c[3], V& h, V& s, V& l) {
+HWY_INLINE void ToHsl(D d, const V c[3], V& h, V& s, V& l) {
   const auto zero = hn::Zero(d);
   const auto one = hn::Set(d, 1.0f);
   const auto M = hn::Max(hn::Max(c[0], c[1]), c[2]);
@@ -87,11 +90,14 @@ void ToHsl(D d, const V c[3], V& h, V& s, V& l) {
   const auto chroma = hn::Sub(M, m);
   const auto grey = hn::Le(chroma, zero);
   const auto safe_chroma = hn::IfThenElse(grey, one, chroma);
-  auto h_r = hn::Div(hn::Sub(c[1], c[2]), safe_chroma);
-  h_r = hn::IfThenElse(hn::Lt(h_r, zero), hn::Add(h_r, hn::Set(d, 6.0f)), h_r);
-  const auto h_g = hn::Add(hn::Div(hn::Sub(c[2], c[0]), safe_chroma), hn::Set(d, 2.0f));
-  const auto h_b = hn::Add(hn::Div(hn::Sub(c[0], c[1]), safe_chroma), hn::Set(d, 4.0f));
-  h = hn::IfThenElse(hn::Eq(M, c[0]), h_r, hn::IfThenElse(hn::Eq(M, c[1]), h_g, h_b));
+  // The sector's numerator first, so one division serves the three cases.
+  const auto is_r = hn::Eq(M, c[0]), is_g = hn::AndNot(is_r, hn::Eq(M, c[1]));
+  const auto numerator = hn::IfThenElse(
+      is_r, hn::Sub(c[1], c[2]), hn::IfThenElse(is_g, hn::Sub(c[2], c[0]), hn::Sub(c[0], c[1])));
+  const auto ratio = hn::Div(numerator, safe_chroma);
+  const auto h_r = hn::IfThenElse(hn::Lt(ratio, zero), hn::Add(ratio, hn::Set(d, 6.0f)), ratio);
+  h = hn::IfThenElse(is_r, h_r,
+                     hn::Add(ratio, hn::IfThenElse(is_g, hn::Set(d, 2.0f), hn::Set(d, 4.0f))));
   h = hn::IfThenElseZero(hn::Not(grey), h);
   l = hn::Mul(hn::Add(M, m), hn::Set(d, 0.5f));
   const auto s_denominator = hn::Sub(one, hn::Abs(hn::Sub(hn::Add(l, l), one)));

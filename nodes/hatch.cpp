@@ -57,8 +57,17 @@ void HatchLookupRow(const kernels::PackedTam& packed, const kernels::LookupRow& 
                     float* out) {
   const D d;
   const DI di;
-  const int finest_size = packed.size[0];
+  // Sizes are powers of two, so size / finest is exact as a product with 1 / finest.
+  const auto inverse_finest = hn::Set(d, 1.0f / float(packed.size[0]));
   const auto last = hn::Set(d, float(packed.levels - 1));
+  // A level's size and first texels by compare and select (a handful of levels): cheaper
+  // than two gathers.
+  auto per_level = [&](const std::vector<int32_t>& table, VI k) {
+    auto value = hn::Set(di, table[0]);
+    for (int i = 1; i < packed.levels; ++i)
+      value = hn::IfThenElse(hn::Eq(k, hn::Set(di, i)), hn::Set(di, table[size_t(i)]), value);
+    return value;
+  };
   for (int x = 0; x < width; x += int(hn::Lanes(d))) {
     // Levels around lod, counted from the finest (kernels::level_blend).
     const auto lod = hn::Min(hn::Max(hn::Load(d, row.lod + x), hn::Zero(d)), last);
@@ -69,11 +78,11 @@ void HatchLookupRow(const kernels::PackedTam& packed, const kernels::LookupRow& 
     const auto kc = hn::Min(hn::Add(kf, hn::Set(di, 1)), hn::Set(di, packed.levels - 1));
     const auto u = hn::Load(d, row.u + x), v = hn::Load(d, row.v + x);
     auto at_level = [&](VI k) {
-      const auto size = hn::GatherIndex(di, packed.size.data(), k);
-      const auto scale = hn::Div(hn::ConvertTo(d, size), hn::Set(d, float(finest_size)));
+      const auto size = per_level(packed.size, k);
+      const auto scale = hn::Mul(hn::ConvertTo(d, size), inverse_finest);
       const auto lu = hn::Mul(u, scale), lv = hn::Mul(v, scale);
       if (row.darkness) {
-        const auto offset = hn::GatherIndex(di, packed.threshold_offset.data(), k);
+        const auto offset = per_level(packed.threshold_offset, k);
         const auto threshold =
             Bilinear(packed.thresholds.data(), offset, size, hn::Zero(di), lu, lv);
         const auto step = hn::Add(
@@ -81,7 +90,7 @@ void HatchLookupRow(const kernels::PackedTam& packed, const kernels::LookupRow& 
             hn::Set(d, 0.5f));
         return hn::Min(hn::Max(step, hn::Zero(d)), hn::Set(d, 1.0f));
       }
-      const auto offset = hn::GatherIndex(di, packed.offset.data(), k);
+      const auto offset = per_level(packed.offset, k);
       // Tone -1 (paper) is image 0, tone t is image t + 1, ink is image tones + 1.
       const auto dark_image = hn::Add(hn::LoadU(di, row.dark + x), hn::Set(di, 1));
       const auto light_image = hn::Add(hn::LoadU(di, row.light + x), hn::Set(di, 1));
@@ -90,6 +99,12 @@ void HatchLookupRow(const kernels::PackedTam& packed, const kernels::LookupRow& 
       return hn::Add(dark, hn::Mul(hn::Sub(light, dark), hn::Load(d, row.light_weight + x)));
     };
     const auto fine = at_level(kf);
+    // Where no lane blends in the coarser level (magnified, or at the coarsest), fine is
+    // the result bit for bit: fine + (coarse - fine) * 0.
+    if (hn::AllTrue(d, hn::Eq(coarse_weight, hn::Zero(d)))) {
+      hn::Store(fine, d, out + x);
+      continue;
+    }
     const auto coarse = at_level(kc);
     hn::Store(hn::Add(fine, hn::Mul(hn::Sub(coarse, fine), coarse_weight)), d, out + x);
   }

@@ -37,11 +37,11 @@ void InverseDepthRow(const float* z, float* out, int width) {
 // kernels::depth_edges_row over inverse-depth rows: `w` has one readable float before x = 0
 // and after the row (the caller pads), `above`/`below` are null at the image's first/last row.
 void DepthEdgesRow(const float* above, const float* w, const float* below, int width,
-                   float threshold, float* mask) {
+                   float threshold, float* mask, float weak_threshold, float* weak_mask) {
   const D d;
   const auto zero = hn::Zero(d);
   const auto two = hn::Set(d, 2.0f);
-  const auto limit = hn::Set(d, threshold);
+  const auto limit = hn::Set(d, threshold), weak_limit = hn::Set(d, weak_threshold);
   for (int x = 0; x < width; x += int(hn::Lanes(d))) {
     const auto c = hn::Load(d, w + x);
     const auto twice = hn::Mul(two, c);
@@ -55,6 +55,9 @@ void DepthEdgesRow(const float* above, const float* w, const float* below, int w
     const auto relative = hn::Div(strength, hn::IfThenElse(hit, c, hn::Set(d, 1.0f)));
     hn::Store(hn::IfThenElseZero(hn::And(hit, hn::Gt(relative, limit)), hn::Set(d, 1.0f)), d,
               mask + x);
+    if (weak_mask)
+      hn::Store(hn::IfThenElseZero(hn::And(hit, hn::Gt(relative, weak_limit)), hn::Set(d, 1.0f)), d,
+                weak_mask + x);
   }
 }
 
@@ -62,11 +65,12 @@ void DepthEdgesRow(const float* above, const float* w, const float* below, int w
 // the row below (null at the last row). Only whole vectors whose right neighbours lie inside
 // the row (a row may have no padding); returns where it stopped, for the caller's scalar tail.
 int NormalEdgesRow(const float* nx, const float* ny, const float* nz, const float* bx,
-                   const float* by, const float* bz, int width, float crease, float* mask) {
+                   const float* by, const float* bz, int width, float crease, float* mask,
+                   float weak_crease, float* weak_mask) {
   const D d;
   const auto quarter = hn::Set(d, 0.25f);
   const auto one = hn::Set(d, 1.0f);
-  const auto limit = hn::Set(d, crease);
+  const auto limit = hn::Set(d, crease), weak_limit = hn::Set(d, weak_crease);
   int x = 0;
   for (; x + int(hn::Lanes(d)) < width; x += int(hn::Lanes(d))) {
     const auto x0 = hn::Load(d, nx + x), y0 = hn::Load(d, ny + x), z0 = hn::Load(d, nz + x);
@@ -79,14 +83,20 @@ int NormalEdgesRow(const float* nx, const float* ny, const float* nz, const floa
     const auto foreground = hn::Gt(length(x0, y0, z0), quarter);
     const auto x1 = hn::LoadU(d, nx + x + 1), y1 = hn::LoadU(d, ny + x + 1),
                z1 = hn::LoadU(d, nz + x + 1);
-    auto edge =
-        hn::And(hn::Gt(length(x1, y1, z1), quarter), hn::Gt(hn::Sub(one, dot(x1, y1, z1)), limit));
+    // 1 - n.n' against the right neighbour and the one below, where that one is foreground.
+    const auto right = hn::Sub(one, dot(x1, y1, z1));
+    const auto right_ok = hn::And(foreground, hn::Gt(length(x1, y1, z1), quarter));
+    auto edge = hn::And(right_ok, hn::Gt(right, limit));
+    auto weak = hn::And(right_ok, hn::Gt(right, weak_limit));
     if (bx) {
       const auto x2 = hn::Load(d, bx + x), y2 = hn::Load(d, by + x), z2 = hn::Load(d, bz + x);
-      edge = hn::Or(edge, hn::And(hn::Gt(length(x2, y2, z2), quarter),
-                                  hn::Gt(hn::Sub(one, dot(x2, y2, z2)), limit)));
+      const auto down = hn::Sub(one, dot(x2, y2, z2));
+      const auto down_ok = hn::And(foreground, hn::Gt(length(x2, y2, z2), quarter));
+      edge = hn::Or(edge, hn::And(down_ok, hn::Gt(down, limit)));
+      weak = hn::Or(weak, hn::And(down_ok, hn::Gt(down, weak_limit)));
     }
-    hn::Store(hn::IfThenElseZero(hn::And(foreground, edge), one), d, mask + x);
+    hn::Store(hn::IfThenElseZero(edge, one), d, mask + x);
+    if (weak_mask) hn::Store(hn::IfThenElseZero(weak, one), d, weak_mask + x);
   }
   return x;
 }
@@ -335,12 +345,17 @@ void sobel_edges_row_simd(const Plane& p, int y, float threshold, float* mask) {
   HWY_DYNAMIC_DISPATCH(SobelEdgesRow)(r[0], r[1], r[2], w, threshold, mask);
 }
 
-void depth_edges_row_reference(const Plane& z, int y, float threshold, float* mask) {
-  for (int x = 0; x < z.width(); ++x)
-    mask[x] = depth_edge_planar(z, x, y) > threshold ? 1.0f : 0.0f;
+void depth_edges_row_reference(const Plane& z, int y, float threshold, float* mask,
+                               float weak_threshold, float* weak_mask) {
+  for (int x = 0; x < z.width(); ++x) {
+    const float strength = depth_edge_planar(z, x, y);
+    mask[x] = strength > threshold ? 1.0f : 0.0f;
+    if (weak_mask) weak_mask[x] = strength > weak_threshold ? 1.0f : 0.0f;
+  }
 }
 
-void depth_edges_row_simd(const Plane& z, int y, float threshold, float* mask) {
+void depth_edges_row_simd(const Plane& z, int y, float threshold, float* mask, float weak_threshold,
+                          float* weak_mask) {
   const int w = z.width(), h = z.height();
   // Three inverse-depth rows, each with a padding vector in front so x - 1 is readable.
   Plane rows(padded_width(w) + 32, 3);  // aligned, zeroed; row k starts 16 floats in
@@ -352,27 +367,38 @@ void depth_edges_row_simd(const Plane& z, int y, float threshold, float* mask) {
   }
   const bool vertical = y > 0 && y < h - 1;
   HWY_DYNAMIC_DISPATCH(DepthEdgesRow)
-  (vertical ? inverse[0] : nullptr, inverse[1], vertical ? inverse[2] : nullptr, w, threshold,
-   mask);
+  (vertical ? inverse[0] : nullptr, inverse[1], vertical ? inverse[2] : nullptr, w, threshold, mask,
+   weak_threshold, weak_mask);
   // The first and last pixels have one horizontal neighbour only: the reference's rule.
-  mask[0] = depth_edge_planar(z, 0, y) > threshold ? 1.0f : 0.0f;
-  mask[w - 1] = depth_edge_planar(z, w - 1, y) > threshold ? 1.0f : 0.0f;
+  for (const int x : {0, w - 1}) {
+    const float strength = depth_edge_planar(z, x, y);
+    mask[x] = strength > threshold ? 1.0f : 0.0f;
+    if (weak_mask) weak_mask[x] = strength > weak_threshold ? 1.0f : 0.0f;
+  }
 }
 
 void normal_edges_row_reference(const Plane& nx, const Plane& ny, const Plane& nz, int y,
-                                float crease, float* mask) {
-  for (int x = 0; x < nx.width(); ++x)
-    mask[x] = normal_edge(nx, ny, nz, x, y) > crease ? 1.0f : 0.0f;
+                                float crease, float* mask, float weak_crease, float* weak_mask) {
+  for (int x = 0; x < nx.width(); ++x) {
+    const float strength = normal_edge(nx, ny, nz, x, y);
+    mask[x] = strength > crease ? 1.0f : 0.0f;
+    if (weak_mask) weak_mask[x] = strength > weak_crease ? 1.0f : 0.0f;
+  }
 }
 
 void normal_edges_row_simd(const Plane& nx, const Plane& ny, const Plane& nz, int y, float crease,
-                           float* mask) {
+                           float* mask, float weak_crease, float* weak_mask) {
   const int w = nx.width();
   const bool below = y + 1 < nx.height();
   const int done = HWY_DYNAMIC_DISPATCH(NormalEdgesRow)(
       nx.row(y), ny.row(y), nz.row(y), below ? nx.row(y + 1) : nullptr,
-      below ? ny.row(y + 1) : nullptr, below ? nz.row(y + 1) : nullptr, w, crease, mask);
-  for (int x = done; x < w; ++x) mask[x] = normal_edge(nx, ny, nz, x, y) > crease ? 1.0f : 0.0f;
+      below ? ny.row(y + 1) : nullptr, below ? nz.row(y + 1) : nullptr, w, crease, mask,
+      weak_crease, weak_mask);
+  for (int x = done; x < w; ++x) {
+    const float strength = normal_edge(nx, ny, nz, x, y);
+    mask[x] = strength > crease ? 1.0f : 0.0f;
+    if (weak_mask) weak_mask[x] = strength > weak_crease ? 1.0f : 0.0f;
+  }
 }
 
 void splat_coverage(const Plane& mask, const Plane& width_px, int first_row, float max_width_px,
@@ -516,38 +542,47 @@ class OutlineNode : public graph::StencilNode {
     std::array<std::optional<Plane>, kKinds> masks;
     auto mask_of = [&](Kind kind) -> Plane& {
       auto& m = masks[size_t(kind)];
-      if (!m) m.emplace(w, m1 - m0);
+      if (!m) m.emplace(Plane::uninitialized(w, m1 - m0));  // each detector writes whole rows
       return *m;
     };
     const Plane* z = linked_[kDepth] ? &args.inputs[kDepth]->channels()[0].plane : nullptr;
     const bool simd = simd_enabled();
     Plane row_mask(w, 1);  // aligned, as the SIMD kernels store whole vectors
-    auto depth_edges = [&](int y, float threshold, float* edges) {
+    // Each detector thresholds its measure once, or (weak_edges set) twice in one pass.
+    auto depth_edges = [&](int y, float threshold, float* edges, float weak_threshold,
+                           float* weak_edges) {
       if (planar_) {
         (simd ? kernels::depth_edges_row_simd : kernels::depth_edges_row_reference)(
-            *z, y, threshold, edges);
-      } else {
-        // The plain Sobel on Z, on object pixels only (the background's 1e10 is no depth).
-        (simd ? kernels::sobel_edges_row_simd : kernels::sobel_edges_row_reference)(
-            *z, y, threshold, edges);
+            *z, y, threshold, edges, weak_threshold, weak_edges);
+        return;
+      }
+      // The plain Sobel on Z, on object pixels only (the background's 1e10 is no depth).
+      for (const auto& [limit, found] :
+           {std::pair{threshold, edges}, {weak_threshold, weak_edges}}) {
+        if (!found) continue;
+        (simd ? kernels::sobel_edges_row_simd : kernels::sobel_edges_row_reference)(*z, y, limit,
+                                                                                    found);
         for (int x = 0; x < w; ++x)
-          if (z->at(x, y) >= kernels::kBackgroundDepth) edges[x] = 0.0f;
+          if (z->at(x, y) >= kernels::kBackgroundDepth) found[x] = 0.0f;
       }
     };
-    auto crease_edges = [&](int y, float crease, float* edges) {
+    auto crease_edges = [&](int y, float crease, float* edges, float weak_crease,
+                            float* weak_edges) {
       const auto& n = args.inputs[kNormal]->channels();
       (simd ? kernels::normal_edges_row_simd : kernels::normal_edges_row_reference)(
-          n[0].plane, n[1].plane, n[2].plane, y, crease, edges);
+          n[0].plane, n[1].plane, n[2].plane, y, crease, edges, weak_crease, weak_edges);
     };
     // A thresholded source over rows [m0, m1), linked by hysteresis when it is on.
     auto add_linked = [&](Kind kind, auto&& detect, float threshold, float weak_threshold) {
       Plane& strong = mask_of(kind);
-      for (int y = m0; y < m1; ++y) detect(y, threshold, strong.row(y - m0));
-      if (link > 0) {
-        Plane weak(w, m1 - m0);
-        for (int y = m0; y < m1; ++y) detect(y, weak_threshold, weak.row(y - m0));
-        kernels::link_weak_edges(strong, weak, link);
+      if (link <= 0) {
+        for (int y = m0; y < m1; ++y) detect(y, threshold, strong.row(y - m0), 0.0f, nullptr);
+        return;
       }
+      Plane weak = Plane::uninitialized(w, m1 - m0);
+      for (int y = m0; y < m1; ++y)
+        detect(y, threshold, strong.row(y - m0), weak_threshold, weak.row(y - m0));
+      kernels::link_weak_edges(strong, weak, link);
     };
     if (z && depth_threshold_ > 0)
       add_linked(kSilhouette, depth_edges, depth_threshold_, depth_threshold_ * hysteresis_);
@@ -598,7 +633,7 @@ class OutlineNode : public graph::StencilNode {
             if (z->at(x, y) > 0)
               widths.at(x, y - e0) *=
                   std::clamp(reference_depth_ / z->at(x, y), 1.0f / kMaxDepthScale, kMaxDepthScale);
-      Layer layer{colour, Plane(w, y1 - y0)};
+      Layer layer{colour, Plane::uninitialized(w, y1 - y0)};  // the splat writes every row
       (simd ? kernels::splat_coverage_simd : kernels::splat_coverage)(
           lines, widths, e0, max_width(), layer.coverage, y0, y1);
       layers.push_back(std::move(layer));

@@ -28,16 +28,20 @@ float normal_edge(const Plane& nx, const Plane& ny, const Plane& nz, int x, int 
 
 // Whole rows of the two measures above as masks (1 where over the threshold), the SIMD
 // version (Highway) and the scalar reference it equals bit for bit. `mask` is a 64-byte
-// aligned row padded to 16 floats (a Plane row).
+// aligned row padded to 16 floats (a Plane row). With `weak_mask`, the same measure over
+// `weak_threshold` too, in the same pass (hysteresis's weak edges).
 
-void depth_edges_row_simd(const Plane& z, int y, float threshold, float* mask);
-void depth_edges_row_reference(const Plane& z, int y, float threshold, float* mask);
+void depth_edges_row_simd(const Plane& z, int y, float threshold, float* mask,
+                          float weak_threshold = 0, float* weak_mask = nullptr);
+void depth_edges_row_reference(const Plane& z, int y, float threshold, float* mask,
+                               float weak_threshold = 0, float* weak_mask = nullptr);
 void normal_edges_row_simd(const Plane& nx, const Plane& ny, const Plane& nz, int y, float crease,
-                           float* mask);
+                           float* mask, float weak_crease = 0, float* weak_mask = nullptr);
 void sobel_edges_row_simd(const Plane& p, int y, float threshold, float* mask);
 void sobel_edges_row_reference(const Plane& p, int y, float threshold, float* mask);
 void normal_edges_row_reference(const Plane& nx, const Plane& ny, const Plane& nz, int y,
-                                float crease, float* mask);
+                                float crease, float* mask, float weak_crease = 0,
+                                float* weak_mask = nullptr);
 
 // Line coverage from a one-pixel edge mask: every edge pixel e with width w_e (in pixels)
 // covers p by clamp(w_e / 2 + 0.5 - |p - e|, 0, 1), and coverage is the maximum over edges.

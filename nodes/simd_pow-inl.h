@@ -39,10 +39,15 @@ HWY_INLINE V FastLog2(D d, V x) {
   // The exponent of x / sqrt(1/2), floored: 0x3f3504f3 is sqrt(1/2)'s bit pattern.
   const auto e = hn::ShiftRight<23>(hn::Sub(bits, hn::Set(di, 0x3f3504f3)));
   const auto t = hn::Sub(hn::BitCast(d, hn::Sub(bits, hn::ShiftLeft<23>(e))), hn::Set(d, 1.0f));
-  auto q = hn::Set(d, 0.123109684672f);
-  for (const float c : {-0.205861880513f, 0.216078225522f, -0.239169881401f, 0.287903260925f,
-                        -0.360693268135f, 0.480910753459f, -0.72134746825f, 1.44269500357f})
-    q = hn::MulAdd(q, t, hn::Set(d, c));
+  // Horner, written out: a loop over the coefficients is not unrolled by GCC 12.
+  auto q = hn::MulAdd(hn::Set(d, 0.123109684672f), t, hn::Set(d, -0.205861880513f));
+  q = hn::MulAdd(q, t, hn::Set(d, 0.216078225522f));
+  q = hn::MulAdd(q, t, hn::Set(d, -0.239169881401f));
+  q = hn::MulAdd(q, t, hn::Set(d, 0.287903260925f));
+  q = hn::MulAdd(q, t, hn::Set(d, -0.360693268135f));
+  q = hn::MulAdd(q, t, hn::Set(d, 0.480910753459f));
+  q = hn::MulAdd(q, t, hn::Set(d, -0.72134746825f));
+  q = hn::MulAdd(q, t, hn::Set(d, 1.44269500357f));
   return hn::MulAdd(t, q, hn::ConvertTo(d, e));
 }
 
@@ -56,10 +61,12 @@ HWY_INLINE V FastExp2(D d, V y) {
   y = hn::Min(hn::Max(y, hn::Set(d, -126.0f)), hn::Set(d, 128.0f));
   const auto k = hn::Round(y);
   const auto f = hn::Sub(y, k);
-  auto p = hn::Set(d, 0.000154614446986f);
-  for (const float c : {0.00134004281776f, 0.00961805667852f, 0.0555032722667f, 0.240226509223f,
-                        0.693147206703f, 1.0f})
-    p = hn::MulAdd(p, f, hn::Set(d, c));
+  auto p = hn::MulAdd(hn::Set(d, 0.000154614446986f), f, hn::Set(d, 0.00134004281776f));
+  p = hn::MulAdd(p, f, hn::Set(d, 0.00961805667852f));
+  p = hn::MulAdd(p, f, hn::Set(d, 0.0555032722667f));
+  p = hn::MulAdd(p, f, hn::Set(d, 0.240226509223f));
+  p = hn::MulAdd(p, f, hn::Set(d, 0.693147206703f));
+  p = hn::MulAdd(p, f, hn::Set(d, 1.0f));
   const auto scale = hn::ShiftLeft<23>(hn::Add(hn::ConvertTo(di, k), hn::Set(di, 127)));
   return hn::Mul(p, hn::BitCast(d, scale));
 }

@@ -338,23 +338,32 @@ TEST(Outline, SimdRowKernelsEqualTheReferenceOnEveryTarget) {
     for (int64_t target : hwy::SupportedAndGeneratedTargets()) {
       hwy::SetSupportedTargetsForTest(target);
       for (int y = 0; y < height; ++y) {
-        Plane simd(width, 3), reference(width, 3);
-        kernels::depth_edges_row_simd(z, y, 0.1f, simd.row(0));
+        // Rows 3 and 4: hysteresis's weak edges, from the same pass as rows 0 and 1 (the
+        // SIMD kernels, and the reference's two-threshold form in `both`), against the
+        // reference with the weak threshold alone.
+        Plane simd(width, 5), reference(width, 5), both(width, 5);
+        kernels::depth_edges_row_simd(z, y, 0.1f, simd.row(0), 0.05f, simd.row(3));
         kernels::depth_edges_row_reference(z, y, 0.1f, reference.row(0));
-        kernels::normal_edges_row_simd(nx, ny, nz, y, 0.2f, simd.row(1));
+        kernels::depth_edges_row_reference(z, y, 0.05f, reference.row(3));
+        kernels::depth_edges_row_reference(z, y, 0.1f, both.row(0), 0.05f, both.row(3));
+        kernels::normal_edges_row_simd(nx, ny, nz, y, 0.2f, simd.row(1), 0.1f, simd.row(4));
         kernels::normal_edges_row_reference(nx, ny, nz, y, 0.2f, reference.row(1));
+        kernels::normal_edges_row_reference(nx, ny, nz, y, 0.1f, reference.row(4));
+        kernels::normal_edges_row_reference(nx, ny, nz, y, 0.2f, both.row(1), 0.1f, both.row(4));
         kernels::sobel_edges_row_simd(nx, y, 0.5f, simd.row(2));
         kernels::sobel_edges_row_reference(nx, y, 0.5f, reference.row(2));
-        for (int r = 0; r < 3; ++r)
+        kernels::sobel_edges_row_reference(nx, y, 0.5f, both.row(2));
+        for (int r = 0; r < 5; ++r)
           for (int x = 0; x < width; ++x) {
+            ASSERT_EQ(both.at(x, r), reference.at(x, r)) << "row " << r << " at " << x << "," << y;
             ASSERT_EQ(simd.at(x, r), reference.at(x, r))
-                << (r == 0   ? "depth"
-                    : r == 1 ? "normal"
-                             : "sobel")
+                << (r % 3 == 0   ? "depth"
+                    : r % 3 == 1 ? "normal"
+                                 : "sobel")
                 << " at " << x << "," << y << " width " << width << " on "
                 << hwy::TargetName(target);
             ++compared;
-            edges[r] += reference.at(x, r);
+            if (r < 3) edges[r] += reference.at(x, r);
           }
       }
     }
