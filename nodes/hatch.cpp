@@ -14,13 +14,12 @@
 #define HWY_TARGET_INCLUDE "nodes/hatch.cpp"
 #include <hwy/foreach_target.h>  // IWYU pragma: keep
 #include <hwy/highway.h>
-// After highway.h: it is re-included once per target (Log2 for the mip level).
-#include <hwy/contrib/math/math-inl.h>
-
+// After highway.h: it is re-included once per target (FastLog2 for the mip level).
 #include <iterator>
 #include <limits>
 
 #include "nodes/hatch_kernels.h"
+#include "nodes/simd_pow-inl.h"
 
 HWY_BEFORE_NAMESPACE();
 namespace inkpass::nodes::HWY_NAMESPACE {
@@ -151,10 +150,10 @@ kernels::SetupCounts HatchSetupRow(const kernels::SetupRow& row, int width,
       counts.without_uv += int(hn::CountTrue(d, hn::And(hn::AndNot(varies, covered), in_row)));
       const auto uv = hn::And(covered, varies);
       const auto texels = hn::Mul(hn::Mul(footprint, repeat), finest);
-      // log2 of at most FLT_MAX (Highway's range): an infinite footprint picks the coarsest
-      // level either way, and the lookups clamp lod to it.
+      // log2 of a normal float at most FLT_MAX (FastLog2's range): an infinite footprint picks the
+      // coarsest level either way, and the lookups clamp lod to it.
       const auto uv_lod =
-          hn::Max(zero, hn::Log2(d, hn::Min(hn::Max(texels, hn::Set(d, 1e-6f)),
+          hn::Max(zero, FastLog2(d, hn::Min(hn::Max(texels, hn::Set(d, 1e-6f)),
                                             hn::Set(d, std::numeric_limits<float>::max()))));
       tu = hn::IfThenElse(uv, hn::Mul(hn::Mul(hn::LoadU(d, row.u + x), repeat), finest), tu);
       tv = hn::IfThenElse(uv, hn::Mul(hn::Mul(hn::LoadU(d, row.v + x), repeat), finest), tv);

@@ -432,8 +432,8 @@ namespace {
 // The per-pixel setup of the lookups (texel position, mip level, tone blend) and the final
 // colour, SIMD against the references, for every tone table, screen and UV space (with the
 // renderer's derivatives or a footprint row), with and without coverage: bit for bit, but
-// the mip level, which Highway's Log2 gives within a few ulps of log2f. Lightness holds the
-// tables' breakpoints exactly, values outside [0, 1] and a NaN.
+// the mip level, which FastLog2 (simd_pow-inl.h) gives within a few ulps of log2f. Lightness holds
+// the tables' breakpoints exactly, values outside [0, 1] and a NaN.
 TEST(Hatch, SimdSetupAndShadeEqualTheReferenceOnEveryTarget) {
   // Measured means in binary fractions, so that darkness 1 - L is exactly one of them.
   const std::vector<float> means = {0.0625f, 0.25f, 0.375f, 0.5f, 0.625f, 0.875f};
