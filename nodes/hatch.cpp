@@ -29,8 +29,30 @@ using DI = hn::RebindToSigned<D>;
 using V = hn::Vec<D>;
 using VI = hn::Vec<DI>;
 
+// The texels at i and i + 1 of `base`, as two vectors: one 64-bit gather per pair of floats
+// (half the gathered lanes of two 32-bit gathers), split into its even and odd floats.
+HWY_INLINE void GatherPairs(const float* base, VI i, V& first, V& second) {
+  const D d;
+#if HWY_TARGET == HWY_SCALAR
+  first = hn::GatherIndex(d, base, i);
+  second = hn::GatherIndex(d, base, hn::Add(i, hn::Set(DI(), 1)));
+#else
+  const hn::Half<DI> dh;
+  const hn::Rebind<int64_t, decltype(dh)> d64;
+  const auto* pairs = reinterpret_cast<const int64_t*>(base);
+  auto gather = [&](auto half) {  // byte offsets: a pair may start at any float
+    return hn::BitCast(d, hn::GatherOffset(d64, pairs, hn::ShiftLeft<2>(hn::PromoteTo(d64, half))));
+  };
+  const auto lo = gather(hn::LowerHalf(dh, i)), hi = gather(hn::UpperHalf(dh, i));
+  first = hn::ConcatEven(d, hi, lo);
+  second = hn::ConcatOdd(d, hi, lo);
+#endif
+}
+
 // Bilinear, wrap-around lookup of image `index` at each lane's level (sizes are powers of
-// two, so wrapping is a mask), as kernels::sample_wrapped computes it.
+// two, so wrapping is a mask), as kernels::sample_wrapped computes it. Packed rows hold
+// size + 1 texels, the last a copy of the first, so a texel's right neighbour (wrapped) is
+// always the next float.
 V Bilinear(const float* base, VI level_offset, VI size, VI image, V u, V v) {
   const D d;
   const DI di;
@@ -38,15 +60,15 @@ V Bilinear(const float* base, VI level_offset, VI size, VI image, V u, V v) {
   const auto fx = hn::Floor(x), fy = hn::Floor(y);
   const auto tx = hn::Sub(x, fx), ty = hn::Sub(y, fy);
   const auto mask = hn::Sub(size, hn::Set(di, 1));
+  const auto stride = hn::Add(size, hn::Set(di, 1));
   const auto ix = hn::ConvertTo(di, fx), iy = hn::ConvertTo(di, fy);
-  const auto x0 = hn::And(ix, mask), x1 = hn::And(hn::Add(ix, hn::Set(di, 1)), mask);
+  const auto x0 = hn::And(ix, mask);
   const auto y0 = hn::And(iy, mask), y1 = hn::And(hn::Add(iy, hn::Set(di, 1)), mask);
-  const auto start = hn::Add(level_offset, hn::Mul(image, hn::Mul(size, size)));
-  const auto row0 = hn::Add(start, hn::Mul(y0, size)), row1 = hn::Add(start, hn::Mul(y1, size));
-  const auto a = hn::GatherIndex(d, base, hn::Add(row0, x0)),
-             b = hn::GatherIndex(d, base, hn::Add(row0, x1));
-  const auto c = hn::GatherIndex(d, base, hn::Add(row1, x0)),
-             e = hn::GatherIndex(d, base, hn::Add(row1, x1));
+  const auto start = hn::Add(level_offset, hn::Mul(image, hn::Mul(size, stride)));
+  const auto row0 = hn::Add(start, hn::Mul(y0, stride)), row1 = hn::Add(start, hn::Mul(y1, stride));
+  V a, b, c, e;
+  GatherPairs(base, hn::Add(row0, x0), a, b);
+  GatherPairs(base, hn::Add(row1, x0), c, e);
   const auto top = hn::Add(a, hn::Mul(hn::Sub(b, a), tx));
   const auto bottom = hn::Add(c, hn::Mul(hn::Sub(e, c), tx));
   return hn::Add(top, hn::Mul(hn::Sub(bottom, top), ty));
@@ -368,22 +390,24 @@ PackedTam pack_tam(const tam::Tam& tam) {
   for (int k = 0; k < tam.levels(); ++k) {
     const int level = tam.levels() - 1 - k;  // finest first
     const int size = tam.size(level);
-    const size_t area = size_t(size) * size_t(size);
+    // Rows of size + 1 texels: the last repeats the first, so the lookup reads a texel and
+    // its wrapped right neighbour as one pair (Bilinear).
+    const size_t area = size_t(size) * size_t(size + 1);
+    auto add_rows = [size](std::vector<float>& to, const Plane& image) {
+      for (int y = 0; y < size; ++y) {
+        to.insert(to.end(), image.row(y), image.row(y) + size);
+        to.push_back(image.row(y)[0]);
+      }
+    };
     packed.size.push_back(size);
     packed.offset.push_back(int32_t(packed.texels.size()));
     packed.texels.insert(packed.texels.end(), area, 1.0f);  // blank paper
-    for (int t = 0; t < tam.tones(); ++t) {
-      const Plane& image = tam.images[size_t(t)][size_t(level)];
-      for (int y = 0; y < size; ++y)
-        packed.texels.insert(packed.texels.end(), image.row(y), image.row(y) + size);
-    }
+    for (int t = 0; t < tam.tones(); ++t)
+      add_rows(packed.texels, tam.images[size_t(t)][size_t(level)]);
     packed.texels.insert(packed.texels.end(), area, 0.0f);  // solid ink
     packed.threshold_offset.push_back(int32_t(packed.thresholds.size()));
     if (size_t(level) < tam.threshold.size()) {
-      const Plane& threshold = tam.threshold[size_t(level)];
-      for (int y = 0; y < size; ++y)
-        packed.thresholds.insert(packed.thresholds.end(), threshold.row(y),
-                                 threshold.row(y) + size);
+      add_rows(packed.thresholds, tam.threshold[size_t(level)]);
     } else {
       packed.thresholds.insert(packed.thresholds.end(), area, 1.0f);
     }

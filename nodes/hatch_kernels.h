@@ -57,7 +57,7 @@ float threshold_value(const tam::Tam& tam, float darkness, float u, float v, flo
 // 0 blank paper, 1..tones the TAM's tones, tones + 1 solid ink; threshold maps likewise, one
 // per level. Sizes must halve from level to level (the mip chain hatch_value assumes).
 struct PackedTam {
-  std::vector<float> texels;      // all images of all levels
+  std::vector<float> texels;      // all images of all levels, rows of size + 1 (wrapped)
   std::vector<float> thresholds;  // all threshold maps
   std::vector<int32_t> offset;    // per level from the finest: first texel of image 0
   std::vector<int32_t> threshold_offset;

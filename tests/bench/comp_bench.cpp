@@ -519,7 +519,8 @@ void graph_toon_rerun(benchmark::State& state, bool plain) {
   // runs' outputs and their planes are recycled (a viewer session after a few changes).
   graph::Cache cache(size_t(512) << 20);
   int change = 0;
-  std::map<std::string, double> node_ms;
+  std::map<std::string, double> node_ms, node_min_ms;
+  double min_ms = 1e30;
   auto run = [&](bool timed) {
     ++change;
     node_of(g, "cel").params["softness"] = 0.08 + 1e-5 * change;
@@ -531,15 +532,24 @@ void graph_toon_rerun(benchmark::State& state, bool plain) {
     graph::RunStats stats;
     graph::execute(plan, cache, stats);
     if (!timed) return;
-    state.SetIterationTime(std::chrono::duration<double>(t1 - t0).count() + stats.seconds -
-                           sink_seconds(plan, stats));
+    const double seconds =
+        std::chrono::duration<double>(t1 - t0).count() + stats.seconds - sink_seconds(plan, stats);
+    state.SetIterationTime(seconds);
+    min_ms = std::min(min_ms, seconds * 1e3);
     for (const auto& n : stats.nodes)
-      if (n.type != "Read" && n.type != "Write") node_ms[n.id] += n.seconds * 1e3;
+      if (n.type != "Read" && n.type != "Write") {
+        node_ms[n.id] += n.seconds * 1e3;
+        auto [it, first] = node_min_ms.emplace(n.id, n.seconds * 1e3);
+        if (!first) it->second = std::min(it->second, n.seconds * 1e3);
+      }
   };
   for (int warm = 0; warm < 8; ++warm) run(false);
   for (auto _ : state) run(true);
+  // Means, and the fastest run of each (what the machine's neighbours disturb least).
   for (const auto& [id, ms] : node_ms)
     state.counters[id + "_ms"] = benchmark::Counter(ms, benchmark::Counter::kAvgIterations);
+  for (const auto& [id, ms] : node_min_ms) state.counters[id + "_min_ms"] = ms;
+  state.counters["min_ms"] = min_ms;
   inkpass::set_thread_count(0);
 }
 
@@ -595,11 +605,11 @@ void register_ms(const std::string& name, Run run, int iterations, bool manual_t
 
 void register_graph() {
   register_ms(
-      "Graph/toon_rerun_in_memory", [](benchmark::State& s) { graph_toon_rerun(s, false); }, 10,
+      "Graph/toon_rerun_in_memory", [](benchmark::State& s) { graph_toon_rerun(s, false); }, 20,
       true);
   register_ms(
       "Graph/toon_rerun_in_memory/no_softness_px_no_hysteresis",
-      [](benchmark::State& s) { graph_toon_rerun(s, true); }, 10, true);
+      [](benchmark::State& s) { graph_toon_rerun(s, true); }, 20, true);
   register_ms("Graph/toon_cel_outline/opencv", graph_toon_opencv, 10);
   for (int divisor : {1, 2, 4})
     register_ms(
