@@ -222,12 +222,14 @@ int run_comp(const Options& o) {
   }
   const int parallel = std::max(1, o.parallel_frames);
   // Memory is sized from the frame: the cache holds at most what one frame makes, and freed
-  // planes are kept for the next frames up to one frame's images.
+  // planes are kept for the next frames up to two frames' images (overlapped, a frame frees
+  // its planes while the next two hold theirs: with one frame's worth, blocks were unmapped
+  // and mapped again every frame, at the same peak RSS; docs/performance.md).
   // (A first frame skipped or failed has no plan: the defaults stay.)
   const graph::MemoryEstimate frame_memory = graph::estimate_memory(first->plan);
   if (frame_memory.peak_bytes > 0) {
     if (!o.cache_mb) cache.set_budget(std::max(frame_memory.peak_bytes, size_t(64) << 20));
-    set_plane_recycling_limit(std::min(kDefaultPlaneRecyclingBytes, frame_memory.peak_bytes));
+    set_plane_recycling_limit(std::min(kDefaultPlaneRecyclingBytes, 2 * frame_memory.peak_bytes));
   }
   const bool pipelined =
       pipeline_fits(frame_memory, parallel, compile_options.memory_limit_bytes, o.graph);
