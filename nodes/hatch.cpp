@@ -14,11 +14,12 @@
 #define HWY_TARGET_INCLUDE "nodes/hatch.cpp"
 #include <hwy/foreach_target.h>  // IWYU pragma: keep
 #include <hwy/highway.h>
-// After highway.h: it is re-included once per target (FastLog2 for the mip level).
+
 #include <iterator>
 #include <limits>
 
 #include "nodes/hatch_kernels.h"
+// After highway.h: it is re-included once per target (FastLog2 for the mip level).
 #include "nodes/simd_pow-inl.h"
 
 HWY_BEFORE_NAMESPACE();
