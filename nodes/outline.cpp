@@ -291,11 +291,11 @@ void id_edges_row_simd(const Plane& id, int y, float* mask) {
 
 void splat_coverage_simd(const Plane& mask, const Plane& width_px, int first_row,
                          float max_width_px, Plane& coverage, int y0, int y1) {
-  const int reach = int(std::ceil(max_width_px / 2 + 0.5f));
+  const float max_reach = max_width_px / 2 + 0.5f;
+  const int reach = int(std::ceil(max_reach));
   const int w = mask.width();
-  // Each source row as "reach" values with `pad` (at least `reach`, a whole vector) of -1e30
-  // on both sides, so the row kernel reads neighbours without bounds checks.
-  const int pad = reach;
+  // Each source row as "reach" values with a margin (at least `reach`, a whole vector) of
+  // -1e30 on both sides, so the row kernel reads neighbours without bounds checks.
   const int margin = (reach + 15) & ~15;
   const int e0 = std::max(first_row, y0 - reach),
             e1 = std::min(first_row + mask.height(), y1 + reach);
@@ -309,10 +309,9 @@ void splat_coverage_simd(const Plane& mask, const Plane& width_px, int first_row
   }
   // The taps nearer than the largest reach a pixel can have (the distance computed as the
   // reference computes it).
-  const float max_reach = max_width_px / 2 + 0.5f;
   std::vector<SplatTap> taps;
   for (int dy = -reach; dy <= reach; ++dy)
-    for (int dx = -pad; dx <= pad; ++dx) {
+    for (int dx = -reach; dx <= reach; ++dx) {
       const float distance = std::sqrt(float(dx) * float(dx) + float(dy) * float(dy));
       if (distance < max_reach) taps.push_back({dy + reach, dx, distance});
     }
@@ -345,12 +344,20 @@ void sobel_edges_row_simd(const Plane& p, int y, float threshold, float* mask) {
   HWY_DYNAMIC_DISPATCH(SobelEdgesRow)(r[0], r[1], r[2], w, threshold, mask);
 }
 
+namespace {
+// Pixel x of a mask row (and of the weak mask, when there is one): 1 where `strength` is over
+// the threshold.
+void mark_edge(float strength, int x, float threshold, float* mask, float weak_threshold,
+               float* weak_mask) {
+  mask[x] = strength > threshold ? 1.0f : 0.0f;
+  if (weak_mask) weak_mask[x] = strength > weak_threshold ? 1.0f : 0.0f;
+}
+}  // namespace
+
 void depth_edges_row_reference(const Plane& z, int y, float threshold, float* mask,
                                float weak_threshold, float* weak_mask) {
   for (int x = 0; x < z.width(); ++x) {
-    const float strength = depth_edge_planar(z, x, y);
-    mask[x] = strength > threshold ? 1.0f : 0.0f;
-    if (weak_mask) weak_mask[x] = strength > weak_threshold ? 1.0f : 0.0f;
+    mark_edge(depth_edge_planar(z, x, y), x, threshold, mask, weak_threshold, weak_mask);
   }
 }
 
@@ -371,18 +378,14 @@ void depth_edges_row_simd(const Plane& z, int y, float threshold, float* mask, f
    weak_threshold, weak_mask);
   // The first and last pixels have one horizontal neighbour only: the reference's rule.
   for (const int x : {0, w - 1}) {
-    const float strength = depth_edge_planar(z, x, y);
-    mask[x] = strength > threshold ? 1.0f : 0.0f;
-    if (weak_mask) weak_mask[x] = strength > weak_threshold ? 1.0f : 0.0f;
+    mark_edge(depth_edge_planar(z, x, y), x, threshold, mask, weak_threshold, weak_mask);
   }
 }
 
 void normal_edges_row_reference(const Plane& nx, const Plane& ny, const Plane& nz, int y,
                                 float crease, float* mask, float weak_crease, float* weak_mask) {
   for (int x = 0; x < nx.width(); ++x) {
-    const float strength = normal_edge(nx, ny, nz, x, y);
-    mask[x] = strength > crease ? 1.0f : 0.0f;
-    if (weak_mask) weak_mask[x] = strength > weak_crease ? 1.0f : 0.0f;
+    mark_edge(normal_edge(nx, ny, nz, x, y), x, crease, mask, weak_crease, weak_mask);
   }
 }
 
@@ -395,9 +398,7 @@ void normal_edges_row_simd(const Plane& nx, const Plane& ny, const Plane& nz, in
       below ? ny.row(y + 1) : nullptr, below ? nz.row(y + 1) : nullptr, w, crease, mask,
       weak_crease, weak_mask);
   for (int x = done; x < w; ++x) {
-    const float strength = normal_edge(nx, ny, nz, x, y);
-    mask[x] = strength > crease ? 1.0f : 0.0f;
-    if (weak_mask) weak_mask[x] = strength > weak_crease ? 1.0f : 0.0f;
+    mark_edge(normal_edge(nx, ny, nz, x, y), x, crease, mask, weak_crease, weak_mask);
   }
 }
 
