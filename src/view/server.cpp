@@ -35,12 +35,26 @@ Diagnostic request_error(std::string message) {
   return {Severity::error, "view-request", std::move(message), {}, {}};
 }
 
+// Sends `body` as it is. httplib compresses a set_content() body whenever the browser accepts
+// it, with Brotli at its highest quality: 107 ms for viewer.js and 33 ms for an 18 KB
+// /api/state on this machine, against under 2 ms to send them uncompressed over loopback
+// (performance.md, the viewer). A provider of known length is sent without compression.
+void send_uncompressed(httplib::Response& res, std::string body, const char* type) {
+  if (body.empty()) return res.set_content(body, type);  // nothing to compress
+  auto shared = std::make_shared<const std::string>(std::move(body));
+  res.set_content_provider(shared->size(), type,
+                           [shared](size_t offset, size_t length, httplib::DataSink& sink) {
+                             return sink.write(shared->data() + offset, length);
+                           });
+}
+
 // A message may quote what the request sent, which need not be UTF-8 (?y=%C9): such bytes
 // become U+FFFD. dump()'s default is to throw, and from the exception handler that ended the
 // process (found by fuzz_view).
 void send_json(httplib::Response& res, const Json& body, int status = 200) {
   res.status = status;
-  res.set_content(body.dump(-1, ' ', false, Json::error_handler_t::replace), "application/json");
+  send_uncompressed(res, body.dump(-1, ' ', false, Json::error_handler_t::replace),
+                    "application/json");
 }
 
 int parse_int(const httplib::Request& req, const std::string& name, int fallback, int lo, int hi) {
@@ -246,7 +260,7 @@ void Server::install_routes() {
         res.set_header("Content-Security-Policy",
                        "default-src 'self'; img-src 'self' data: blob:; "
                        "style-src 'self' 'unsafe-inline'; frame-ancestors 'none'");
-      res.set_content(body, type);
+      send_uncompressed(res, std::move(body), type);
     };
   };
   http_->Get("/", page(kIndexHtml, "text/html; charset=utf-8"));

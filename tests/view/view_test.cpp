@@ -149,6 +149,20 @@ TEST_F(View, ARawRequestIsAnsweredAsAConnectionWould) {
   const std::string state = server->respond("GET /api/state HTTP/1.1\r\n" + host + token + "\r\n");
   EXPECT_EQ(state.rfind("HTTP/1.1 200", 0), 0u) << state.substr(0, 200);
   EXPECT_NE(state.find("\"nodes\""), std::string::npos);
+  // A browser accepts Brotli and gzip, but compressing costs more than loopback saves
+  // (33 ms for this state, 107 ms for viewer.js): the viewer sends every body as it is.
+  for (const std::string path : {"/api/state", "/viewer.js", "/"}) {
+    const std::string sent = server->respond("GET " + path + " HTTP/1.1\r\n" + host + token +
+                                             "Accept-Encoding: gzip, deflate, br\r\n\r\n");
+    const size_t end = sent.find("\r\n\r\n");
+    ASSERT_NE(end, std::string::npos) << path;
+    const std::string head = sent.substr(0, end);
+    EXPECT_EQ(head.find("Content-Encoding"), std::string::npos) << path << ":\n" << head;
+    EXPECT_NE(head.find("Content-Length: " + std::to_string(sent.size() - end - 4)),
+              std::string::npos)
+        << path << ":\n"
+        << head;
+  }
   const std::string refused = server->respond("GET /api/state HTTP/1.1\r\n" + host + "\r\n");
   EXPECT_EQ(refused.rfind("HTTP/1.1 403", 0), 0u) << refused.substr(0, 200);
   const std::string huge =
