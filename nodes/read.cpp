@@ -98,7 +98,8 @@ class ReadNode : public graph::SourceNode {
           "file-missing", path_ + " does not exist", "path", {}, {}, ExitCode::frame_failed});
       return result;
     }
-    io::ImageHeader header = io::read_header(path_);
+    // Kept across compiles: the viewer compiles the graph again on every edit.
+    io::ImageHeader header = io::read_header_kept(path_);
     const std::string& chosen = setup_.params.string("colorspace");
     if (!chosen.empty() && !io::is_known_colorspace(chosen))
       result.problems.push_back(NodeProblem{

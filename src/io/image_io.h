@@ -10,6 +10,7 @@
 
 #include <functional>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -87,6 +88,27 @@ struct ReadOptions {
 void configure_codec_threads();
 
 ImageHeader read_header(const std::string& path, const ReadLimits& limits = {});
+
+// read_header(path) with the default limits, kept in memory while the file is the one that
+// was read: the same device, inode, size, modification and change times. A compile reads
+// its Read nodes' headers, and the viewer compiles on every edit: a multi-part AOV file's
+// header is hundreds of small reads (6 ms for the renderer's 1080p file, performance.md).
+// A file changed less than `settle_seconds` ago is read again every time, since an in-place
+// rewrite of the same size within the file system's timestamp tick would keep all five.
+// The last `capacity` files are kept; a header that fails to read is never kept.
+class HeaderCache {
+ public:
+  explicit HeaderCache(int settle_seconds = 3, size_t capacity = 64);
+  ~HeaderCache();
+  ImageHeader get(const std::string& path);
+
+ private:
+  struct State;
+  std::unique_ptr<State> state_;
+};
+
+// The process's HeaderCache (the Read node's).
+ImageHeader read_header_kept(const std::string& path);
 
 // Decodes a whole image into planar float. The display window becomes the image; pixels
 // outside the data window are 0, data outside the display window is cropped. The header

@@ -8,7 +8,9 @@
 #include <OpenEXR/ImfTiledOutputFile.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <tuple>
 
 #include "core/diagnostics.h"
@@ -236,6 +238,55 @@ TEST(ExrIo, OverscanIsCroppedToTheDisplayWindow) {
   ASSERT_EQ(back.height(), 8);
   EXPECT_EQ(back.plane("Y").at(0, 0), expected_raw(0, 0));
   EXPECT_EQ(back.plane("Y").at(15, 7), expected_raw(15, 7));
+}
+
+// The viewer's compiles keep headers (io::HeaderCache): a file that is not the one read must
+// never answer from memory. Settle 0 keeps even a file written a moment ago.
+TEST(HeaderCache, AFileThatIsNotTheOneReadIsReadAgain) {
+  test::ScratchDir dir;
+  const std::string path = dir.file("aovs.exr");
+  io::HeaderCache cache(0);
+  io::write_image(test::make_gradient_image(8, 8, {"R", "G", "B"}), path);
+  EXPECT_EQ(cache.get(path).channels.size(), 3u);
+  EXPECT_EQ(cache.get(path).channels.size(), 3u);
+  // Replaced as the renderer writes (a new file renamed over it).
+  io::write_image(test::make_gradient_image(8, 8, {"R", "G", "B", "A"}), path);
+  EXPECT_EQ(cache.get(path).channels.size(), 4u);
+  // Rewritten in place, another size.
+  io::write_image(test::make_gradient_image(16, 12, {"R", "G", "B", "A"}), dir.file("big.exr"));
+  test::write_bytes(path, test::read_bytes(dir.file("big.exr")));
+  EXPECT_EQ(cache.get(path).width, 16);
+  // Gone: the error of a missing file, not the header it had.
+  std::filesystem::remove(path);
+  try {
+    cache.get(path);
+    ADD_FAILURE() << "a deleted file's header came from memory";
+  } catch (const Failure& f) {
+    EXPECT_EQ(f.diagnostic().code, "file-missing");
+  }
+}
+
+// An in-place rewrite of the same size within the file system's timestamp tick would leave
+// device, inode, size and both times as they were (the kernel here has finer times, so
+// this machine cannot show that case): by default a just-written file is read every time.
+TEST(HeaderCache, AJustRewrittenFileOfTheSameSizeIsReadAgain) {
+  test::ScratchDir dir;
+  const std::string path = dir.file("aovs.exr");
+  io::write_image(test::make_gradient_image(8, 8, {"R", "G", "B", "A"}), path);
+  io::HeaderCache cache;
+  ASSERT_EQ(cache.get(path).channels.size(), 4u);
+  // Channel R renamed S in the header's channel list (still in order), the same bytes
+  // otherwise.
+  std::string bytes = test::read_bytes(path);
+  const size_t list = bytes.find("chlist");
+  ASSERT_NE(list, std::string::npos);
+  const size_t r = bytes.find(std::string("R\0", 2), list + 7 + 4);
+  ASSERT_NE(r, std::string::npos);
+  bytes[r] = 'S';
+  test::write_bytes(path, bytes);
+  const io::ImageHeader again = cache.get(path);
+  EXPECT_TRUE(std::any_of(again.channels.begin(), again.channels.end(),
+                          [](const auto& c) { return c.name == "S"; }));
 }
 
 }  // namespace
