@@ -243,6 +243,7 @@ std::unique_ptr<const DisplayCodes8> DisplayCodes8::of(const ColorTransform& t) 
       ch.step[k] = uint32_t(hi[c][k]);           // at most one past +inf
       if (ch.step[k] < ch.step[k - 1]) return nullptr;
     }
+    ch.step[256] = 0xffffffffu;  // above ordered +inf (0xff800000) and one past it
     ch.bucket_code.resize(65536);
     unsigned k = 0;
     for (uint32_t bucket = 0; bucket < 65536; ++bucket) {
@@ -250,6 +251,11 @@ std::unique_ptr<const DisplayCodes8> DisplayCodes8::of(const ColorTransform& t) 
       while (k < 255 && least >= ch.step[k + 1]) ++k;
       ch.bucket_code[bucket] = uint8_t(k);
     }
+    // A bucket's inputs have codes from its own bucket_code to the next bucket's.
+    for (uint32_t bucket = 0; bucket + 1 < 65536; ++bucket)
+      ch.walk = std::max(ch.walk, unsigned(ch.bucket_code[bucket + 1] - ch.bucket_code[bucket]));
+    const unsigned last = ch.bucket_code.back();
+    ch.walk = std::max(ch.walk, unsigned(255 - last));  // the last bucket may reach 255
   }
   // The steps hold only if each channel's code never falls as its input rises. Checked on
   // every step's neighbours and on 8 inputs in each bucket that finite inputs fall in: any

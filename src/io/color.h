@@ -65,7 +65,9 @@ class DisplayCodes8 {
     const uint32_t key = ordered(bits);
     const Channel& c = channels_[size_t(channel)];
     unsigned k = c.bucket_code[key >> 16];
-    while (k < 255 && key >= c.step[k + 1]) ++k;
+    // A fixed number of compares (1 for sRGB: no bucket spans more than two codes), which
+    // the CPU predicts; step[256] is above every key.
+    for (unsigned i = 0; i < c.walk; ++i) k += key >= c.step[k + 1];
     return uint8_t(k);
   }
 
@@ -76,8 +78,10 @@ class DisplayCodes8 {
 
  private:
   struct Channel {
-    std::array<uint32_t, 256> step{};  // step[k]: the least input (ordered) whose code is >= k
+    // step[k]: the least input (ordered) whose code is >= k; step[256] above every input
+    std::array<uint32_t, 257> step{};
     std::vector<uint8_t> bucket_code;  // per key >> 16: the code of the bucket's least input
+    unsigned walk = 0;                 // the most codes past bucket_code in one bucket
   };
   std::array<Channel, 3> channels_;
   std::array<uint8_t, 3> nan_code_{};

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <sstream>
 
 #include "core/diagnostics.h"
 #include "core/parallel.h"
@@ -16,6 +17,8 @@ namespace {
 // Depth AOVs mark a ray that hit nothing with 1e10 (design.md, AOV channels): an automatic
 // range leaves such values out, or every depth would show as black.
 constexpr float kNoHitMagnitude = 1e9f;
+
+constexpr double kMaxScale = 8.0;
 
 bool is_colour_channel(const std::string& c) {
   return c == "R" || c == "G" || c == "B";
@@ -69,26 +72,61 @@ Source pick(const Image& image, const std::string& channel) {
   return s;
 }
 
-// Output row `oy` of one plane: the region's pixels averaged over scale x scale blocks
-// (clipped at the region's right and bottom edges), `w` values into `out`.
-void filter_row(const Plane& plane, const Region& window, const Region& region, int scale, int oy,
-                float* out, int w) {
+// The source pixels output pixel i averages along one axis: [i * scale, (i + 1) * scale)
+// of the region, clipped at its end, each pixel weighted by the part of it inside (an area
+// average: for a whole-number scale, a box of scale pixels).
+struct Span {
+  int first = 0, last = 0;  // region-relative, inclusive
+  float first_weight = 1, last_weight = 1;
+  float length = 1;  // the sum of the weights
+};
+
+std::vector<Span> spans(int source_size, double scale, int out_size) {
+  std::vector<Span> out(static_cast<size_t>(out_size));
+  for (int i = 0; i < out_size; ++i) {
+    const double a = i * scale;
+    const double b = std::min((i + 1) * scale, double(source_size));
+    Span& s = out[size_t(i)];
+    s.first = int(std::floor(a));
+    s.last = std::max(s.first, int(std::ceil(b)) - 1);
+    s.first_weight = float(std::min(b, s.first + 1.0) - a);
+    s.last_weight = s.last > s.first ? float(b - s.last) : s.first_weight;
+    s.length = float(b - a);
+  }
+  return out;
+}
+
+struct Resample {
+  bool unit = true;  // scale 1: rows are copied
+  std::vector<Span> columns, rows;
+};
+
+float weight_of(const Span& s, int i) {
+  return i == s.first ? s.first_weight : i == s.last ? s.last_weight : 1.0f;
+}
+
+// Output row `oy` of one plane, `w` values into `out`: the region's pixels area-averaged over
+// the output pixels' spans; `sum` is scratch of the region's width.
+void filter_row(const Plane& plane, const Region& window, const Region& region,
+                const Resample& resample, int oy, float* out, int w, float* sum) {
   const int x_offset = region.x0 - window.x0;
-  const int y0 = region.y0 + oy * scale;
-  if (scale == 1) {
-    std::copy_n(plane.row(y0 - window.y0) + x_offset, w, out);
+  if (resample.unit) {
+    std::copy_n(plane.row(region.y0 + oy - window.y0) + x_offset, w, out);
     return;
   }
-  const int y1 = std::min(y0 + scale, region.y1);
-  std::fill_n(out, w, 0.0f);
+  const Span& rows = resample.rows[size_t(oy)];
   const int width = region.width();
-  for (int y = y0; y < y1; ++y) {
-    const float* row = plane.row(y - window.y0) + x_offset;
-    for (int x = 0; x < width; ++x) out[x / scale] += row[x];
+  std::fill_n(sum, width, 0.0f);
+  for (int y = rows.first; y <= rows.last; ++y) {
+    const float* row = plane.row(region.y0 + y - window.y0) + x_offset;
+    const float weight = weight_of(rows, y);
+    for (int x = 0; x < width; ++x) sum[x] += weight * row[x];
   }
   for (int ox = 0; ox < w; ++ox) {
-    const int columns = std::min(scale, width - ox * scale);
-    out[ox] /= float(columns * (y1 - y0));
+    const Span& columns = resample.columns[size_t(ox)];
+    float total = 0.0f;
+    for (int x = columns.first; x <= columns.last; ++x) total += weight_of(columns, x) * sum[x];
+    out[ox] = total / (columns.length * rows.length);
   }
 }
 
@@ -115,17 +153,24 @@ std::vector<std::string> channel_choices(const std::vector<std::string>& channel
 }
 
 DisplayImage to_display(const Image& image, const DisplayRequest& request) {
-  const int scale = request.scale;
-  if (scale != 1 && scale != 2 && scale != 4 && scale != 8)
-    fail_usage("view-scale", "scale must be 1, 2, 4 or 8, got " + std::to_string(scale));
+  const double scale = request.scale;
+  if (!(scale >= 1.0 && scale <= kMaxScale))
+    fail_usage("view-scale",
+               (std::ostringstream() << "scale must be a number from 1 to 8, got " << scale).str());
   const Region window = image.data_window();
   const Region region = request.region.intersect(window);
   DisplayImage out;
   out.covers = region;
   if (region.empty()) return out;
   const Source source = pick(image, request.channel);
-  out.width = (region.width() + scale - 1) / scale;
-  out.height = (region.height() + scale - 1) / scale;
+  out.width = std::max(1, int(std::ceil(region.width() / scale - 1e-9)));
+  out.height = std::max(1, int(std::ceil(region.height() / scale - 1e-9)));
+  Resample resample;
+  if (scale != 1.0) {
+    resample.unit = false;
+    resample.columns = spans(region.width(), scale, out.width);
+    resample.rows = spans(region.height(), scale, out.height);
+  }
   out.rgba = std::make_unique_for_overwrite<uint8_t[]>(out.bytes());
   const int w = out.width;
 
@@ -159,9 +204,9 @@ DisplayImage to_display(const Image& image, const DisplayRequest& request) {
     out.lo = lo;
     out.hi = hi;
     parallel_rows(0, out.height, 16, [&](int y0, int y1) {
-      std::vector<float> values(static_cast<size_t>(w));
+      std::vector<float> values(static_cast<size_t>(w)), sum(size_t(region.width()));
       for (int oy = y0; oy < y1; ++oy) {
-        filter_row(plane, window, region, scale, oy, values.data(), w);
+        filter_row(plane, window, region, resample, oy, values.data(), w, sum.data());
         uint8_t* px = &out.rgba[size_t(oy) * size_t(w) * 4];
         for (int ox = 0; ox < w; ++ox, px += 4) {
           px[0] = px[1] = px[2] = code_of((values[size_t(ox)] - lo) / (hi - lo));
@@ -182,18 +227,19 @@ DisplayImage to_display(const Image& image, const DisplayRequest& request) {
     Plane& g = scratch.add_uninitialized_channel("G");
     Plane& b = scratch.add_uninitialized_channel("B");
     Plane& a = scratch.add_uninitialized_channel("A");
+    std::vector<float> sum(size_t(region.width()));
     for (int sy = 0; sy < rows; ++sy) {
       const int oy = y0 + sy;
       float* c[3] = {r.row(sy), g.row(sy), b.row(sy)};
       float* alpha = a.row(sy);
       for (size_t i = 0; i < 3; ++i) {
         if (i < source.planes.size() && source.planes[i])
-          filter_row(*source.planes[i], window, region, scale, oy, c[i], w);
+          filter_row(*source.planes[i], window, region, resample, oy, c[i], w, sum.data());
         else
           std::fill_n(c[i], w, 0.0f);
       }
       if (source.alpha)
-        filter_row(*source.alpha, window, region, scale, oy, alpha, w);
+        filter_row(*source.alpha, window, region, resample, oy, alpha, w, sum.data());
       else
         std::fill_n(alpha, w, 1.0f);
       if (source.mode == Source::Mode::luminance) {

@@ -23,8 +23,10 @@ struct DisplayRequest {
   std::string channel = "rgb";
   std::optional<float> lo, hi;  // a data channel's range; absent: the region's finite extent
   Region region;                // display coordinates, inside the image's data window
-  int scale = 1;                // 1, 2, 4 or 8: each output pixel averages scale x scale
-  std::string display, view;    // OCIO names; empty: the config's defaults
+  // From 1 to 8: the output is ceil(w / scale) x ceil(h / scale), each pixel the area
+  // average of its scale x scale footprint (a proxy at the size a zoomed-out view shows).
+  double scale = 1;
+  std::string display, view;  // OCIO names; empty: the config's defaults
 };
 
 struct DisplayImage {
@@ -41,7 +43,7 @@ struct DisplayImage {
 std::vector<std::string> channel_choices(const std::vector<std::string>& channels);
 
 // Throws Failure (usage, "view-channel") naming the image's channels when `channel` is not
-// one of them, and (usage, "view-scale") for a scale other than 1, 2, 4 or 8.
+// one of them, and (usage, "view-scale") for a scale below 1 or above 8.
 DisplayImage to_display(const Image& image, const DisplayRequest& request);
 
 }  // namespace inkpass::view

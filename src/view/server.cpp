@@ -100,7 +100,7 @@ ImageQuery parse_query(const httplib::Request& req) {
   const int w = parse_int(req, "w", 0, 0, kMaxCoordinate);
   const int h = parse_int(req, "h", 0, 0, kMaxCoordinate);
   d.region = (w > 0 && h > 0) ? Region{x, y, x + w, y + h} : Region{};
-  d.scale = parse_int(req, "scale", 1, 1, 8);
+  d.scale = parse_float(req, "scale").value_or(1.0f);
   return q;
 }
 

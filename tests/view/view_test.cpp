@@ -13,6 +13,7 @@
 
 #include "io/image_io.h"
 #include "support/test_support.h"
+#include "view/display.h"
 #include "view/server.h"
 #include "view/session.h"
 
@@ -322,8 +323,9 @@ TEST_F(View, RegionsProxiesAndDataChannels) {
   EXPECT_FLOAT_EQ(Json::parse(probe->body)["channels"]["Z"].get<float>(), z.at(64, 50));
 
   for (const auto& [query, code] : std::vector<std::pair<std::string, std::string>>{
-           {"/api/image?node=comp&scale=3", "view-scale"},
-           {"/api/image?node=comp&scale=16", "view-request"},
+           {"/api/image?node=comp&scale=0.5", "view-scale"},
+           {"/api/image?node=comp&scale=16", "view-scale"},
+           {"/api/image?node=comp&scale=two", "view-request"},
            {"/api/image?node=nope", "view-node"},
            {"/api/image?node=comp&channel=Q", "view-channel"},
            {"/api/image?node=comp&x=abc", "view-request"},
@@ -332,6 +334,56 @@ TEST_F(View, RegionsProxiesAndDataChannels) {
     auto bad = get(query);
     EXPECT_EQ(bad->status, 422) << query;
     EXPECT_NE(bad->body.find("\"" + code + "\""), std::string::npos) << query << ": " << bad->body;
+  }
+}
+
+// A proxy at the size a zoomed-out view shows (scale 1/zoom, any number from 1 to 8): each
+// output pixel is the area average of its footprint, a whole pixel weighing 1 and a cut one
+// its part inside.
+TEST(ViewDisplay, AProxyAveragesEachPixelsFootprintByArea) {
+  Image image(7, 4);
+  Plane& z = image.add_channel("Z");
+  for (int y = 0; y < 4; ++y)
+    for (int x = 0; x < 7; ++x) z.at(x, y) = float(x + 7 * y) / 27.0f;
+  const auto code = [](double v) { return int(std::nearbyint(std::clamp(v, 0.0, 1.0) * 255)); };
+  DisplayRequest request;
+  request.channel = "Z";
+  request.lo = 0.0f;
+  request.hi = 1.0f;
+  request.region = {0, 0, 7, 4};
+  request.scale = 1.5;
+  const DisplayImage proxy = to_display(image, request);
+  ASSERT_EQ(proxy.width, 5);  // ceil(7 / 1.5)
+  ASSERT_EQ(proxy.height, 3);
+  const auto expected = [&](int ox, int oy) {
+    double sum = 0, area = 0;
+    for (int y = 0; y < 4; ++y)
+      for (int x = 0; x < 7; ++x) {
+        const double wx =
+            std::max(0.0, std::min({x + 1.0, (ox + 1) * 1.5, 7.0}) - std::max(double(x), ox * 1.5));
+        const double wy =
+            std::max(0.0, std::min({y + 1.0, (oy + 1) * 1.5, 4.0}) - std::max(double(y), oy * 1.5));
+        sum += wx * wy * z.at(x, y);
+        area += wx * wy;
+      }
+    return sum / area;
+  };
+  for (int oy = 0; oy < 3; ++oy)
+    for (int ox = 0; ox < 5; ++ox)
+      EXPECT_EQ(int(proxy.rgba[(size_t(oy) * 5 + ox) * 4]), code(expected(ox, oy)))
+          << ox << "," << oy;
+  // Whole-number scales are boxes: scale 2 of the top-left 2x2 block.
+  request.scale = 2;
+  const DisplayImage box = to_display(image, request);
+  ASSERT_EQ(box.width, 4);
+  EXPECT_EQ(int(box.rgba[0]), code((z.at(0, 0) + z.at(1, 0) + z.at(0, 1) + z.at(1, 1)) / 4.0));
+  // A flat image stays flat at any scale: the weights of every footprint sum to its area.
+  for (int y = 0; y < 4; ++y)
+    for (int x = 0; x < 7; ++x) z.at(x, y) = 0.6f;
+  for (double scale : {1.37, 2.5, 3.0, 7.9}) {
+    request.scale = scale;
+    const DisplayImage flat = to_display(image, request);
+    for (size_t i = 0; i < flat.bytes(); i += 4) ASSERT_EQ(int(flat.rgba[i]), 153) << scale;
   }
 }
 

@@ -515,15 +515,16 @@
     const W = imgW(), H = imgH();
     const sc = shown ? shown.scale : 1;
     $('view-info').textContent = W > 0 ? W + '×' + H + '  zoom ' + (ui.zoom * 100).toFixed(ui.zoom < 0.1 ? 1 : 0) + '%' +
-      (sc > 1 ? '  proxy 1/' + sc : '') : '';
+      (sc > 1 ? '  proxy ' + (100 / sc).toFixed(0) + '%' : '') : '';
   }
 
   // ---------------------------------------------------------------- image requests
-  const SCALES = [8, 4, 2, 1];
+  // zoomed out, the server sends the image at the size shown (a proxy: each pixel the area
+  // average of its footprint); 1/zoom is rounded to 1/64 so that tiny zoom changes keep it
+  const MAX_SCALE = 8;
   function wantedScale() {
-    const inv = 1 / ui.zoom;
-    for (const s of SCALES) if (s <= inv) return s;
-    return 1;
+    if (!(ui.zoom < 1)) return 1;
+    return Math.min(MAX_SCALE, Math.max(1, Math.round(64 / ui.zoom) / 64));
   }
   function visibleRegion(scale) {
     const W = imgW(), H = imgH();
@@ -531,9 +532,9 @@
     let x1 = Math.ceil((canvas.width - ui.panX) / ui.zoom), y1 = Math.ceil((canvas.height - ui.panY) / ui.zoom);
     x0 = Math.max(0, x0); y0 = Math.max(0, y0); x1 = Math.min(W, x1); y1 = Math.min(H, y1);
     if (x1 <= x0 || y1 <= y0) return null;
-    // align to the proxy's blocks so the pixels do not shimmer while panning
-    x0 = Math.floor(x0 / scale) * scale; y0 = Math.floor(y0 / scale) * scale;
-    x1 = Math.min(W, Math.ceil(x1 / scale) * scale); y1 = Math.min(H, Math.ceil(y1 / scale) * scale);
+    // align to the proxy's footprints so the pixels do not shimmer while panning
+    x0 = Math.floor(Math.floor(x0 / scale) * scale); y0 = Math.floor(Math.floor(y0 / scale) * scale);
+    x1 = Math.min(W, Math.ceil(Math.ceil(x1 / scale) * scale)); y1 = Math.min(H, Math.ceil(Math.ceil(y1 / scale) * scale));
     return [x0, y0, x1 - x0, y1 - y0];
   }
   function imageQuery() {
