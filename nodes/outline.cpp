@@ -7,7 +7,9 @@
 // above `hysteresis` times the threshold, joins when 8-connected to a strong one of its
 // source within `hysteresis_px` steps, a bounded reach so a region equals its crop of the
 // frame); width comes from an anti-aliased splat (outline_kernels.h), optionally scaled by
-// depth; out = line colour * coverage, premultiplied.
+// depth and capped at `thin_parts` times the thickness of the surface under the line (its
+// thinnest cross-section without a depth jump, as Pencil+ and Line Art taper lines on thin
+// parts), down to 1 px; out = line colour * coverage, premultiplied.
 
 #undef HWY_TARGET_INCLUDE
 #define HWY_TARGET_INCLUDE "nodes/outline.cpp"
@@ -166,6 +168,7 @@ HWY_AFTER_NAMESPACE();
 #if HWY_ONCE
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <optional>
 
 #include "core/simd.h"
@@ -428,6 +431,35 @@ void splat_coverage(const Plane& mask, const Plane& width_px, int first_row, flo
   }
 }
 
+float surface_thickness(const Plane& z, int x, int y, int limit, float jump) {
+  const auto hit = [](float depth) { return depth > 0 && depth < kBackgroundDepth; };
+  if (!hit(z.at(x, y))) return 0.0f;
+  const auto joined = [&](float a, float b) {
+    return hit(b) && std::fabs(a - b) <= jump * std::min(a, b);
+  };
+  float thinnest = std::numeric_limits<float>::infinity();
+  for (const auto& [dx, dy] : {std::pair{1, 0}, {0, 1}, {1, 1}, {1, -1}}) {
+    const float step_length = dx != 0 && dy != 0 ? float(M_SQRT2) : 1.0f;
+    int run = 1;
+    for (int sign : {1, -1}) {
+      int px = x, py = y;
+      // A run as long as the thinnest so far cannot be the thinnest: stop there.
+      for (int step = 0; step < limit && float(run) * step_length < thinnest; ++step) {
+        const int nx = px + sign * dx, ny = py + sign * dy;
+        if (nx < 0 || ny < 0 || nx >= z.width() || ny >= z.height()) {
+          run += limit - step;  // the surface goes on beyond the frame
+          break;
+        }
+        if (!joined(z.at(px, py), z.at(nx, ny))) break;
+        px = nx, py = ny;
+        ++run;
+      }
+    }
+    thinnest = std::min(thinnest, float(run) * step_length);
+  }
+  return thinnest;
+}
+
 void link_weak_edges(Plane& strong, const Plane& weak, int steps) {
   const int w = strong.width(), h = strong.height();
   if (steps <= 0 || w == 0 || h == 0) return;
@@ -477,6 +509,7 @@ class OutlineNode : public graph::StencilNode {
         color_threshold_(float(p.number("color_threshold"))),
         width_px_(float(p.number("width_px"))),
         reference_depth_(float(p.number("width_reference_depth"))),
+        thin_parts_(float(p.number("thin_parts"))),
         color_(p.color("color")) {
     for (LineStyle& style : styles_) style = {width_px_, color_};
     hull_color_ = color_;
@@ -515,10 +548,15 @@ class OutlineNode : public graph::StencilNode {
     return reference_depth_ > 0 ? widest * kMaxDepthScale : widest;
   }
   int linking() const { return hysteresis_ < 1.0f ? hysteresis_px_ : 0; }
+  // How far a thin part's cross-section is followed each way: a surface at least
+  // max_width / thin_parts thick caps no line.
+  int thin_reach() const { return thin_parts_ > 0 ? int(std::ceil(max_width() / thin_parts_)) : 0; }
   // The splat's reach (an edge contributes only within reach - 1), plus 1 for the edge tests
   // (a colour edge compares its neighbours' Sobel, which reach 2 further), plus the
-  // hysteresis's steps.
-  int halo_px() const override { return int(std::ceil(max_width() / 2 + 0.5f)) + 1 + linking(); }
+  // hysteresis's steps, plus the thin parts' cross-sections.
+  int halo_px() const override {
+    return int(std::ceil(max_width() / 2 + 0.5f)) + 1 + linking() + thin_reach();
+  }
 
   // Works in the input window's coordinates (every input has the same window, RunArgs):
   // its edges are treated as the frame's, which they are or which lie beyond the halo.
@@ -634,6 +672,18 @@ class OutlineNode : public graph::StencilNode {
             if (z->at(x, y) > 0)
               widths.at(x, y - e0) *=
                   std::clamp(reference_depth_ / z->at(x, y), 1.0f / kMaxDepthScale, kMaxDepthScale);
+      // A line no wider than thin_parts of the surface under it, and no thinner than 1 px.
+      if (thin_parts_ > 0 && z) {
+        const float jump = planar_ && depth_threshold_ > 0 ? depth_threshold_ : 0.1f;
+        for (int y = e0; y < e1; ++y)
+          for (int x = 0; x < w; ++x) {
+            float& width = widths.at(x, y - e0);
+            if (!(lines.at(x, y - e0) > 0) || width <= kThinnestLinePx) continue;
+            const float thickness = kernels::surface_thickness(*z, x, y, thin_reach(), jump);
+            if (thickness > 0)
+              width = std::min(width, std::max(kThinnestLinePx, thin_parts_ * thickness));
+          }
+      }
       Layer layer{colour, Plane::uninitialized(w, y1 - y0)};  // the splat writes every row
       (simd ? kernels::splat_coverage_simd : kernels::splat_coverage)(
           lines, widths, e0, max_width(), layer.coverage, y0, y1);
@@ -682,6 +732,7 @@ class OutlineNode : public graph::StencilNode {
 
  private:
   static constexpr float kMaxDepthScale = 4.0f;
+  static constexpr float kThinnestLinePx = 1.0f;
 
   // The edge kinds with a style of their own, in drawing order (the last on top).
   enum Kind { kCrease, kColorEdge, kIdEdge, kSilhouette, kKinds };
@@ -757,7 +808,7 @@ class OutlineNode : public graph::StencilNode {
   bool planar_;
   float depth_threshold_, crease_, weak_crease_, hysteresis_;
   int hysteresis_px_;
-  float color_threshold_, width_px_, reference_depth_;
+  float color_threshold_, width_px_, reference_depth_, thin_parts_;
   std::array<float, 4> color_;
   std::array<LineStyle, kKinds> styles_;
   std::array<float, 4> hull_color_;
@@ -853,6 +904,16 @@ const NodeSpec& outline_spec() {
            0.0,
            1e9,
            {}},
+       ParamSpec{"thin_parts",
+                 ParamType::number,
+                 0.25,
+                 "A line is at most this fraction of the thickness of the surface under it (its "
+                 "thinnest cross-section without a depth jump), and never under 1 px, so legs "
+                 "and rails are not swallowed by lines wider than they are; 0 turns it off. "
+                 "Needs depth.",
+                 0.0,
+                 1.0,
+                 {}},
        ParamSpec{
            "styles",
            ParamType::object,

@@ -68,6 +68,15 @@ void color_edges_row(const std::vector<const Plane*>& channels, int y, float thr
 // a pixel of `strong` through weak pixels becomes strong (Canny's linking, bounded).
 void link_weak_edges(Plane& strong, const Plane& weak, int steps);
 
+// Thin parts: the thickness, in pixels, of the surface through pixel (x, y) of the depth
+// plane `z`: the shortest of its four cross-sections (the row, the column and the two
+// diagonals, a diagonal step counted sqrt 2), each the run of pixels joined to (x, y) with
+// no depth jump between neighbours (both hit, the farther at most `jump` times its depth
+// beyond the nearer), followed at most `limit` steps each way; a run that meets the plane's
+// border goes on beyond it (a region's window has at least `limit` pixels of halo, so
+// that border is the frame's). 0 on the background.
+float surface_thickness(const Plane& z, int x, int y, int limit, float jump);
+
 void id_edges_row_simd(const Plane& id, int y, float* mask);
 void id_edges_row_reference(const Plane& id, int y, float* mask);
 

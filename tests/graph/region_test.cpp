@@ -44,7 +44,7 @@ std::string every_node_graph(const std::string& aovs = kAovs) {
                 "params": {"scale_px": 40, "tam": {"sizes": [16, 32, 64]}}},
     "ink":     {"type": "Outline", "inputs": {"depth": "aovs.depth", "normal": "aovs.normal",
                                               "color": "aovs.albedo", "id": "aovs.hull", "hull": "aovs.hull"},
-                "params": {"width_px": 3, "width_reference_depth": 4, "color_threshold": 0.3,
+                "params": {"width_px": 3, "width_reference_depth": 4, "color_threshold": 0.3, "thin_parts": 0.5,
                            "styles": {"crease": {"width_px": 2, "color": [1, 0, 0]}, "hull": {"color": [0, 0, 1, 0.5]}}}},
     "sobel":   {"type": "Outline", "inputs": {"depth": "aovs.depth", "color": "aovs.albedo"},
                 "params": {"depth_mode": "sobel", "depth_threshold": 0.05, "width_px": 1.5,
@@ -170,15 +170,16 @@ TEST_F(Regions, EachNodeComputesOnlyWhatTheRequestNeeds) {
   EXPECT_EQ(regions[size_t(index("soft"))], aligned);
   const int outline_halo =
       static_cast<const StencilNode&>(*plan.nodes[size_t(index("ink"))].node).halo_px();
-  // Width 3 scaled up to 4x by depth: reach 7, plus the edge tests' 1, plus hysteresis's 6.
-  EXPECT_EQ(outline_halo, 14);
-  // Outline reads the region grown by 14 (18 -> 16 aligned); Mix and the Shuffle read Erode's
-  // output at the region, Erode reads Dilate's grown by 2 (30 -> 16), Dilate the Read's grown
-  // by 3 (13 -> 0); the Read serves all of them, so it is asked for their union.
+  // Width 3 scaled up to 4x by depth: reach 7, plus the edge tests' 1, plus hysteresis's 6,
+  // plus the thin parts' cross-sections (12 px / 0.5: 24).
+  EXPECT_EQ(outline_halo, 38);
+  // Outline reads the region grown by 38 (clipped at the frame's top and left); Mix and the
+  // Shuffle read Erode's output at the region, Erode reads Dilate's grown by 2 (30 -> 16),
+  // Dilate the Read's grown by 3; the Read serves all of them, so it is asked for their union.
   EXPECT_EQ(regions[size_t(index("ink"))], aligned);
   EXPECT_EQ(regions[size_t(index("thin"))], aligned);
   EXPECT_EQ(regions[size_t(index("thick"))], (Region{16, 19, 72, 57}));
-  EXPECT_EQ(regions[size_t(index("aovs"))], (Region{0, 7, 84, 69}));
+  EXPECT_EQ(regions[size_t(index("aovs"))], (Region{0, 0, 108, 93}));
   // The whole-frame request of execute(): every node but the sink, the whole frame.
   const auto whole = requested_regions(plan, {});
   for (size_t p = 0; p < plan.nodes.size(); ++p) {

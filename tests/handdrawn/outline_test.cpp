@@ -294,6 +294,42 @@ TEST(Outline, EachEdgeKindDrawsItsOwnWidthAndColour) {
   }
 }
 
+// Thin parts (issue 15): with 4 px lines and the default thin_parts 0.25, a 3 px bar in
+// front of the background gets 1 px lines (the floor) and an 8 px bar 2 px ones, so their
+// middles stay visible, while a 32 px block keeps its 4 px line; thin_parts 0 is the old
+// width, which covers the whole 3 px bar.
+TEST(Outline, LinesOnThinPartsAreNoWiderThanAFractionOfThePart) {
+  constexpr int kW = 112, kH = 32, kBar = 56, kWideBar = 80;
+  Plane z(kW, kH);
+  for (int y = 0; y < kH; ++y)
+    for (int x = 0; x < kW; ++x) {
+      const bool block = x >= 8 && x < 40, bar = x >= kBar && x < kBar + 3;
+      const bool wide_bar = x >= kWideBar && x < kWideBar + 8;
+      z.at(x, y) = block || bar || wide_bar ? 2.0f : kNoHit;
+    }
+  EXPECT_FLOAT_EQ(kernels::surface_thickness(z, kBar, kH / 2, 16, 0.1f), 3.0f);
+  EXPECT_FLOAT_EQ(kernels::surface_thickness(z, kWideBar + 7, kH / 2, 16, 0.1f), 8.0f);
+  EXPECT_FLOAT_EQ(kernels::surface_thickness(z, 8, kH / 2, 16, 0.1f), 17.0f);  // the limit
+  EXPECT_EQ(kernels::surface_thickness(z, 45, kH / 2, 16, 0.1f), 0.0f);
+  const auto across = [](const Plane& a, int y, int x0, int x1) {
+    float sum = 0;
+    for (int x = x0; x < x1; ++x) sum += a.at(x, y);
+    return sum;
+  };
+  const Plane tapered = outline_of(z, R"({"width_px": 4})");
+  const Plane old = outline_of(z, R"({"width_px": 4, "thin_parts": 0})");
+  for (int y = 6; y < kH - 6; ++y) {
+    SCOPED_TRACE("row " + std::to_string(y));
+    EXPECT_NEAR(across(tapered, y, 0, 24), 4.0f, 0.25f);   // the block's left line
+    EXPECT_NEAR(across(tapered, y, 48, 68), 2.0f, 0.25f);  // two 1 px lines
+    EXPECT_EQ(tapered.at(kBar + 1, y), 0.0f);
+    EXPECT_NEAR(across(tapered, y, 72, 96), 4.0f, 0.25f);  // two 2 px lines
+    EXPECT_LT(tapered.at(kWideBar + 2, y), 0.5f);
+    EXPECT_FLOAT_EQ(old.at(kBar + 1, y), 1.0f);
+    EXPECT_NEAR(across(old, y, 0, 24), 4.0f, 0.25f);
+  }
+}
+
 // A style for a kind that does not exist, or a bad field, is a validation error at styles.
 TEST(Outline, BadStylesAreRefusedWithTheKindNamed) {
   Plane step(16, 8);
