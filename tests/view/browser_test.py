@@ -11,6 +11,7 @@ check failed (the message says which); 2: a usage error.
 import base64
 import difflib
 import json
+import math
 import os
 import re
 import struct
@@ -479,6 +480,29 @@ def run(args, chromium, chromedriver):
         click_id(driver, 'node-' + other)
         wait_new_image(driver, v, 'an image of %s after a plain click' % other, 60, ['node=' + other])
         log('ok: Shift+click selected %s and kept viewing %s; a click views it' % (other, viewed))
+
+        # 11. zoomed out (the wheel), the page asks for the image at the size it shows: scale
+        # 1/zoom (to 1/64), and the server sends ceil(w / scale) x ceil(h / scale) pixels
+        v = image_version(driver)
+        driver.execute_script("document.getElementById('viewer').dispatchEvent(new WheelEvent('wheel', "
+                              "{deltaY: 700, clientX: 300, clientY: 300, bubbles: true, cancelable: true}));")
+        wait_for('an image requested at a scale above 1 after zooming out',
+                 lambda: image_version(driver) > v and
+                 float(urllib.parse.parse_qs(body_data(driver, 'imageParams')).get('scale', ['1'])[0]) > 1, 30)
+        params = urllib.parse.parse_qs(body_data(driver, 'imageParams'))
+        zoom = float(driver.find_element(By.ID, 'viewer').get_attribute('data-zoom'))
+        scale = float(params['scale'][0])
+        check(zoom < 1 and abs(scale - 1 / zoom) <= 1 / 128 + 1e-9,
+              'zoom %r asked for scale %r, not 1/zoom to 1/64' % (zoom, scale))
+        st, hdr, img = http(base + '/api/image?' + body_data(driver, 'imageParams'), token)
+        check(st == 200, 'GET /api/image at scale %r: HTTP %d %r' % (scale, st, img[:300]))
+        w, h = int(params['w'][0]), int(params['h'][0])
+        iw, ih = int(hdr['X-Image-Width']), int(hdr['X-Image-Height'])
+        check((iw, ih) == (math.ceil(w / scale), math.ceil(h / scale)),
+              'the proxy of a %dx%d region at scale %r is %dx%d' % (w, h, scale, iw, ih))
+        check('proxy' in driver.find_element(By.ID, 'view-info').text,
+              '#view-info does not say proxy: %r' % driver.find_element(By.ID, 'view-info').text)
+        log('ok: zoomed out to %.3f, the page asked for scale %r and got %dx%d for %dx%d' % (zoom, scale, iw, ih, w, h))
 
         errors = [e for e in driver.get_log('browser') if e.get('level') == 'SEVERE' and e.get('source') == 'javascript']
         check(not errors, 'JavaScript errors in the page: %r' % errors)
