@@ -577,6 +577,9 @@ class OutlineNode : public graph::StencilNode {
     // and weak, and each source's weak edges within `link` steps of its strong ones join.
     const int link = linking();
     const int m0 = std::max(0, e0 - link), m1 = std::min(h, e1 + link);
+    // Thin parts: how far a cross-section is followed, and the depth jump that ends it.
+    const int thin_reach = this->thin_reach();
+    const float thin_jump = planar_ && depth_threshold_ > 0 ? depth_threshold_ : 0.1f;
     // One mask per edge kind (rows [m0, m1)); the strip's layers are splatted from them.
     std::array<std::optional<Plane>, kKinds> masks;
     auto mask_of = [&](Kind kind) -> Plane& {
@@ -674,12 +677,11 @@ class OutlineNode : public graph::StencilNode {
                   std::clamp(reference_depth_ / z->at(x, y), 1.0f / kMaxDepthScale, kMaxDepthScale);
       // A line no wider than thin_parts of the surface under it, and no thinner than 1 px.
       if (thin_parts_ > 0 && z) {
-        const float jump = planar_ && depth_threshold_ > 0 ? depth_threshold_ : 0.1f;
         for (int y = e0; y < e1; ++y)
           for (int x = 0; x < w; ++x) {
             float& width = widths.at(x, y - e0);
             if (!(lines.at(x, y - e0) > 0) || width <= kThinnestLinePx) continue;
-            const float thickness = kernels::surface_thickness(*z, x, y, thin_reach(), jump);
+            const float thickness = kernels::surface_thickness(*z, x, y, thin_reach, thin_jump);
             if (thickness > 0)
               width = std::min(width, std::max(kThinnestLinePx, thin_parts_ * thickness));
           }

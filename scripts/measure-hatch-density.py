@@ -60,16 +60,6 @@ def run(cmd, cwd):
     return r
 
 
-def runs(values):
-    """Lengths of the runs of equal values in a sequence of booleans, as (value, length)."""
-    out, start = [], 0
-    for i in range(1, len(values) + 1):
-        if i == len(values) or values[i] != values[start]:
-            out.append((values[start], i - start))
-            start = i
-    return out
-
-
 SPECK_PIXELS = 4  # an 8-connected blob of ink this small is a speck, not a stroke
 SPECKLE_TOLERANCE = 0.005  # a band is noisier than the nearest by more than 0.5% of its ink
 
@@ -80,7 +70,7 @@ def band_figures(ink, w, rows):
     lines = [[ink[y * w + x] for x in range(w)] for y in rows]
     lines += [[ink[y * w + x] for y in rows] for x in range(w)]
     for line in lines:
-        crossings += len(runs(line)) - 1
+        crossings += sum(a != b for a, b in zip(line, line[1:]))
         pixels += len(line)
     # 8-connected blobs of ink inside the band; the pixels in specks.
     y0, y1 = rows[0], rows[-1] + 1
@@ -124,6 +114,12 @@ def main():
     run([inkpass, 'render', 'ground.obj', '-o', 'ground.####.exr', '--size', args.size, '--spp', '1',
          '--aovs', 'default,pref', '--camera-position', '0,1,0', '--camera-lookat', '0,0.72,-10',
          '--fov', '60'], args.workdir)
+    # The plane's rows: from the horizon (the first row the render's alpha covers in the middle
+    # column) down.
+    alpha_png = os.path.join(args.workdir, 'alpha.png')
+    run([inkpass, 'convert', 'ground.0001.exr', alpha_png, '--channels', 'A', '--data'], args.workdir)
+    aw, ah, ac, alpha = read_png(alpha_png)
+    top = min(y for y in range(ah) if alpha[(y * aw + aw // 2) * ac + ac - 1] > 128)
     env_off = dict(os.environ, INKPASS_TAM_CACHE=os.environ.get('INKPASS_TAM_CACHE', 'off'))
     summary = []
     print('| space | band (rows, near first) | spacing px | speckle | ink |')
@@ -137,11 +133,6 @@ def main():
             sys.exit('inkpass comp %s failed (exit %d):\n%s%s' % (graph, r.returncode, r.stdout, r.stderr))
         w, h, channels, pixels = read_png(os.path.join(args.workdir, space + '.0001.png'))
         ink = [pixels[i * channels] < args.ink_below for i in range(w * h)]
-        # The plane's rows: those with paper or ink in the middle column's surface (the sky is
-        # paper with no_uv paper in uv space, so find the horizon from the render's alpha).
-        aw, ah, ac, beauty = read_png_alpha(args.workdir, inkpass)
-        covered = [y for y in range(h) if beauty[(y * aw + aw // 2) * ac + ac - 1] > 128]
-        top = min(covered)
         band_h = (h - top) // args.bands
         figures = []
         for b in range(args.bands):
@@ -160,18 +151,6 @@ def main():
     for line in summary:
         print(line)
     return 0
-
-
-_alpha_cache = {}
-
-
-def read_png_alpha(workdir, inkpass):
-    """The render's beauty alpha as an 8-bit PNG (inkpass convert), read once."""
-    if workdir not in _alpha_cache:
-        png = os.path.join(workdir, 'alpha.png')
-        run([inkpass, 'convert', 'ground.0001.exr', png, '--channels', 'A', '--data'], workdir)
-        _alpha_cache[workdir] = read_png(png)
-    return _alpha_cache[workdir]
 
 
 if __name__ == '__main__':

@@ -251,11 +251,10 @@ std::unique_ptr<const DisplayCodes8> DisplayCodes8::of(const ColorTransform& t) 
       while (k < 255 && least >= ch.step[k + 1]) ++k;
       ch.bucket_code[bucket] = uint8_t(k);
     }
-    // A bucket's inputs have codes from its own bucket_code to the next bucket's.
+    // A bucket's inputs have codes from its own bucket_code to the next bucket's (the last
+    // bucket holds only NaN patterns, which code() answers before the table).
     for (uint32_t bucket = 0; bucket + 1 < 65536; ++bucket)
       ch.walk = std::max(ch.walk, unsigned(ch.bucket_code[bucket + 1] - ch.bucket_code[bucket]));
-    const unsigned last = ch.bucket_code.back();
-    ch.walk = std::max(ch.walk, unsigned(255 - last));  // the last bucket may reach 255
   }
   // The steps hold only if each channel's code never falls as its input rises. Checked on
   // every step's neighbours and on 8 inputs in each bucket that finite inputs fall in: any

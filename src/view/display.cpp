@@ -97,8 +97,12 @@ std::vector<Span> spans(int source_size, double scale, int out_size) {
 }
 
 struct Resample {
-  bool unit = true;  // scale 1: rows are copied
-  std::vector<Span> columns, rows;
+  std::vector<Span> columns, rows;  // empty at scale 1: rows are copied
+  bool unit() const { return columns.empty(); }
+  // The scratch filter_row needs: a row of the region, or nothing at scale 1.
+  std::vector<float> scratch(const Region& region) const {
+    return std::vector<float>(unit() ? 0 : size_t(region.width()));
+  }
 };
 
 float weight_of(const Span& s, int i) {
@@ -110,7 +114,7 @@ float weight_of(const Span& s, int i) {
 void filter_row(const Plane& plane, const Region& window, const Region& region,
                 const Resample& resample, int oy, float* out, int w, float* sum) {
   const int x_offset = region.x0 - window.x0;
-  if (resample.unit) {
+  if (resample.unit()) {
     std::copy_n(plane.row(region.y0 + oy - window.y0) + x_offset, w, out);
     return;
   }
@@ -167,7 +171,6 @@ DisplayImage to_display(const Image& image, const DisplayRequest& request) {
   out.height = std::max(1, int(std::ceil(region.height() / scale - 1e-9)));
   Resample resample;
   if (scale != 1.0) {
-    resample.unit = false;
     resample.columns = spans(region.width(), scale, out.width);
     resample.rows = spans(region.height(), scale, out.height);
   }
@@ -204,7 +207,7 @@ DisplayImage to_display(const Image& image, const DisplayRequest& request) {
     out.lo = lo;
     out.hi = hi;
     parallel_rows(0, out.height, 16, [&](int y0, int y1) {
-      std::vector<float> values(static_cast<size_t>(w)), sum(size_t(region.width()));
+      std::vector<float> values(static_cast<size_t>(w)), sum = resample.scratch(region);
       for (int oy = y0; oy < y1; ++oy) {
         filter_row(plane, window, region, resample, oy, values.data(), w, sum.data());
         uint8_t* px = &out.rgba[size_t(oy) * size_t(w) * 4];
@@ -227,7 +230,7 @@ DisplayImage to_display(const Image& image, const DisplayRequest& request) {
     Plane& g = scratch.add_uninitialized_channel("G");
     Plane& b = scratch.add_uninitialized_channel("B");
     Plane& a = scratch.add_uninitialized_channel("A");
-    std::vector<float> sum(size_t(region.width()));
+    std::vector<float> sum = resample.scratch(region);
     for (int sy = 0; sy < rows; ++sy) {
       const int oy = y0 + sy;
       float* c[3] = {r.row(sy), g.row(sy), b.row(sy)};
