@@ -28,6 +28,7 @@ struct PortChannels {
   std::vector<std::string> legacy;  // per channel: an earlier inkpass's file name, or ""
   const char* doc;
   bool colour;  // R,G,B colour, converted into the config's scene_linear; else data
+  Aov aov;
 };
 
 // One output port per AOV of the table (core/aov.h) that has one, in its order.
@@ -36,7 +37,7 @@ const std::vector<PortChannels>& aov_ports() {
     std::vector<PortChannels> out;
     for (const AovSpec& spec : kAovTable) {
       if (!spec.port) continue;
-      PortChannels port{spec.port, {}, {}, {}, spec.port_doc, !spec.data};
+      PortChannels port{spec.port, {}, {}, {}, spec.port_doc, !spec.data, spec.aov};
       const int count = spec.port_channel_count < 0 ? spec.channel_count : spec.port_channel_count;
       for (int c = 0; c < count; ++c) {
         port.channels.emplace_back(spec.channels[size_t(c)].port, spec.channels[size_t(c)].file);
@@ -245,6 +246,15 @@ class ReadNode : public graph::SourceNode {
   }
 
   std::vector<std::string> files_read() const override { return {path_}; }
+
+  // A port's AOV says how its proxy samples (core/aov.h); "all" goes by the file's channel
+  // names, and a channel of no AOV averages.
+  ProxySample proxy_sample(int port, const std::string& channel) const override {
+    const auto& ports = aov_ports();
+    if (size_t(port) < ports.size()) return inkpass::proxy_sample(ports[size_t(port)].aov);
+    const AovSpec* aov = find_aov_of_channel(channel);
+    return aov ? inkpass::proxy_sample(aov->aov) : ProxySample::average;
+  }
 
   void run(const RunArgs& args) const override {
     io::ReadOptions options;

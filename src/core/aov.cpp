@@ -12,6 +12,17 @@ const AovSpec* find_aov(std::string_view name) {
   return nullptr;
 }
 
+const AovSpec* find_aov_of_channel(std::string_view file_channel) {
+  if (file_channel.rfind("CryptoObject", 0) == 0) return &aov_spec(Aov::id);
+  for (const AovSpec& spec : kAovTable)
+    for (int c = 0; c < spec.channel_count; ++c) {
+      const AovChannel& channel = spec.channels[size_t(c)];
+      if (file_channel == channel.file || (channel.legacy && file_channel == channel.legacy))
+        return &spec;
+    }
+  return nullptr;
+}
+
 std::string aov_markdown_table() {
   std::string out =
       "| `--aovs` | channels | type | data | content | where nothing is hit |\n"

@@ -139,10 +139,40 @@ static_assert([] {
   return true;
 }());
 
+// How a proxy (a frame computed at 1/s of its size, graph/proxy.h) makes one pixel of an
+// AOV from the s x s block it covers. Colour and coverage average (an anti-aliased smaller
+// frame). A closest-sample value takes the block's middle sample: a mix of two objects'
+// depths, normals or IDs is neither's (and the no-hit depth would swamp any mean). A change
+// per pixel step (UV derivatives) takes that sample times s: one proxy pixel is s steps.
+enum class ProxySample { average, nearest, nearest_times_scale };
+constexpr ProxySample proxy_sample(Aov aov) {
+  switch (aov) {
+    case Aov::beauty:
+    case Aov::albedo:
+    case Aov::light:
+    case Aov::light_components:
+    case Aov::hull:
+      return ProxySample::average;
+    case Aov::uvd:
+      return ProxySample::nearest_times_scale;
+    case Aov::depth:
+    case Aov::normal:
+    case Aov::position:
+    case Aov::rest_position:
+    case Aov::uv:
+    case Aov::id:
+      return ProxySample::nearest;
+  }
+  return ProxySample::average;
+}
+
 // The "inkpass/aov/<layer>" attribute's text: "<meaning>; no hit: <value>".
 std::string aov_description(const AovSpec& spec);
 // nullptr when `name` is no AOV's.
 const AovSpec* find_aov(std::string_view name);
+// The AOV whose EXR channels include `file_channel` ("N.X", or an earlier inkpass's name for
+// it; any of Cryptomatte's for the id AOV), or nullptr.
+const AovSpec* find_aov_of_channel(std::string_view file_channel);
 // The Markdown table of docs/design.md's "AOV channels" section.
 std::string aov_markdown_table();
 

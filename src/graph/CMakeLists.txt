@@ -4,6 +4,7 @@ add_library(inkpass_graph STATIC
   graph_edit.cpp
   jsonc.cpp
   node.cpp
+  proxy.cpp
 )
 target_include_directories(inkpass_graph PUBLIC ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(inkpass_graph

@@ -11,6 +11,7 @@
 
 #include "core/byte_size.h"
 #include "core/parallel.h"
+#include "graph/proxy.h"
 #include "io/atomic_file.h"
 
 namespace inkpass::graph {
@@ -102,6 +103,9 @@ bool compile(const Graph& graph, int frame, const CompileOptions& options, Plan&
              std::vector<Diagnostic>& diagnostics, ExitCode& exit_code) {
   plan = Plan{};
   plan.frame = frame;
+  if (options.proxy < 1 || options.proxy > kMaxProxy)
+    throw std::invalid_argument("compile: a proxy from 1 to " + std::to_string(kMaxProxy));
+  plan.proxy = options.proxy;
   exit_code = ExitCode::ok;
   bool ok = true;
   auto report = [&](Severity severity, std::string code, std::string message, SourceLocation where,
@@ -173,8 +177,12 @@ bool compile(const Graph& graph, int frame, const CompileOptions& options, Plan&
   std::map<std::pair<int, int>, NodeProblem> unfed;
   for (size_t p = 0; p < plan.nodes.size(); ++p) {
     PlanNode& n = plan.nodes[p];
+    // A proxy's nodes get their pixel parameters divided; its sources run at full size.
+    const bool full_size = n.source->spec->kind == NodeKind::source;
+    Params params(full_size ? n.source->params
+                            : params_at_proxy(*n.source->spec, n.source->params, plan.proxy));
     auto make = [&](int for_frame) {
-      NodeSetup setup{n.source->id, Params(n.source->params), graph.dir, for_frame, options.frames};
+      NodeSetup setup{n.source->id, params, graph.dir, for_frame, options.frames};
       return n.source->spec->make(setup);
     };
     try {
@@ -240,6 +248,7 @@ bool compile(const Graph& graph, int frame, const CompileOptions& options, Plan&
 
   // Sources first: the graph's size is the first source's, and sources that follow the
   // graph's size (Constant [0, 0]) need it.
+  int full_width = 0, full_height = 0;
   for (size_t p = 0; p < plan.nodes.size(); ++p) {
     if (broken[p] || plan.nodes[p].source->spec->kind != NodeKind::source) continue;
     if (!run_infer(p, 0, 0)) {
@@ -247,12 +256,14 @@ bool compile(const Graph& graph, int frame, const CompileOptions& options, Plan&
       continue;
     }
     for (const auto& f : plan.nodes[p].output_formats) {
-      if (plan.width == 0 && f.width > 0) {
-        plan.width = f.width;
-        plan.height = f.height;
+      if (full_width == 0 && f.width > 0) {
+        full_width = f.width;
+        full_height = f.height;
       }
     }
   }
+  plan.width = proxy_size(full_width, plan.proxy);
+  plan.height = proxy_size(full_height, plan.proxy);
 
   for (size_t p = 0; p < plan.nodes.size(); ++p) {
     PlanNode& n = plan.nodes[p];
@@ -335,6 +346,17 @@ bool compile(const Graph& graph, int frame, const CompileOptions& options, Plan&
         inputs_ok = false;
       }
     }
+    if (n.source->spec->kind == NodeKind::source) {
+      // At full size; the engine samples the outputs down to the proxy's.
+      if (!run_infer(p, full_width, full_height)) broken[p] = true;
+      if (broken[p] || plan.proxy == 1) continue;
+      n.full_formats = n.output_formats;
+      for (ImageFormat& f : n.output_formats) {
+        f.width = proxy_size(f.width, plan.proxy);
+        f.height = proxy_size(f.height, plan.proxy);
+      }
+      continue;
+    }
     if (!inputs_ok || !run_infer(p, plan.width, plan.height)) broken[p] = true;
   }
   if (!ok) return false;
@@ -413,8 +435,14 @@ bool compile(const Graph& graph, int frame, const CompileOptions& options, Plan&
   return true;
 }
 
-std::vector<std::vector<uint64_t>> output_hashes(const Plan& plan) {
+namespace {
+
+// Every node output's hash; and per proxied source, in `full_size`, its outputs' at full size
+// (what a plan without a proxy keys them by, so the two share a source's file read).
+std::vector<std::vector<uint64_t>> hash_outputs(const Plan& plan,
+                                                std::vector<std::vector<uint64_t>>* full_size) {
   std::vector<std::vector<uint64_t>> hashes(plan.nodes.size());
+  if (full_size) full_size->assign(plan.nodes.size(), {});
   for (size_t p = 0; p < plan.nodes.size(); ++p) {
     const PlanNode& n = plan.nodes[p];
     Hasher h;
@@ -422,17 +450,31 @@ std::vector<std::vector<uint64_t>> output_hashes(const Plan& plan) {
     n.node->hash_extra(h);
     for (const auto& in : n.inputs)
       h.value(in.node < 0 ? uint64_t(0) : hashes[size_t(in.node)][size_t(in.port)]);
-    uint64_t node_hash = h.digest();
+    // A node of a proxy plan runs with its pixel parameters divided (a source at full size).
+    const bool proxied_source = !n.full_formats.empty();
+    if (plan.proxy > 1 && !proxied_source) h.text("proxy").value(plan.proxy);
+    const uint64_t node_hash = h.digest();
     for (size_t o = 0; o < n.output_formats.size(); ++o) {
       Hasher out;
       out.value(node_hash).value(uint64_t(o));
-      const ImageFormat& f = n.output_formats[o];
+      const ImageFormat& f = proxied_source ? n.full_formats[o] : n.output_formats[o];
       out.value(f.width).value(f.height);
       for (const auto& c : f.channels) out.text(c);
-      hashes[p].push_back(out.digest());
+      uint64_t hash = out.digest();
+      if (proxied_source) {
+        if (full_size) (*full_size)[p].push_back(hash);
+        hash = Hasher().value(hash).text("proxy").value(plan.proxy).digest();
+      }
+      hashes[p].push_back(hash);
     }
   }
   return hashes;
+}
+
+}  // namespace
+
+std::vector<std::vector<uint64_t>> output_hashes(const Plan& plan) {
+  return hash_outputs(plan, nullptr);
 }
 
 std::shared_ptr<const Image> Cache::find(uint64_t hash) {
@@ -744,6 +786,10 @@ struct PlanRun {
   // Runs, in order, the needed uncached steps whose root is of one of `kinds`.
   void run_steps(std::initializer_list<NodeKind> kinds);
   void run_step(size_t s);
+  // A source of a proxy plan: its outputs at full size (from the cache, or by running it with
+  // `args`, whose outputs are then replaced), sampled down into `produced`.
+  using Produced = std::vector<std::pair<std::pair<int, int>, std::shared_ptr<Image>>>;
+  void run_proxied_source(int p, RunArgs& args, Produced& produced);
 
   const Plan& plan;
   Cache& cache;
@@ -751,6 +797,7 @@ struct PlanRun {
   const Request* target;  // null: every sink; else evaluate()'s request, which outlives the run
   std::vector<PlanStep> steps;
   StepLayout layout;
+  std::vector<std::vector<uint64_t>> full_size_hashes;  // a proxy's sources' (hash_outputs)
   std::vector<std::vector<uint64_t>> hashes;
   std::vector<Region> regions;
   std::map<std::pair<int, int>, std::shared_ptr<const Image>> materialized;
@@ -787,10 +834,14 @@ PlanRun::PlanRun(const Plan& of, Cache& with, RunStats& into, const Request* req
       target(request),
       steps(steps_for(of, request)),
       layout(of, steps),
-      hashes(output_hashes(of)),
+      hashes(hash_outputs(of, &full_size_hashes)),
       regions(request ? requested_regions(of, {*request}) : requested_regions(of, {})),
       cached(steps.size(), false),
       needed(steps.size(), false) {
+  if (!target && plan.proxy > 1)
+    throw std::logic_error(
+        "engine: a proxy plan only serves evaluate(): its sinks would write "
+        "the proxy");
   if (stats.nodes.size() != plan.nodes.size()) {
     stats.nodes.assign(plan.nodes.size(), {});
     for (size_t p = 0; p < plan.nodes.size(); ++p) {
@@ -863,7 +914,7 @@ void PlanRun::run_step(size_t s) {
     }
     n.prepared = true;
   }
-  std::vector<std::pair<std::pair<int, int>, std::shared_ptr<Image>>> produced;
+  Produced produced;
   std::vector<NodeProblem> warnings;
   try {
     if (kind == NodeKind::pixel) {
@@ -891,15 +942,21 @@ void PlanRun::run_step(size_t s) {
       // black source needs them clear.
       const bool written_whole =
           (kind == NodeKind::source || kind == NodeKind::stencil) && !root.black;
+      // A proxied source's outputs are made by run_proxied_source.
+      const bool proxied = !root.full_formats.empty() && !root.black;
       for (auto out : layout.outputs(step, target)) {
         args.outputs.resize(size_t(out.second), nullptr);
-        auto image = allocate(root.output_formats[size_t(out.second)], region, written_whole);
+        auto image = proxied
+                         ? nullptr
+                         : allocate(root.output_formats[size_t(out.second)], region, written_whole);
         args.outputs.push_back(image.get());
         produced.emplace_back(out, image);
       }
       args.outputs.resize(root.output_formats.size(), nullptr);
       if (root.black) {
         // --missing-frame black: the outputs stay as allocated, zero.
+      } else if (proxied) {
+        run_proxied_source(root_index, args, produced);
       } else if (kind == NodeKind::stencil) {
         std::array<std::atomic<int64_t>, RunArgs::kTallies> tallies{};
         args.tallies = tallies.data();
@@ -934,6 +991,36 @@ void PlanRun::run_step(size_t s) {
   }
   for (auto in : layout.inputs(step))
     if (--pending[in] == 0) materialized.erase(in);
+}
+
+void PlanRun::run_proxied_source(int p, RunArgs& args, Produced& produced) {
+  const PlanNode& n = plan.nodes[size_t(p)];
+  const auto& source = static_cast<const SourceNode&>(*n.node);
+  std::vector<std::shared_ptr<const Image>> full(n.output_formats.size());
+  bool cached_whole = true;
+  for (const auto& [key, image] : produced)
+    if (!(full[size_t(key.second)] = cache.find(full_size_hashes[size_t(p)][size_t(key.second)])))
+      cached_whole = false;
+  if (!cached_whole) {
+    std::vector<std::shared_ptr<Image>> made;
+    for (auto& [key, image] : produced) {
+      const ImageFormat& format = n.full_formats[size_t(key.second)];
+      made.push_back(allocate(format, display_of(format), true));
+      args.outputs[size_t(key.second)] = made.back().get();
+    }
+    run_whole(source, args);
+    for (size_t i = 0; i < produced.size(); ++i) {
+      const int port = produced[i].first.second;
+      cache.insert(full_size_hashes[size_t(p)][size_t(port)], made[i]);
+      full[size_t(port)] = std::move(made[i]);
+    }
+  }
+  for (auto& [key, image] : produced) {
+    const int port = key.second;
+    image = sample_down(*full[size_t(port)], plan.proxy, [&](const std::string& channel) {
+      return source.proxy_sample(port, channel);
+    });
+  }
 }
 
 std::vector<Region> requested_regions(const Plan& plan, const std::vector<Request>& requests) {

@@ -38,6 +38,9 @@ struct CompileOptions {
   // 0: no limit.
   size_t memory_limit_bytes = 0;
   int frames_at_once = 1;
+  // From 1 to kMaxProxy: every node computes at 1/proxy of the frame's size (graph/proxy.h:
+  // sources sampled down, `*_px` parameters divided). A proxy plan serves evaluate() only.
+  int proxy = 1;
 };
 
 struct PlanInput {
@@ -53,6 +56,9 @@ struct PlanNode {
   std::vector<int> readers;                 // per output port: how many inputs read it
   int group = -1;                           // fused pixel group this node belongs to
   bool black = false;  // --missing-frame black: a source whose outputs are zeros, not run
+  // A source in a proxy plan: what it makes, per output port, before the engine samples it
+  // down to output_formats (graph/proxy.h). Empty otherwise.
+  std::vector<ImageFormat> full_formats;
   mutable bool prepared = false;  // Node::prepare() has run
 };
 
@@ -66,7 +72,8 @@ struct Plan {
   int frame = 1;
   std::vector<PlanNode> nodes;  // in dependency order (every producer before its readers)
   std::vector<PlanStep> steps;  // in execution order
-  int width = 0, height = 0;    // the graph's size: the first source's
+  int width = 0, height = 0;    // the graph's size: the first source's (at the proxy's size)
+  int proxy = 1;                // CompileOptions::proxy
 };
 
 // Compiles `graph` for one frame; the plan points into the graph, which must outlive it.
@@ -128,7 +135,7 @@ struct RunStats {
 };
 
 // Runs the plan: every sink's run() is called once (sinks are never cached). Throws
-// Failure for run-time errors, which name the node.
+// Failure for run-time errors, which name the node, and std::logic_error for a proxy plan.
 void execute(const Plan& plan, Cache& cache, RunStats& stats);
 
 struct PlanRun;  // engine.cpp: what one run of a plan knows between its steps

@@ -30,6 +30,7 @@
 #include <string>
 #include <vector>
 
+#include "core/aov.h"
 #include "core/diagnostics.h"
 #include "core/hash.h"
 #include "core/image.h"
@@ -209,6 +210,11 @@ class SourceNode : public Node {
  public:
   NodeKind kind() const final { return NodeKind::source; }
   virtual void run(const RunArgs& args) const = 0;
+  // How a proxy plan (CompileOptions::proxy) samples a channel of an output down: a source
+  // always runs at full size, and the engine makes the proxy from that (graph/proxy.h).
+  virtual ProxySample proxy_sample(int /*port*/, const std::string& /*channel*/) const {
+    return ProxySample::average;
+  }
 };
 
 // One output row from the same row of its inputs; the engine fuses chains of them.

@@ -5,15 +5,22 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <map>
 #include <random>
 #include <set>
 #include <string>
 
 #include "graph/engine.h"
+#include "graph/proxy.h"
 #include "io/image_io.h"
 #include "nodes/all_nodes.h"
 #include "nodes/node_test_support.h"
+#include "render/camera.h"
+#include "render/embree_scene.h"
+#include "render/renderer.h"
+#include "render/scene_loader.h"
 #include "support/test_support.h"
 
 namespace inkpass::graph {
@@ -75,10 +82,15 @@ class Regions : public ::testing::Test {
     ASSERT_TRUE(load_graph_text(every_node_graph(aovs), dir.file("g.jsonc"), nodes::registry(), {},
                                 graph, diagnostics))
         << diagnostics.front().format();
+    compile_into(plan, fuse, 1);
+  }
+  void compile_into(Plan& into, bool fuse, int proxy) {
+    std::vector<Diagnostic> diagnostics;
     ExitCode code;
     CompileOptions options;
     options.fuse = fuse;
-    ASSERT_TRUE(compile(graph, 1, options, plan, diagnostics, code))
+    options.proxy = proxy;
+    ASSERT_TRUE(compile(graph, 1, options, into, diagnostics, code))
         << diagnostics.front().format();
   }
   int index(const std::string& id) const {
@@ -280,6 +292,248 @@ TEST_F(Regions, EveryNodeWritesAllOfItsRecycledOutputs) {
     ++i;
   }
   EXPECT_GT(compared, 50u);
+}
+
+// --- Proxies (graph/proxy.h): the frame computed at 1/s of its size.
+
+// The mean of each s x s block of `full` (clipped at the frame's edge), in double.
+Image box_filtered(const Image& full, int s) {
+  const int w = (full.width() + s - 1) / s, h = (full.height() + s - 1) / s;
+  Image out(w, h);
+  const Region& d = full.data_window();
+  for (const Channel& c : full.channels()) {
+    Plane& to = out.add_channel(c.name);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        double sum = 0;
+        int n = 0;
+        for (int fy = y * s; fy < std::min(y * s + s, full.height()); ++fy)
+          for (int fx = x * s; fx < std::min(x * s + s, full.width()); ++fx, ++n)
+            sum += c.plane.at(fx - d.x0, fy - d.y0);
+        to.at(x, y) = float(sum / n);
+      }
+  }
+  return out;
+}
+
+// The mean of |a - b| over a channel of two images of the same size (whole frames).
+double mean_difference(const Image& a, const Image& b, const std::string& channel) {
+  const Plane& pa = a.plane(channel);
+  const Plane& pb = b.plane(channel);
+  const Region& da = a.data_window();
+  const Region& db = b.data_window();
+  double sum = 0;
+  for (int y = 0; y < a.height(); ++y)
+    for (int x = 0; x < a.width(); ++x)
+      sum += std::fabs(pa.at(x - da.x0, y - da.y0) - pb.at(x - db.x0, y - db.y0));
+  return sum / (double(a.width()) * a.height());
+}
+
+TEST(Proxy, PixelParametersAreDividedAndClampedToTheirRange) {
+  const NodeSpec& outline = *nodes::registry().find("Outline");
+  const Json params = {{"width_px", 3.0},
+                       {"hysteresis_px", 5},
+                       {"thin_parts", 0.5},
+                       {"styles", {{"crease", {{"width_px", 2.0}, {"color", {1, 0, 0}}}}}}};
+  const Json half = params_at_proxy(outline, params, 2);
+  EXPECT_EQ(half["width_px"], 1.5);
+  EXPECT_EQ(half["hysteresis_px"], 3) << "2.5 rounds away from zero";
+  EXPECT_EQ(half["thin_parts"], 0.5) << "not in pixels";
+  EXPECT_EQ(half["styles"]["crease"]["width_px"], 1.0);
+  EXPECT_EQ(half["styles"]["crease"]["color"], params["styles"]["crease"]["color"]);
+  const Json eighth = params_at_proxy(outline, params, 8);
+  EXPECT_EQ(eighth["width_px"], 0.5) << "clamped to width_px's minimum";
+  EXPECT_EQ(eighth["styles"]["crease"]["width_px"], 0.5) << "clamped to width_px's range too";
+  EXPECT_EQ(eighth["hysteresis_px"], 1);
+  EXPECT_EQ(params_at_proxy(outline, params, 1), params);
+  const NodeSpec& blur = *nodes::registry().find("Blur");
+  EXPECT_EQ(params_at_proxy(blur, {{"sigma_px", 3.0}}, 4)["sigma_px"], 0.75);
+  const NodeSpec& dilate = *nodes::registry().find("Dilate");
+  EXPECT_EQ(params_at_proxy(dilate, {{"radius_px", 1}}, 2)["radius_px"], 1);
+  EXPECT_EQ(params_at_proxy(dilate, {{"radius_px", 1}}, 4)["radius_px"], 0);
+}
+
+// A source's channels come down by what they hold: colour as the block's mean, depth, normal
+// and UV as its middle sample, UV derivatives as that sample times the scale (odd sizes: the
+// last block is cut by the frame's edge).
+TEST_F(Regions, AProxysSourcesAreSampledDownByWhatEachChannelHolds) {
+  load();
+  const Image file = io::read_image(kAovs);
+  for (int s : {2, 3}) {
+    SCOPED_TRACE("proxy " + std::to_string(s));
+    Plan proxy;
+    compile_into(proxy, true, s);
+    const int w = (128 + s - 1) / s, h = (96 + s - 1) / s;
+    EXPECT_EQ(proxy.width, w);
+    EXPECT_EQ(proxy.height, h);
+    Cache cache;
+    RunStats stats;
+    const int aovs = index("aovs");
+    const auto& spec = *plan.nodes[size_t(aovs)].source->spec;
+    auto port = [&](const char* name) {
+      return evaluate(proxy, cache, stats, Request{aovs, spec.output_index(name), {0, 0, w, h}});
+    };
+    auto beauty = port("beauty");
+    auto depth = port("depth");
+    auto uvd = port("uvd");
+    auto all = port("all");
+    ASSERT_EQ(beauty->width(), w);
+    ASSERT_EQ(depth->width(), w);
+    const Image mean = box_filtered(file, s);
+    const int middle = s / 2;
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        const int fx = std::min(x * s + middle, 127), fy = std::min(y * s + middle, 95);
+        ASSERT_NEAR(beauty->plane("R").at(x, y), mean.plane("R").at(x, y), 1e-6);
+        ASSERT_NEAR(beauty->plane("A").at(x, y), mean.plane("A").at(x, y), 1e-6);
+        ASSERT_EQ(depth->plane("Z").at(x, y), file.plane("Z").at(fx, fy));
+        ASSERT_EQ(all->plane("Z").at(x, y), file.plane("Z").at(fx, fy)) << "by its file name";
+        ASSERT_EQ(all->plane("N.X").at(x, y), file.plane("N.X").at(fx, fy));
+        ASSERT_NEAR(all->plane("R").at(x, y), mean.plane("R").at(x, y), 1e-6);
+        ASSERT_EQ(uvd->plane("dUdx").at(x, y), file.plane("UVd.dUdx").at(fx, fy) * float(s));
+        ASSERT_EQ(all->plane("UVd.dVdy").at(x, y), file.plane("UVd.dVdy").at(fx, fy) * float(s))
+            << "an earlier inkpass's name";
+      }
+  }
+}
+
+// Affine pixel nodes commute with the block mean: at a proxy, a chain of them gives the full
+// frame's result filtered down, to float rounding.
+TEST_F(Regions, AProxyOfAffinePixelNodesIsTheFullFrameFilteredDown) {
+  const std::string text = R"({"format": "inkpass-graph", "version": 1, "nodes": {
+    "aovs":  {"type": "Read", "params": {"path": ")" +
+                           kAovs + R"("}},
+    "paper": {"type": "Constant", "params": {"color": [0.95, 0.9, 0.8, 1]}},
+    "lift":  {"type": "Grade", "inputs": {"image": "aovs.beauty"}, "params": {"gain": [1.5, 1.2, 0.9], "lift": 0.05}},
+    "tint":  {"type": "Multiply", "inputs": {"a": "lift", "b": "paper"}},
+    "comp":  {"type": "Over", "inputs": {"fg": "tint", "bg": "paper"}},
+    "out":   {"type": "Write", "inputs": {"image": "comp"}, "params": {"path": "out.exr"}}
+  }})";
+  std::vector<Diagnostic> diagnostics;
+  ASSERT_TRUE(
+      load_graph_text(text, dir.file("affine.jsonc"), nodes::registry(), {}, graph, diagnostics))
+      << diagnostics.front().format();
+  compile_into(plan, true, 1);
+  Plan proxy;
+  compile_into(proxy, true, 2);
+  Cache cache;
+  RunStats stats;
+  const int comp = index("comp");
+  auto full = evaluate(plan, cache, stats, Request{comp, 0, Region::of_size(128, 96)});
+  auto half = evaluate(proxy, cache, stats, Request{comp, 0, Region::of_size(64, 48)});
+  const Image filtered = box_filtered(*full, 2);
+  for (const char* c : {"R", "G", "B", "A"}) {
+    SCOPED_TRACE(c);
+    for (int y = 0; y < 48; ++y)
+      for (int x = 0; x < 64; ++x)
+        ASSERT_NEAR(half->plane(c).at(x, y), filtered.plane(c).at(x, y), 2e-6);
+  }
+}
+
+// The sample toon graph (samples/graphs/toon.jsonc, with a smaller TAM) at half and quarter
+// size looks like its full frame filtered down, on a 384x288 render of the still life: the
+// local tone (the mean over 16x16 pixels of the full frame) stays close and the ink covers
+// the same share of the frame, because lines, band edges and strokes keep their size on
+// screen (their pixel parameters divided; unscaled, the ink's share doubles).
+TEST_F(Regions, AProxyOfTheToonGraphLooksLikeTheFullFrameFilteredDown) {
+  namespace render = inkpass::render;
+  const auto scene_file =
+      render::SceneFile::load(std::string(INKPASS_SOURCE_DIR) + "/samples/scenes/still_life.gltf");
+  const render::Scene scene = scene_file.evaluate(0);
+  const render::RayScene rays(scene, {});
+  render::RenderSettings settings;
+  settings.width = 384;
+  settings.height = 288;
+  settings.samples_per_pixel = 2;
+  const std::string aovs = dir.file("still_life_384.exr");
+  io::write_image(render::render_frame(rays, render::choose_camera(scene, 4.0f / 3, {}), settings),
+                  aovs);
+  const std::string text = R"({"format": "inkpass-graph", "version": 1, "nodes": {
+    "aovs":  {"type": "Read", "params": {"path": ")" +
+                           aovs + R"("}},
+    "cel":   {"type": "CelShade", "inputs": {"image": "aovs.light", "albedo": "aovs.albedo", "alpha": "aovs.beauty"},
+              "params": {"shades_s": 0, "shades_l": 4, "softness_px": 1, "min_lightness": 0.12}},
+    "hatch": {"type": "Hatch", "inputs": {"light": "aovs.light", "uv": "aovs.uv", "uvd": "aovs.uvd", "alpha": "aovs.beauty"},
+              "params": {"space": "uv", "repeat": 2, "rotation_deg": 30, "tone_table": "measured",
+                         "paper_color": [1.0, 0.97, 0.9], "tam": {"sizes": [32, 64, 128]}}},
+    "shade": {"type": "Multiply", "inputs": {"a": "cel", "b": "hatch"}},
+    "ink":   {"type": "Outline", "inputs": {"depth": "aovs.depth", "normal": "aovs.normal", "hull": "aovs.hull"},
+              "params": {"width_px": 2}},
+    "comp":  {"type": "Over", "inputs": {"fg": "ink", "bg": "shade"}},
+    "out":   {"type": "Write", "inputs": {"image": "comp"}, "params": {"path": "toon.png"}}
+  }})";
+  std::vector<Diagnostic> diagnostics;
+  ASSERT_TRUE(
+      load_graph_text(text, dir.file("toon.jsonc"), nodes::registry(), {}, graph, diagnostics))
+      << diagnostics.front().format();
+  compile_into(plan, true, 1);
+  Cache cache;
+  RunStats stats;
+  for (int s : {2, 4}) {
+    SCOPED_TRACE("proxy " + std::to_string(s));
+    Plan proxy;
+    compile_into(proxy, true, s);
+    for (const char* id : {"ink", "comp", "cel", "hatch"}) {
+      SCOPED_TRACE(id);
+      auto full = evaluate(plan, cache, stats, Request{index(id), 0, Region::of_size(384, 288)});
+      auto small =
+          evaluate(proxy, cache, stats, Request{index(id), 0, Region::of_size(384 / s, 288 / s)});
+      const Image filtered = box_filtered(*full, s);
+      for (const auto& c : small->channel_names()) {
+        const double tone =
+            mean_difference(box_filtered(*small, 16 / s), box_filtered(filtered, 16 / s), c);
+        EXPECT_LT(tone, s == 2 ? 0.03 : 0.05) << c;
+      }
+      if (std::string(id) != "ink") continue;
+      double full_ink = 0, small_ink = 0;
+      for (int y = 0; y < 288; ++y)
+        for (int x = 0; x < 384; ++x) full_ink += full->plane("A").at(x, y);
+      for (int y = 0; y < small->height(); ++y)
+        for (int x = 0; x < small->width(); ++x) small_ink += small->plane("A").at(x, y);
+      const double ratio = (small_ink * s * s) / full_ink;
+      // At a quarter, 2 px lines are at Outline's 0.5 px floor, and its anti-aliasing cannot
+      // draw a line that thin as thin: their share grows, but by less than unscaled lines'.
+      EXPECT_GT(ratio, 0.8);
+      EXPECT_LT(ratio, s == 2 ? 1.25 : 2.25);
+    }
+  }
+}
+
+// A region of a proxy is the crop of the whole proxy frame, bit for bit, for every node.
+TEST_F(Regions, AProxysRegionEqualsTheCropOfItsWholeFrame) {
+  load();
+  Plan proxy;
+  compile_into(proxy, true, 2);
+  const Region region{9, 5, 41, 29};
+  for (size_t p = 0; p < proxy.nodes.size(); ++p) {
+    if (proxy.nodes[p].source->spec->kind == NodeKind::sink) continue;
+    SCOPED_TRACE(proxy.nodes[p].source->id);
+    Cache whole_cache, cache;
+    RunStats stats;
+    auto whole = evaluate(proxy, whole_cache, stats, Request{int(p), 0, Region::of_size(64, 48)});
+    auto part = evaluate(proxy, cache, stats, Request{int(p), 0, region});
+    EXPECT_EQ(first_difference(*part, *whole, region), "");
+  }
+}
+
+// A proxy and the full-size plan share the source's file read through the cache, and a proxy
+// plan refuses to run its sinks (they would write the small frame over the real one).
+TEST_F(Regions, AProxySharesTheFullSizeReadAndWritesNothing) {
+  load();
+  Plan proxy;
+  compile_into(proxy, true, 4);
+  Cache cache;
+  RunStats stats;
+  evaluate(plan, cache, stats, Request{index("comp"), 0, Region::of_size(128, 96)});
+  const size_t hits = cache.hits();
+  RunStats proxy_stats;
+  auto small = evaluate(proxy, cache, proxy_stats, Request{index("comp"), 0, {0, 0, 32, 24}});
+  EXPECT_EQ(small->width(), 32);
+  EXPECT_EQ(small->height(), 24);
+  // Each source output once, at full size (the Read's 8 linked ports, the Constant); nothing
+  // else the proxy computes is the full frame's.
+  EXPECT_EQ(cache.hits() - hits, 9u);
+  EXPECT_THROW(execute(proxy, cache, proxy_stats), std::logic_error);
 }
 
 }  // namespace

@@ -1,0 +1,103 @@
+#include "graph/proxy.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <vector>
+
+#include "core/parallel.h"
+
+namespace inkpass::graph {
+
+namespace {
+
+bool in_pixels(std::string_view name) {
+  return name.size() > 3 && name.substr(name.size() - 3) == "_px";
+}
+
+double clamped(double v, double lo, double hi) {
+  return std::clamp(v, lo, hi);
+}
+
+// Object parameters: a nested `*_px` number is scaled and clamped to the range of the node's
+// parameter of that name, if it has one (Outline's styles.*.width_px and its width_px).
+void scale_nested(const NodeSpec& spec, Json& value, int proxy) {
+  if (value.is_object()) {
+    for (auto& [key, item] : value.items()) {
+      if (in_pixels(key) && item.is_number()) {
+        const ParamSpec* range = spec.find_param(key);
+        const double scaled = item.get<double>() / proxy;
+        item = range ? clamped(scaled, range->min, range->max) : scaled;
+      } else {
+        scale_nested(spec, item, proxy);
+      }
+    }
+  } else if (value.is_array()) {
+    for (auto& item : value) scale_nested(spec, item, proxy);
+  }
+}
+
+}  // namespace
+
+Json params_at_proxy(const NodeSpec& spec, const Json& params, int proxy) {
+  Json scaled = params;
+  if (proxy == 1) return scaled;
+  for (const ParamSpec& p : spec.params) {
+    if (!scaled.contains(p.name)) continue;
+    Json& value = scaled[p.name];
+    if (p.type == ParamType::object) {
+      scale_nested(spec, value, proxy);
+    } else if (in_pixels(p.name) && p.type == ParamType::number && value.is_number()) {
+      value = clamped(value.get<double>() / proxy, p.min, p.max);
+    } else if (in_pixels(p.name) && p.type == ParamType::integer && value.is_number()) {
+      value = int64_t(clamped(double(std::lround(value.get<double>() / proxy)), p.min, p.max));
+    }
+  }
+  return scaled;
+}
+
+std::shared_ptr<Image> sample_down(const Image& full, int proxy,
+                                   const std::function<ProxySample(const std::string&)>& sample) {
+  const int W = full.width(), H = full.height();
+  const int w = proxy_size(W, proxy), h = proxy_size(H, proxy);
+  auto out = std::make_shared<Image>(w, h);
+  out->metadata() = full.metadata();
+  const Region window = full.data_window();
+  if (window != Region::of_size(W, H))
+    throw std::logic_error("sample_down: a source's output is not its whole frame");
+  for (const auto& channel : full.channels()) {
+    const Plane& in = channel.plane;
+    Plane& to = out->add_uninitialized_channel(channel.name);
+    const ProxySample how = sample(channel.name);
+    // The block's middle sample, on the frame.
+    const int middle = proxy / 2;
+    parallel_rows(0, h, kDefaultRowsPerTask, [&](int y0, int y1) {
+      std::vector<float> sum(how == ProxySample::average ? size_t(W) : 0);
+      for (int y = y0; y < y1; ++y) {
+        float* row = to.row(y);
+        if (how != ProxySample::average) {
+          const float factor = how == ProxySample::nearest_times_scale ? float(proxy) : 1.0f;
+          const float* from = in.row(std::min(y * proxy + middle, H - 1));
+          for (int x = 0; x < w; ++x) row[x] = from[std::min(x * proxy + middle, W - 1)] * factor;
+          continue;
+        }
+        const int first = y * proxy, last = std::min(first + proxy, H);
+        std::copy_n(in.row(first), W, sum.data());
+        for (int sy = first + 1; sy < last; ++sy) {
+          const float* from = in.row(sy);
+          for (int x = 0; x < W; ++x) sum[size_t(x)] += from[x];
+        }
+        const float rows = float(last - first);
+        for (int x = 0; x < w; ++x) {
+          const int a = x * proxy, b = std::min(a + proxy, W);
+          float total = 0;
+          for (int sx = a; sx < b; ++sx) total += sum[size_t(sx)];
+          row[x] = total / (rows * float(b - a));
+        }
+      }
+    });
+  }
+  return out;
+}
+
+}  // namespace inkpass::graph

@@ -1,0 +1,42 @@
+#pragma once
+// Proxies (issue 11): a plan compiled with CompileOptions::proxy = s computes every node at
+// 1/s of the frame's size, as Nuke's proxy mode does, so a viewer zoomed out to 37% computes
+// a seventh of the pixels. Two things make the small frame look like the large one filtered
+// down:
+//
+// - Sources run at full size (their outputs are cached as a full-size plan caches them), and
+//   the engine samples each channel down by the source's ProxySample (core/aov.h): colour is
+//   the s x s block's mean, a depth or normal its middle sample.
+// - Every parameter in pixels, which by convention is named `*_px` (width_px, sigma_px,
+//   radius_px), is divided by s, also inside object parameters (Outline's styles), and
+//   clamped to the parameter's range (an integer is rounded, halves away from zero).
+//
+// A proxy frame is ceil(w/s) x ceil(h/s); its pixel (x, y) covers the full frame's
+// [s x, s x + s) x [s y, s y + s), clipped to the frame.
+
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "core/aov.h"
+#include "core/image.h"
+#include "graph/node.h"
+
+namespace inkpass::graph {
+
+inline constexpr int kMaxProxy = 16;
+
+// The size of one side at proxy `s`.
+constexpr int proxy_size(int full, int s) {
+  return (full + s - 1) / s;
+}
+
+// `params` (resolved, checked against `spec`) with every `*_px` value divided by `proxy`.
+Json params_at_proxy(const NodeSpec& spec, const Json& params, int proxy);
+
+// `full` (a whole frame, data window = display window) sampled down to 1/`proxy`, every
+// channel by `sample(channel name)`.
+std::shared_ptr<Image> sample_down(const Image& full, int proxy,
+                                   const std::function<ProxySample(const std::string&)>& sample);
+
+}  // namespace inkpass::graph
