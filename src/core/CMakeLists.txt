@@ -3,6 +3,7 @@ add_library(inkpass_core STATIC
   byte_size.cpp
   compare.cpp
   diagnostics.cpp
+  footprint.cpp
   image.cpp
   metadata.cpp
   parallel.cpp

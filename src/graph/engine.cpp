@@ -103,7 +103,7 @@ bool compile(const Graph& graph, int frame, const CompileOptions& options, Plan&
              std::vector<Diagnostic>& diagnostics, ExitCode& exit_code) {
   plan = Plan{};
   plan.frame = frame;
-  if (options.proxy < 1 || options.proxy > kMaxProxy)
+  if (!(options.proxy >= 1 && options.proxy <= kMaxProxy))
     throw std::invalid_argument("compile: a proxy from 1 to " + std::to_string(kMaxProxy));
   plan.proxy = options.proxy;
   exit_code = ExitCode::ok;

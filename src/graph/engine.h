@@ -38,9 +38,10 @@ struct CompileOptions {
   // 0: no limit.
   size_t memory_limit_bytes = 0;
   int frames_at_once = 1;
-  // From 1 to kMaxProxy: every node computes at 1/proxy of the frame's size (graph/proxy.h:
-  // sources sampled down, `*_px` parameters divided). A proxy plan serves evaluate() only.
-  int proxy = 1;
+  // From 1 to kMaxProxy, whole or not: every node computes at 1/proxy of the frame's size
+  // (graph/proxy.h: sources sampled down, `*_px` parameters divided). A proxy plan serves
+  // evaluate() only.
+  double proxy = 1;
 };
 
 struct PlanInput {
@@ -73,7 +74,7 @@ struct Plan {
   std::vector<PlanNode> nodes;  // in dependency order (every producer before its readers)
   std::vector<PlanStep> steps;  // in execution order
   int width = 0, height = 0;    // the graph's size: the first source's (at the proxy's size)
-  int proxy = 1;                // CompileOptions::proxy
+  double proxy = 1;             // CompileOptions::proxy
 };
 
 // Compiles `graph` for one frame; the plan points into the graph, which must outlive it.

@@ -5,6 +5,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "core/footprint.h"
 #include "core/parallel.h"
 
 namespace inkpass::graph {
@@ -21,7 +22,7 @@ double clamped(double v, double lo, double hi) {
 
 // Object parameters: a nested `*_px` number is scaled and clamped to the range of the node's
 // parameter of that name, if it has one (Outline's styles.*.width_px and its width_px).
-void scale_nested(const NodeSpec& spec, Json& value, int proxy) {
+void scale_nested(const NodeSpec& spec, Json& value, double proxy) {
   if (value.is_object()) {
     for (auto& [key, item] : value.items()) {
       if (in_pixels(key) && item.is_number()) {
@@ -39,7 +40,11 @@ void scale_nested(const NodeSpec& spec, Json& value, int proxy) {
 
 }  // namespace
 
-Json params_at_proxy(const NodeSpec& spec, const Json& params, int proxy) {
+int proxy_size(int full, double s) {
+  return std::max(full > 0 ? 1 : 0, int(std::ceil(full / s - 1e-6)));
+}
+
+Json params_at_proxy(const NodeSpec& spec, const Json& params, double proxy) {
   Json scaled = params;
   if (proxy == 1) return scaled;
   for (const ParamSpec& p : spec.params) {
@@ -56,43 +61,46 @@ Json params_at_proxy(const NodeSpec& spec, const Json& params, int proxy) {
   return scaled;
 }
 
-std::shared_ptr<Image> sample_down(const Image& full, int proxy,
+std::shared_ptr<Image> sample_down(const Image& full, double proxy,
                                    const std::function<ProxySample(const std::string&)>& sample) {
   const int W = full.width(), H = full.height();
   const int w = proxy_size(W, proxy), h = proxy_size(H, proxy);
   auto out = std::make_shared<Image>(w, h);
   out->metadata() = full.metadata();
-  const Region window = full.data_window();
-  if (window != Region::of_size(W, H))
+  if (full.data_window() != Region::of_size(W, H))
     throw std::logic_error("sample_down: a source's output is not its whole frame");
+  const std::vector<Footprint> columns = footprints(0, W, proxy, w);
+  const std::vector<Footprint> rows = footprints(0, H, proxy, h);
+  // The full pixel under each footprint's centre.
+  std::vector<int> middle_column(static_cast<size_t>(w)), middle_row(static_cast<size_t>(h));
+  for (int x = 0; x < w; ++x) middle_column[size_t(x)] = std::min(int((x + 0.5) * proxy), W - 1);
+  for (int y = 0; y < h; ++y) middle_row[size_t(y)] = std::min(int((y + 0.5) * proxy), H - 1);
   for (const auto& channel : full.channels()) {
     const Plane& in = channel.plane;
     Plane& to = out->add_uninitialized_channel(channel.name);
     const ProxySample how = sample(channel.name);
-    // The block's middle sample, on the frame.
-    const int middle = proxy / 2;
     parallel_rows(0, h, kDefaultRowsPerTask, [&](int y0, int y1) {
       std::vector<float> sum(how == ProxySample::average ? size_t(W) : 0);
       for (int y = y0; y < y1; ++y) {
         float* row = to.row(y);
         if (how != ProxySample::average) {
           const float factor = how == ProxySample::nearest_times_scale ? float(proxy) : 1.0f;
-          const float* from = in.row(std::min(y * proxy + middle, H - 1));
-          for (int x = 0; x < w; ++x) row[x] = from[std::min(x * proxy + middle, W - 1)] * factor;
+          const float* from = in.row(middle_row[size_t(y)]);
+          for (int x = 0; x < w; ++x) row[x] = from[middle_column[size_t(x)]] * factor;
           continue;
         }
-        const int first = y * proxy, last = std::min(first + proxy, H);
-        std::copy_n(in.row(first), W, sum.data());
-        for (int sy = first + 1; sy < last; ++sy) {
+        const Footprint& r = rows[size_t(y)];
+        std::fill(sum.begin(), sum.end(), 0.0f);
+        for (int sy = r.first; sy <= r.last; ++sy) {
           const float* from = in.row(sy);
-          for (int x = 0; x < W; ++x) sum[size_t(x)] += from[x];
+          const float weight = r.weight(sy);
+          for (int x = 0; x < W; ++x) sum[size_t(x)] += weight * from[x];
         }
-        const float rows = float(last - first);
         for (int x = 0; x < w; ++x) {
-          const int a = x * proxy, b = std::min(a + proxy, W);
+          const Footprint& c = columns[size_t(x)];
           float total = 0;
-          for (int sx = a; sx < b; ++sx) total += sum[size_t(sx)];
-          row[x] = total / (rows * float(b - a));
+          for (int sx = c.first; sx <= c.last; ++sx) total += c.weight(sx) * sum[size_t(sx)];
+          row[x] = total / (r.length * c.length);
         }
       }
     });

@@ -1,18 +1,20 @@
 #pragma once
 // Proxies (issue 11): a plan compiled with CompileOptions::proxy = s computes every node at
-// 1/s of the frame's size, as Nuke's proxy mode does, so a viewer zoomed out to 37% computes
-// a seventh of the pixels. Two things make the small frame look like the large one filtered
+// 1/s of the frame's size, as Nuke's proxy mode does, so a viewer fitted at 65% computes at
+// 1/1.5, 0.44 of the pixels. Two things make the small frame look like the large one filtered
 // down:
 //
 // - Sources run at full size (their outputs are cached as a full-size plan caches them), and
 //   the engine samples each channel down by the source's ProxySample (core/aov.h): colour is
-//   the s x s block's mean, a depth or normal its middle sample.
+//   the s x s footprint's mean, a depth or normal its middle sample.
 // - Every parameter in pixels, which by convention is named `*_px` (width_px, sigma_px,
 //   radius_px), is divided by s, also inside object parameters (Outline's styles), and
 //   clamped to the parameter's range (an integer is rounded, halves away from zero).
 //
 // A proxy frame is ceil(w/s) x ceil(h/s); its pixel (x, y) covers the full frame's
-// [s x, s x + s) x [s y, s y + s), clipped to the frame.
+// [s x, s x + s) x [s y, s y + s), clipped to the frame. s need not be whole (a viewer at 65%
+// computes at 1/1.5): a mean then weighs each full pixel by the part of it inside, and the
+// middle sample is the full pixel under the footprint's centre.
 
 #include <functional>
 #include <memory>
@@ -24,19 +26,18 @@
 
 namespace inkpass::graph {
 
-inline constexpr int kMaxProxy = 16;
+inline constexpr double kMaxProxy = 16;
 
-// The size of one side at proxy `s`.
-constexpr int proxy_size(int full, int s) {
-  return (full + s - 1) / s;
-}
+// The size of one side at proxy `s` (a size within a millionth of a whole number of
+// footprints is that number).
+int proxy_size(int full, double s);
 
 // `params` (resolved, checked against `spec`) with every `*_px` value divided by `proxy`.
-Json params_at_proxy(const NodeSpec& spec, const Json& params, int proxy);
+Json params_at_proxy(const NodeSpec& spec, const Json& params, double proxy);
 
 // `full` (a whole frame, data window = display window) sampled down to 1/`proxy`, every
 // channel by `sample(channel name)`.
-std::shared_ptr<Image> sample_down(const Image& full, int proxy,
+std::shared_ptr<Image> sample_down(const Image& full, double proxy,
                                    const std::function<ProxySample(const std::string&)>& sample);
 
 }  // namespace inkpass::graph

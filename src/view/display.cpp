@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "core/diagnostics.h"
+#include "core/footprint.h"
 #include "core/parallel.h"
 #include "graph/node.h"
 #include "io/color.h"
@@ -72,32 +73,8 @@ Source pick(const Image& image, const std::string& channel) {
   return s;
 }
 
-// The source pixels output pixel i averages along one axis: [i * scale, (i + 1) * scale)
-// of the region, clipped at its end, each pixel weighted by the part of it inside (an area
-// average: for a whole-number scale, a box of scale pixels).
-struct Span {
-  int first = 0, last = 0;  // region-relative, inclusive
-  float first_weight = 1, last_weight = 1;
-  float length = 1;  // the sum of the weights
-};
-
-std::vector<Span> spans(int source_size, double scale, int out_size) {
-  std::vector<Span> out(static_cast<size_t>(out_size));
-  for (int i = 0; i < out_size; ++i) {
-    const double a = i * scale;
-    const double b = std::min((i + 1) * scale, double(source_size));
-    Span& s = out[size_t(i)];
-    s.first = int(std::floor(a));
-    s.last = std::max(s.first, int(std::ceil(b)) - 1);
-    s.first_weight = float(std::min(b, s.first + 1.0) - a);
-    s.last_weight = s.last > s.first ? float(b - s.last) : s.first_weight;
-    s.length = float(b - a);
-  }
-  return out;
-}
-
 struct Resample {
-  std::vector<Span> columns, rows;  // empty at scale 1: rows are copied
+  std::vector<Footprint> columns, rows;  // empty at scale 1: rows are copied
   bool unit() const { return columns.empty(); }
   // The scratch filter_row needs: a row of the region, or nothing at scale 1.
   std::vector<float> scratch(const Region& region) const {
@@ -105,12 +82,8 @@ struct Resample {
   }
 };
 
-float weight_of(const Span& s, int i) {
-  return i == s.first ? s.first_weight : i == s.last ? s.last_weight : 1.0f;
-}
-
 // Output row `oy` of one plane, `w` values into `out`: the region's pixels area-averaged over
-// the output pixels' spans; `sum` is scratch of the region's width.
+// the output pixels' footprints; `sum` is scratch of the region's width.
 void filter_row(const Plane& plane, const Region& window, const Region& region,
                 const Resample& resample, int oy, float* out, int w, float* sum) {
   const int x_offset = region.x0 - window.x0;
@@ -118,18 +91,18 @@ void filter_row(const Plane& plane, const Region& window, const Region& region,
     std::copy_n(plane.row(region.y0 + oy - window.y0) + x_offset, w, out);
     return;
   }
-  const Span& rows = resample.rows[size_t(oy)];
+  const Footprint& rows = resample.rows[size_t(oy)];
   const int width = region.width();
   std::fill_n(sum, width, 0.0f);
   for (int y = rows.first; y <= rows.last; ++y) {
     const float* row = plane.row(region.y0 + y - window.y0) + x_offset;
-    const float weight = weight_of(rows, y);
+    const float weight = rows.weight(y);
     for (int x = 0; x < width; ++x) sum[x] += weight * row[x];
   }
   for (int ox = 0; ox < w; ++ox) {
-    const Span& columns = resample.columns[size_t(ox)];
+    const Footprint& columns = resample.columns[size_t(ox)];
     float total = 0.0f;
-    for (int x = columns.first; x <= columns.last; ++x) total += weight_of(columns, x) * sum[x];
+    for (int x = columns.first; x <= columns.last; ++x) total += columns.weight(x) * sum[x];
     out[ox] = total / (columns.length * rows.length);
   }
 }
@@ -162,17 +135,30 @@ DisplayImage to_display(const Image& image, const DisplayRequest& request) {
     fail_usage("view-scale",
                (std::ostringstream() << "scale must be a number from 1 to 8, got " << scale).str());
   const Region window = image.data_window();
-  const Region region = request.region.intersect(window);
+  const double proxy = std::max(1.0, request.proxy);
+  // The frame's pixels shown, and the image's pixels they fall in.
+  const Region shown = request.region.intersect(
+      {int(std::floor(window.x0 * proxy)), int(std::floor(window.y0 * proxy)),
+       int(std::ceil(window.x1 * proxy)), int(std::ceil(window.y1 * proxy))});
+  const Region region =
+      Region{int(std::floor(shown.x0 / proxy)), int(std::floor(shown.y0 / proxy)),
+             int(std::ceil(shown.x1 / proxy - 1e-9)), int(std::ceil(shown.y1 / proxy - 1e-9))}
+          .intersect(window);
   DisplayImage out;
-  out.covers = region;
-  if (region.empty()) return out;
+  out.covers = shown;
+  if (shown.empty()) return out;
   const Source source = pick(image, request.channel);
-  out.width = std::max(1, int(std::ceil(region.width() / scale - 1e-9)));
-  out.height = std::max(1, int(std::ceil(region.height() / scale - 1e-9)));
+  out.width = std::max(1, int(std::ceil(shown.width() / scale - 1e-9)));
+  out.height = std::max(1, int(std::ceil(shown.height() / scale - 1e-9)));
   Resample resample;
-  if (scale != 1.0) {
-    resample.columns = spans(region.width(), scale, out.width);
-    resample.rows = spans(region.height(), scale, out.height);
+  if (scale != 1.0 || proxy != 1.0) {
+    // In the image's pixels, from the region's first; never past its last.
+    resample.columns = footprints(shown.x0 / proxy - region.x0,
+                                  std::min(shown.x1 / proxy, double(region.x1)) - region.x0,
+                                  scale / proxy, out.width);
+    resample.rows = footprints(shown.y0 / proxy - region.y0,
+                               std::min(shown.y1 / proxy, double(region.y1)) - region.y0,
+                               scale / proxy, out.height);
   }
   out.rgba = std::make_unique_for_overwrite<uint8_t[]>(out.bytes());
   const int w = out.width;

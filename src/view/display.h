@@ -26,6 +26,10 @@ struct DisplayRequest {
   // From 1 to 8: the output is ceil(w / scale) x ceil(h / scale), each pixel the area
   // average of its scale x scale footprint (a proxy at the size a zoomed-out view shows).
   double scale = 1;
+  // The image is a proxy at 1/proxy of the frame's size (graph/proxy.h) whose pixel (x, y)
+  // covers the frame's [proxy x, proxy x + proxy): `region` and `scale` stay in the frame's
+  // pixels, and each output pixel averages its footprint's share of the proxy's pixels.
+  double proxy = 1;
   std::string display, view;  // OCIO names; empty: the config's defaults
 };
 
@@ -34,7 +38,7 @@ struct DisplayImage {
   // width * height * 4 bytes, top row first (not zero-filled first: every byte is written)
   std::unique_ptr<uint8_t[]> rgba;
   size_t bytes() const { return size_t(width) * size_t(height) * 4; }
-  Region covers;      // the full-resolution pixels it shows
+  Region covers;      // the full-resolution pixels it shows (the frame's, for a proxy)
   bool data = false;  // shown as a data channel over [lo, hi]
   float lo = 0, hi = 1;
 };

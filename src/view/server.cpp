@@ -289,6 +289,9 @@ void Server::install_routes() {
     }
     res.set_header("X-Compute-Ms", std::to_string(viewed->compute_ms));
     res.set_header("X-Display-Ms", std::to_string(viewed->display_ms));
+    std::ostringstream proxy;
+    proxy << viewed->proxy;
+    res.set_header("X-Proxy", proxy.str());
     res.set_content_provider(image.bytes(), "application/octet-stream",
                              [viewed](size_t offset, size_t length, httplib::DataSink& sink) {
                                return sink.write(

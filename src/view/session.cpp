@@ -1,6 +1,7 @@
 #include "view/session.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -9,6 +10,7 @@
 
 #include "core/shell_words.h"
 #include "graph/graph_edit.h"
+#include "graph/proxy.h"
 #include "io/atomic_file.h"
 #include "io/checked_file.h"
 #include "io/frames.h"
@@ -26,6 +28,11 @@ std::optional<std::string> read_text(const std::string& path) {
   if (in.bad()) return std::nullopt;
   return s.str();
 }
+
+// The scales the engine computes a zoomed-out view at: steps of at most 1.5x, so a view
+// computes at most 1.5 times the pixels it shows, and few enough that zooming about reuses
+// what one of them has cached.
+constexpr std::array<double, 7> kProxies = {1, 1.5, 2, 3, 4, 6, 8};
 
 // Longer than any file system's modification-time granularity that matters here (ext4's
 // coarse clock: a few ms; FAT: 2 s).
@@ -79,6 +86,7 @@ void Session::load_locked() {
   size_ = std::filesystem::file_size(options_.graph_path, ec);
   auto text = read_text(options_.graph_path);
   graph_ = std::make_unique<graph::Graph>();
+  proxy_plans_.clear();
   plan_.reset();
   plan_ok_ = false;
   if (!text) {
@@ -136,11 +144,12 @@ void Session::load_locked() {
 }
 
 bool Session::compile_graph_locked(const graph::Graph& graph, graph::Plan& plan,
-                                   std::vector<Diagnostic>& diagnostics) const {
+                                   std::vector<Diagnostic>& diagnostics, double proxy) const {
   graph::CompileOptions options;
   options.frames = frames_;
   options.fuse = options_.fuse;
   options.memory_limit_bytes = options_.memory_limit_bytes;
+  options.proxy = proxy;
   ExitCode code = ExitCode::ok;
   return graph::compile(graph, frame_, options, plan, diagnostics, code);
 }
@@ -152,8 +161,31 @@ void Session::compile_locked() {
   adopt_plan_locked(std::move(plan), ok, std::move(diagnostics));
 }
 
+const graph::Plan* Session::proxy_plan_locked(double proxy) {
+  auto& plan = proxy_plans_[proxy];
+  if (!plan) {
+    auto compiled = std::make_unique<graph::Plan>();
+    std::vector<Diagnostic> diagnostics;
+    if (!compile_graph_locked(*graph_, *compiled, diagnostics, proxy) ||
+        compiled->nodes.size() != plan_->nodes.size())
+      return nullptr;
+    plan = std::move(compiled);
+  }
+  return plan.get();
+}
+
+std::vector<std::vector<uint64_t>> Session::all_output_hashes_locked() const {
+  if (!plan_ok_) return {};
+  std::vector<std::vector<uint64_t>> hashes = graph::output_hashes(*plan_);
+  for (const auto& [proxy, plan] : proxy_plans_)
+    if (plan)
+      for (auto& ports : graph::output_hashes(*plan)) hashes.push_back(std::move(ports));
+  return hashes;
+}
+
 void Session::adopt_plan_locked(std::unique_ptr<graph::Plan> plan, bool ok,
                                 std::vector<Diagnostic> diagnostics) {
+  proxy_plans_.clear();  // they point into the graph the old plan was compiled from
   plan_ = std::move(plan);
   plan_ok_ = ok;
   compile_diagnostics_ = std::move(diagnostics);
@@ -376,14 +408,20 @@ EditResult Session::set_param(const std::string& node, const std::string& param,
                          [](const Diagnostic& d) { return d.code == "memory-limit"; }))
     return {false, errors_of(compile_diagnostics)};
   // Hashed while the old plan's graph is still alive (the plan points into it).
-  const std::vector<std::vector<uint64_t>> before =
-      plan_ok_ ? graph::output_hashes(*plan_) : std::vector<std::vector<uint64_t>>{};
+  const std::vector<std::vector<uint64_t>> before = all_output_hashes_locked();
+  std::vector<double> proxies;
+  for (const auto& [proxy, proxy_plan] : proxy_plans_)
+    if (proxy_plan) proxies.push_back(proxy);
   edits_ = std::move(edits);
   graph_ = std::move(graph);
   load_diagnostics_ = std::move(diagnostics);
   ++version_;
   adopt_plan_locked(std::move(plan), ok, std::move(compile_diagnostics));
-  if (plan_ok_) drop_superseded_locked(before);
+  if (plan_ok_) {
+    // The proxies in use again, so that what the edit did not change stays cached for them.
+    for (double proxy : proxies) proxy_plan_locked(proxy);
+    drop_superseded_locked(before);
+  }
   return {true, {}};
 }
 
@@ -392,7 +430,7 @@ void Session::drop_superseded_locked(const std::vector<std::vector<uint64_t>>& b
   // a slider drag makes dozens, and kept they would hold planes that the new outputs then
   // take as fresh pages (faulting them in costs more than the kernels: performance.md).
   std::set<uint64_t> current;
-  for (const auto& ports : graph::output_hashes(*plan_)) current.insert(ports.begin(), ports.end());
+  for (const auto& ports : all_output_hashes_locked()) current.insert(ports.begin(), ports.end());
   for (const auto& ports : before)
     for (uint64_t hash : ports)
       if (!current.count(hash)) cache_.erase(hash);
@@ -509,7 +547,7 @@ void Session::ensure_frame_locked(std::optional<int> frame) {
 }
 
 std::shared_ptr<const Image> Session::evaluate_locked(const ImageQuery& query, Region& region,
-                                                      double& compute_ms) {
+                                                      double& compute_ms, double proxy) {
   ensure_frame_locked(query.frame);
   if (!graph_ok_ || !plan_ok_) {
     auto errors = errors_of(graph_ok_ ? compile_diagnostics_ : load_diagnostics_);
@@ -533,11 +571,19 @@ std::shared_ptr<const Image> Session::evaluate_locked(const ImageQuery& query, R
   const Region frame = Region::of_size(plan_->width, plan_->height);
   region = region.empty() ? frame : region.intersect(frame);
   if (region.empty()) fail_usage("view-region", "the region lies outside the image");
+  const graph::Plan* plan = plan_.get();
+  Region computed = region;
+  if (proxy > 1) {
+    plan = proxy_plan_locked(proxy);
+    if (!plan) throw std::logic_error("view: the graph compiles at full size but not as a proxy");
+    computed = {int(std::floor(region.x0 / proxy)), int(std::floor(region.y0 / proxy)),
+                graph::proxy_size(region.x1, proxy), graph::proxy_size(region.y1, proxy)};
+  }
   graph::RunStats stats;
   const auto start = std::chrono::steady_clock::now();
   std::shared_ptr<const Image> image;
   try {
-    image = graph::evaluate(*plan_, cache_, stats, {p, port, region});
+    image = graph::evaluate(*plan, cache_, stats, {p, port, computed});
   } catch (const Failure& f) {
     run_diagnostics_ = {f.diagnostic()};
     throw;
@@ -559,9 +605,17 @@ ViewedImage Session::image(const ImageQuery& query) {
   std::lock_guard lock(mutex_);
   ViewedImage viewed;
   DisplayRequest request = query.display;
-  auto image = evaluate_locked(query, request.region, viewed.compute_ms);
+  // Zoomed out, the engine computes at the largest of kProxies the view's scale holds (a
+  // proxy: graph/proxy.h), and the display filters the rest of the way down.
+  double proxy = 1;
+  if (request.scale <= 8)
+    for (double p : kProxies)
+      if (p <= request.scale + 1e-9) proxy = p;
+  auto image = evaluate_locked(query, request.region, viewed.compute_ms, proxy);
+  viewed.proxy = proxy;
   if (request.display.empty() && request.view.empty())
     std::tie(request.display, request.view) = display_view_locked();
+  request.proxy = proxy;
   const auto start = std::chrono::steady_clock::now();
   viewed.image = to_display(*image, request);
   viewed.display_ms =

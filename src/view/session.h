@@ -54,6 +54,7 @@ struct ViewedImage {
   DisplayImage image;
   double compute_ms = 0;  // the engine's time for this request
   double display_ms = 0;  // the display conversion's
+  double proxy = 1;       // the engine computed it at 1/proxy of the frame's size
 };
 
 // What a POST did: applied, or refused with the diagnostics that say why.
@@ -113,15 +114,21 @@ class Session {
   bool load_text_with(const std::vector<ParamEdit>& edits, graph::Graph& graph,
                       std::vector<Diagnostic>& diagnostics) const;
   bool compile_graph_locked(const graph::Graph& graph, graph::Plan& plan,
-                            std::vector<Diagnostic>& diagnostics) const;
+                            std::vector<Diagnostic>& diagnostics, double proxy = 1) const;
+  // The plan at 1/proxy of the frame's size (graph/proxy.h), compiled when first asked for;
+  // null when it does not compile (the full-size plan serves then).
+  const graph::Plan* proxy_plan_locked(double proxy);
+  // Every output hash of the plan and of its proxies.
+  std::vector<std::vector<uint64_t>> all_output_hashes_locked() const;
   void adopt_plan_locked(std::unique_ptr<graph::Plan> plan, bool ok,
                          std::vector<Diagnostic> diagnostics);
   void compile_locked();
   void drop_superseded_locked(const std::vector<std::vector<uint64_t>>& before);
   int plan_index_locked(const std::string& node) const;
-  // `region` (empty: the whole frame) comes back clipped to the frame.
+  // `region` (empty: the whole frame) comes back clipped to the frame; for a proxy above 1 the
+  // image is the proxy's, holding that region's pixels of it.
   std::shared_ptr<const Image> evaluate_locked(const ImageQuery& query, Region& region,
-                                               double& compute_ms);
+                                               double& compute_ms, double proxy = 1);
   void ensure_frame_locked(std::optional<int> frame);
   std::pair<std::string, std::string> display_view_locked() const;
   Json diagnostic_json(const Diagnostic& d) const;
@@ -144,6 +151,8 @@ class Session {
   int frame_ = 1;
   std::unique_ptr<graph::Plan> plan_;
   bool plan_ok_ = false;
+  // Proxies of plan_ by scale (kProxies), for zoomed-out views; replaced with it.
+  std::map<double, std::unique_ptr<graph::Plan>> proxy_plans_;
   std::unordered_map<std::string, int> plan_index_;  // node id -> plan index, per compile
   std::vector<Diagnostic> compile_diagnostics_;
   std::vector<Diagnostic> run_diagnostics_;

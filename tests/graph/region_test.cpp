@@ -84,7 +84,7 @@ class Regions : public ::testing::Test {
         << diagnostics.front().format();
     compile_into(plan, fuse, 1);
   }
-  void compile_into(Plan& into, bool fuse, int proxy) {
+  void compile_into(Plan& into, bool fuse, double proxy) {
     std::vector<Diagnostic> diagnostics;
     ExitCode code;
     CompileOptions options;
@@ -296,21 +296,30 @@ TEST_F(Regions, EveryNodeWritesAllOfItsRecycledOutputs) {
 
 // --- Proxies (graph/proxy.h): the frame computed at 1/s of its size.
 
-// The mean of each s x s block of `full` (clipped at the frame's edge), in double.
-Image box_filtered(const Image& full, int s) {
-  const int w = (full.width() + s - 1) / s, h = (full.height() + s - 1) / s;
+// The mean of each s x s footprint of `full` (clipped at the frame's edge), each pixel
+// weighted by its area inside, in double.
+Image box_filtered(const Image& full, double s) {
+  const int w = int(std::ceil(full.width() / s - 1e-6)),
+            h = int(std::ceil(full.height() / s - 1e-6));
   Image out(w, h);
   const Region& d = full.data_window();
+  const auto overlap = [](double a0, double a1, int pixel) {
+    return std::max(0.0, std::min(a1, pixel + 1.0) - std::max(a0, double(pixel)));
+  };
   for (const Channel& c : full.channels()) {
     Plane& to = out.add_channel(c.name);
     for (int y = 0; y < h; ++y)
       for (int x = 0; x < w; ++x) {
-        double sum = 0;
-        int n = 0;
-        for (int fy = y * s; fy < std::min(y * s + s, full.height()); ++fy)
-          for (int fx = x * s; fx < std::min(x * s + s, full.width()); ++fx, ++n)
-            sum += c.plane.at(fx - d.x0, fy - d.y0);
-        to.at(x, y) = float(sum / n);
+        const double x0 = x * s, x1 = std::min((x + 1) * s, double(full.width()));
+        const double y0 = y * s, y1 = std::min((y + 1) * s, double(full.height()));
+        double sum = 0, area = 0;
+        for (int fy = int(y0); fy < int(std::ceil(y1)); ++fy)
+          for (int fx = int(x0); fx < int(std::ceil(x1)); ++fx) {
+            const double weight = overlap(x0, x1, fx) * overlap(y0, y1, fy);
+            sum += weight * c.plane.at(fx - d.x0, fy - d.y0);
+            area += weight;
+          }
+        to.at(x, y) = float(sum / area);
       }
   }
   return out;
@@ -353,17 +362,17 @@ TEST(Proxy, PixelParametersAreDividedAndClampedToTheirRange) {
   EXPECT_EQ(params_at_proxy(dilate, {{"radius_px", 1}}, 4)["radius_px"], 0);
 }
 
-// A source's channels come down by what they hold: colour as the block's mean, depth, normal
-// and UV as its middle sample, UV derivatives as that sample times the scale (odd sizes: the
-// last block is cut by the frame's edge).
+// A source's channels come down by what they hold: colour as the footprint's mean, depth,
+// normal and UV as its middle sample, UV derivatives as that sample times the scale; for
+// whole and fractional scales (odd sizes: the last footprint is cut by the frame's edge).
 TEST_F(Regions, AProxysSourcesAreSampledDownByWhatEachChannelHolds) {
   load();
   const Image file = io::read_image(kAovs);
-  for (int s : {2, 3}) {
+  for (double s : {2.0, 3.0, 1.5, 2.5}) {
     SCOPED_TRACE("proxy " + std::to_string(s));
     Plan proxy;
     compile_into(proxy, true, s);
-    const int w = (128 + s - 1) / s, h = (96 + s - 1) / s;
+    const int w = int(std::ceil(128 / s)), h = int(std::ceil(96 / s));
     EXPECT_EQ(proxy.width, w);
     EXPECT_EQ(proxy.height, h);
     Cache cache;
@@ -380,10 +389,10 @@ TEST_F(Regions, AProxysSourcesAreSampledDownByWhatEachChannelHolds) {
     ASSERT_EQ(beauty->width(), w);
     ASSERT_EQ(depth->width(), w);
     const Image mean = box_filtered(file, s);
-    const int middle = s / 2;
     for (int y = 0; y < h; ++y)
       for (int x = 0; x < w; ++x) {
-        const int fx = std::min(x * s + middle, 127), fy = std::min(y * s + middle, 95);
+        // The full pixel under the footprint's centre.
+        const int fx = std::min(int((x + 0.5) * s), 127), fy = std::min(int((y + 0.5) * s), 95);
         ASSERT_NEAR(beauty->plane("R").at(x, y), mean.plane("R").at(x, y), 1e-6);
         ASSERT_NEAR(beauty->plane("A").at(x, y), mean.plane("A").at(x, y), 1e-6);
         ASSERT_EQ(depth->plane("Z").at(x, y), file.plane("Z").at(fx, fy));
@@ -469,7 +478,7 @@ TEST_F(Regions, AProxyOfTheToonGraphLooksLikeTheFullFrameFilteredDown) {
   compile_into(plan, true, 1);
   Cache cache;
   RunStats stats;
-  for (int s : {2, 4}) {
+  for (double s : {1.5, 2.0, 4.0}) {
     SCOPED_TRACE("proxy " + std::to_string(s));
     Plan proxy;
     compile_into(proxy, true, s);
@@ -482,7 +491,7 @@ TEST_F(Regions, AProxyOfTheToonGraphLooksLikeTheFullFrameFilteredDown) {
       for (const auto& c : small->channel_names()) {
         const double tone =
             mean_difference(box_filtered(*small, 16 / s), box_filtered(filtered, 16 / s), c);
-        EXPECT_LT(tone, s == 2 ? 0.03 : 0.05) << c;
+        EXPECT_LT(tone, s <= 2 ? 0.03 : 0.05) << c;
       }
       if (std::string(id) != "ink") continue;
       double full_ink = 0, small_ink = 0;
@@ -494,7 +503,7 @@ TEST_F(Regions, AProxyOfTheToonGraphLooksLikeTheFullFrameFilteredDown) {
       // At a quarter, 2 px lines are at Outline's 0.5 px floor, and its anti-aliasing cannot
       // draw a line that thin as thin: their share grows, but by less than unscaled lines'.
       EXPECT_GT(ratio, 0.8);
-      EXPECT_LT(ratio, s == 2 ? 1.25 : 2.25);
+      EXPECT_LT(ratio, s <= 2 ? 1.25 : 2.25);
     }
   }
 }
@@ -502,17 +511,20 @@ TEST_F(Regions, AProxyOfTheToonGraphLooksLikeTheFullFrameFilteredDown) {
 // A region of a proxy is the crop of the whole proxy frame, bit for bit, for every node.
 TEST_F(Regions, AProxysRegionEqualsTheCropOfItsWholeFrame) {
   load();
-  Plan proxy;
-  compile_into(proxy, true, 2);
-  const Region region{9, 5, 41, 29};
-  for (size_t p = 0; p < proxy.nodes.size(); ++p) {
-    if (proxy.nodes[p].source->spec->kind == NodeKind::sink) continue;
-    SCOPED_TRACE(proxy.nodes[p].source->id);
-    Cache whole_cache, cache;
-    RunStats stats;
-    auto whole = evaluate(proxy, whole_cache, stats, Request{int(p), 0, Region::of_size(64, 48)});
-    auto part = evaluate(proxy, cache, stats, Request{int(p), 0, region});
-    EXPECT_EQ(first_difference(*part, *whole, region), "");
+  for (double s : {2.0, 1.5}) {
+    Plan proxy;
+    compile_into(proxy, true, s);
+    const Region region{9, 5, 41, 29};
+    for (size_t p = 0; p < proxy.nodes.size(); ++p) {
+      if (proxy.nodes[p].source->spec->kind == NodeKind::sink) continue;
+      SCOPED_TRACE(proxy.nodes[p].source->id + " at 1/" + std::to_string(s));
+      Cache whole_cache, cache;
+      RunStats stats;
+      auto whole = evaluate(proxy, whole_cache, stats,
+                            Request{int(p), 0, Region::of_size(proxy.width, proxy.height)});
+      auto part = evaluate(proxy, cache, stats, Request{int(p), 0, region});
+      EXPECT_EQ(first_difference(*part, *whole, region), "");
+    }
   }
 }
 

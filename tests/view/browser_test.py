@@ -502,6 +502,13 @@ def run(args, chromium, chromedriver):
               'the proxy of a %dx%d region at scale %r is %dx%d' % (w, h, scale, iw, ih))
         check('proxy' in driver.find_element(By.ID, 'view-info').text,
               '#view-info does not say proxy: %r' % driver.find_element(By.ID, 'view-info').text)
+        # the engine computed it at the largest of 1, 1.5, 2, 3, 4, 6, 8 in the scale (graph/proxy.h)
+        engine = max(p for p in (1, 1.5, 2, 3, 4, 6, 8) if p <= scale + 1e-9)
+        check(float(hdr.get('X-Proxy', '0')) == engine,
+              'scale %r was computed at 1/%s, not 1/%g' % (scale, hdr.get('X-Proxy'), engine))
+        if engine > 1:
+            wait_for('#view-info saying the engine proxy',
+                     lambda: ('computed at 1/%g' % engine) in driver.find_element(By.ID, 'view-info').text, 10)
         log('ok: zoomed out to %.3f, the page asked for scale %r and got %dx%d for %dx%d' % (zoom, scale, iw, ih, w, h))
 
         errors = [e for e in driver.get_log('browser') if e.get('level') == 'SEVERE' and e.get('source') == 'javascript']

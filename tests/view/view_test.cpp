@@ -11,7 +11,9 @@
 #include <regex>
 #include <thread>
 
+#include "graph/engine.h"
 #include "io/image_io.h"
+#include "nodes/all_nodes.h"
 #include "support/test_support.h"
 #include "view/display.h"
 #include "view/server.h"
@@ -301,7 +303,45 @@ TEST_F(View, RegionsProxiesAndDataChannels) {
   auto proxy = get("/api/image?node=comp&scale=4");
   EXPECT_EQ(proxy->get_header_value("X-Image-Width"), "32");
   EXPECT_EQ(proxy->get_header_value("X-Image-Height"), "24");
+  EXPECT_EQ(proxy->get_header_value("X-Proxy"), "4");
   EXPECT_EQ(proxy->body.size(), size_t(32 * 24 * 4));
+  // Zoomed out, the engine computes at the largest of 1, 1.5, 2, 3, 4, 6, 8 in the scale
+  // (graph/proxy.h) and the display filters the rest: the size and the pixels covered are those of
+  // the full-size path, and the picture is the full frame's, filtered down, to a few codes.
+  EXPECT_EQ(get("/api/image?node=comp&scale=1.25")->get_header_value("X-Proxy"), "1");
+  EXPECT_EQ(get("/api/image?node=comp&scale=1.75")->get_header_value("X-Proxy"), "1.5");
+  auto shown = get("/api/image?node=comp&x=16&y=8&w=100&h=80&scale=2.5");
+  ASSERT_EQ(shown->status, 200) << shown->body;
+  EXPECT_EQ(shown->get_header_value("X-Proxy"), "2");
+  EXPECT_EQ(shown->get_header_value("X-Image-Width"), "40");
+  EXPECT_EQ(shown->get_header_value("X-Image-Height"), "32");
+  EXPECT_EQ(shown->get_header_value("X-Region"), "16,8,100,80");
+  {
+    // The same view from the full frame, as the display alone filters it.
+    graph::Graph graph;
+    std::vector<Diagnostic> diagnostics;
+    ASSERT_TRUE(graph::load_graph(graph_path(), nodes::registry(), {}, graph, diagnostics));
+    graph::Plan plan;
+    ExitCode code;
+    ASSERT_TRUE(graph::compile(graph, 1, {}, plan, diagnostics, code));
+    graph::Cache cache;
+    graph::RunStats stats;
+    int comp = 0;
+    while (plan.nodes[size_t(comp)].source->id != "comp") ++comp;
+    auto frame = graph::evaluate(plan, cache, stats, {comp, 0, Region::of_size(128, 96)});
+    DisplayRequest request;
+    request.region = {16, 8, 116, 88};
+    request.scale = 2.5;
+    const DisplayImage filtered = to_display(*frame, request);
+    ASSERT_EQ(filtered.bytes(), shown->body.size());
+    double difference = 0;
+    for (size_t i = 0; i < filtered.bytes(); ++i)
+      difference += std::abs(int(filtered.rgba[i]) - int(uint8_t(shown->body[i])));
+    // 8.0 here: on a frame this small the ring is 10 pixels thick, and at half size its
+    // normals turn twice as fast from pixel to pixel, so Outline finds creases on it that the
+    // full frame has not (docs/viewer-api.md). A proxy one of its pixels off differs by 15.
+    EXPECT_LT(difference / double(filtered.bytes()), 10.0) << "mean code difference";
+  }
 
   // Depth as grey over its finite extent, the no-hit 1e10 left out.
   const Image aovs = io::read_image(kAovs);
@@ -385,6 +425,67 @@ TEST(ViewDisplay, AProxyAveragesEachPixelsFootprintByArea) {
     const DisplayImage flat = to_display(image, request);
     for (size_t i = 0; i < flat.bytes(); i += 4) ASSERT_EQ(int(flat.rgba[i]), 153) << scale;
   }
+}
+
+// An image computed at 1/2 or 1/1.5 (the engine's proxy) shows any region of the frame, at
+// any scale, as the same image blown up would: each of its pixels covers 2x2 (1.5x1.5) of the
+// frame's, and the output keeps the frame's size and the region it covers.
+TEST(ViewDisplay, AProxyImageShowsTheFramesPixelsItCovers) {
+  Image half(5, 3), blown(10, 6);
+  Plane& z = half.add_channel("Z");
+  Plane& zz = blown.add_channel("Z");
+  for (int y = 0; y < 6; ++y)
+    for (int x = 0; x < 10; ++x) zz.at(x, y) = z.at(x / 2, y / 2) = float(x / 2 + 5 * (y / 2)) / 15;
+  DisplayRequest request;
+  request.channel = "Z";
+  request.lo = 0.0f;
+  request.hi = 1.0f;
+  for (const Region region : {Region{0, 0, 10, 6}, Region{1, 1, 9, 6}, Region{3, 0, 8, 5}})
+    for (double scale : {1.0, 1.5, 2.0, 2.75}) {
+      SCOPED_TRACE(std::to_string(region.x0) + "," + std::to_string(region.y0) + " scale " +
+                   std::to_string(scale));
+      request.region = region;
+      request.scale = scale;
+      request.proxy = 1;
+      const DisplayImage expected = to_display(blown, request);
+      request.proxy = 2;
+      const DisplayImage shown = to_display(half, request);
+      ASSERT_EQ(shown.width, expected.width);
+      ASSERT_EQ(shown.height, expected.height);
+      EXPECT_EQ(shown.covers, region);
+      for (size_t i = 0; i < shown.bytes(); ++i)
+        ASSERT_NEAR(int(shown.rgba[i]), int(expected.rgba[i]), 1) << "byte " << i;
+    }
+  // At 1/1.5 each of its pixels covers 1.5 x 1.5 of the frame's: an output pixel is the exact
+  // area integral of that over its footprint.
+  const auto overlap = [](double a0, double a1, double b0, double b1) {
+    return std::max(0.0, std::min(a1, b1) - std::max(a0, b0));
+  };
+  request.proxy = 1.5;
+  for (const Region region : {Region{0, 0, 7, 4}, Region{1, 1, 7, 4}})
+    for (double scale : {1.0, 1.5, 2.25}) {
+      SCOPED_TRACE(std::to_string(region.x0) + " scale " + std::to_string(scale));
+      request.region = region;
+      request.scale = scale;
+      const DisplayImage shown = to_display(half, request);
+      ASSERT_EQ(shown.width, int(std::ceil(region.width() / scale - 1e-9)));
+      for (int oy = 0; oy < shown.height; ++oy)
+        for (int ox = 0; ox < shown.width; ++ox) {
+          const double x0 = region.x0 + ox * scale, x1 = std::min(x0 + scale, double(region.x1));
+          const double y0 = region.y0 + oy * scale, y1 = std::min(y0 + scale, double(region.y1));
+          double sum = 0, area = 0;
+          for (int y = 0; y < 3; ++y)
+            for (int x = 0; x < 5; ++x) {
+              const double weight =
+                  overlap(x0, x1, x * 1.5, x * 1.5 + 1.5) * overlap(y0, y1, y * 1.5, y * 1.5 + 1.5);
+              sum += weight * z.at(x, y);
+              area += weight;
+            }
+          const int code = int(std::nearbyint(sum / area * 255));
+          ASSERT_NEAR(int(shown.rgba[(size_t(oy) * size_t(shown.width) + size_t(ox)) * 4]), code, 1)
+              << ox << "," << oy;
+        }
+    }
 }
 
 TEST_F(View, SaveChangesOnlyTheEditedValueAndReloadFollowsTheFile) {

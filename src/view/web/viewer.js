@@ -426,7 +426,7 @@
   // ---------------------------------------------------------------- viewer canvas
   const canvas = $('viewer');
   const ctx = canvas.getContext('2d', { alpha: false });
-  let shown = null;   // { bitmap, region:[x,y,w,h], scale, key }
+  let shown = null;   // { bitmap, region:[x,y,w,h], scale, key, engineProxy }
   let dpr = window.devicePixelRatio || 1;
 
   function resizeCanvas() {
@@ -515,7 +515,8 @@
     const W = imgW(), H = imgH();
     const sc = shown ? shown.scale : 1;
     $('view-info').textContent = W > 0 ? W + '×' + H + '  zoom ' + (ui.zoom * 100).toFixed(ui.zoom < 0.1 ? 1 : 0) + '%' +
-      (sc > 1 ? '  proxy ' + (100 / sc).toFixed(0) + '%' : '') : '';
+      (sc > 1 ? '  proxy ' + (100 / sc).toFixed(0) + '%' : '') +
+      (shown && shown.engineProxy > 1 ? ', computed at 1/' + shown.engineProxy : '') : '';
   }
 
   // ---------------------------------------------------------------- image requests
@@ -583,7 +584,8 @@
         const bitmap = await createImageBitmap(new ImageData(new Uint8ClampedArray(buf), w, h),
           { premultiplyAlpha: 'default', colorSpaceConversion: 'none' });
         if (shown && shown.bitmap) shown.bitmap.close();
-        shown = { bitmap, region, scale: q.scale, key };
+        const engineProxy = parseFloat(r.headers.get('X-Proxy') || '1');
+        shown = { bitmap, region, scale: q.scale, key, engineProxy: engineProxy > 1 ? engineProxy : 1 };
         const range = r.headers.get('X-Range');
         if (range && ui.autoRange) {
           const [lo, hi] = range.split(',').map(Number);
