@@ -75,6 +75,21 @@ Source pick(const Image& image, const std::string& channel) {
 
 struct Resample {
   std::vector<Footprint> columns, rows;  // empty at scale 1: rows are copied
+  std::vector<float> column_inverse;     // 1 / columns[i].length
+  Resample() = default;
+  // Footprints that are each one whole pixel, the i-th at i, are rows copied.
+  Resample(std::vector<Footprint> c, std::vector<Footprint> r) {
+    const auto one_to_one = [](const std::vector<Footprint>& f) {
+      for (size_t i = 0; i < f.size(); ++i)
+        if (f[i].first != int(i) || f[i].last != int(i) || std::fabs(f[i].length - 1.0f) > 1e-6f)
+          return false;
+      return true;
+    };
+    if (one_to_one(c) && one_to_one(r)) return;
+    columns = std::move(c);
+    rows = std::move(r);
+    for (const Footprint& f : columns) column_inverse.push_back(1.0f / f.length);
+  }
   bool unit() const { return columns.empty(); }
   // The scratch filter_row needs: a row of the region, or nothing at scale 1.
   std::vector<float> scratch(const Region& region) const {
@@ -99,11 +114,13 @@ void filter_row(const Plane& plane, const Region& window, const Region& region,
     const float weight = rows.weight(y);
     for (int x = 0; x < width; ++x) sum[x] += weight * row[x];
   }
+  // Multiplications by the footprints' inverse areas: a division a pixel was half the time.
+  const float row_inverse = 1.0f / rows.length;
   for (int ox = 0; ox < w; ++ox) {
     const Footprint& columns = resample.columns[size_t(ox)];
     float total = 0.0f;
     for (int x = columns.first; x <= columns.last; ++x) total += columns.weight(x) * sum[x];
-    out[ox] = total / (columns.length * rows.length);
+    out[ox] = total * resample.column_inverse[size_t(ox)] * row_inverse;
   }
 }
 
@@ -153,12 +170,12 @@ DisplayImage to_display(const Image& image, const DisplayRequest& request) {
   Resample resample;
   if (scale != 1.0 || proxy != 1.0) {
     // In the image's pixels, from the region's first; never past its last.
-    resample.columns = footprints(shown.x0 / proxy - region.x0,
-                                  std::min(shown.x1 / proxy, double(region.x1)) - region.x0,
-                                  scale / proxy, out.width);
-    resample.rows = footprints(shown.y0 / proxy - region.y0,
-                               std::min(shown.y1 / proxy, double(region.y1)) - region.y0,
-                               scale / proxy, out.height);
+    resample = Resample(footprints(shown.x0 / proxy - region.x0,
+                                   std::min(shown.x1 / proxy, double(region.x1)) - region.x0,
+                                   scale / proxy, out.width),
+                        footprints(shown.y0 / proxy - region.y0,
+                                   std::min(shown.y1 / proxy, double(region.y1)) - region.y0,
+                                   scale / proxy, out.height));
   }
   out.rgba = std::make_unique_for_overwrite<uint8_t[]>(out.bytes());
   const int w = out.width;
