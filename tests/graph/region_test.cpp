@@ -78,9 +78,13 @@ class Regions : public ::testing::Test {
   Plan plan;
 
   void load(bool fuse = true, const std::string& aovs = kAovs) {
+    load_text(every_node_graph(aovs), fuse);
+  }
+  // `text` as the graph, and `plan` compiled from it.
+  void load_text(const std::string& text, bool fuse = true) {
     std::vector<Diagnostic> diagnostics;
-    ASSERT_TRUE(load_graph_text(every_node_graph(aovs), dir.file("g.jsonc"), nodes::registry(), {},
-                                graph, diagnostics))
+    ASSERT_TRUE(
+        load_graph_text(text, dir.file("g.jsonc"), nodes::registry(), {}, graph, diagnostics))
         << diagnostics.front().format();
     compile_into(plan, fuse, 1);
   }
@@ -418,11 +422,7 @@ TEST_F(Regions, AProxyOfAffinePixelNodesIsTheFullFrameFilteredDown) {
     "comp":  {"type": "Over", "inputs": {"fg": "tint", "bg": "paper"}},
     "out":   {"type": "Write", "inputs": {"image": "comp"}, "params": {"path": "out.exr"}}
   }})";
-  std::vector<Diagnostic> diagnostics;
-  ASSERT_TRUE(
-      load_graph_text(text, dir.file("affine.jsonc"), nodes::registry(), {}, graph, diagnostics))
-      << diagnostics.front().format();
-  compile_into(plan, true, 1);
+  load_text(text);
   Plan proxy;
   compile_into(proxy, true, 2);
   Cache cache;
@@ -471,11 +471,7 @@ TEST_F(Regions, AProxyOfTheToonGraphLooksLikeTheFullFrameFilteredDown) {
     "comp":  {"type": "Over", "inputs": {"fg": "ink", "bg": "shade"}},
     "out":   {"type": "Write", "inputs": {"image": "comp"}, "params": {"path": "toon.png"}}
   }})";
-  std::vector<Diagnostic> diagnostics;
-  ASSERT_TRUE(
-      load_graph_text(text, dir.file("toon.jsonc"), nodes::registry(), {}, graph, diagnostics))
-      << diagnostics.front().format();
-  compile_into(plan, true, 1);
+  load_text(text);
   Cache cache;
   RunStats stats;
   for (double s : {1.5, 2.0, 4.0}) {
