@@ -248,12 +248,11 @@ class ReadNode : public graph::SourceNode {
   std::vector<std::string> files_read() const override { return {path_}; }
 
   // A port's AOV says how its proxy samples (core/aov.h); "all" goes by the file's channel
-  // names, and a channel of no AOV averages.
+  // names.
   ProxySample proxy_sample(int port, const std::string& channel) const override {
     const auto& ports = aov_ports();
     if (size_t(port) < ports.size()) return inkpass::proxy_sample(ports[size_t(port)].aov);
-    const AovSpec* aov = find_aov_of_channel(channel);
-    return aov ? inkpass::proxy_sample(aov->aov) : ProxySample::average;
+    return proxy_sample_of_channel(channel);
   }
 
   void run(const RunArgs& args) const override {

@@ -23,6 +23,16 @@ const AovSpec* find_aov_of_channel(std::string_view file_channel) {
   return nullptr;
 }
 
+ProxySample proxy_sample_of_channel(std::string_view file_channel) {
+  if (const AovSpec* aov = find_aov_of_channel(file_channel)) return proxy_sample(aov->aov);
+  if (file_channel.find("CryptoObject") != std::string_view::npos) return ProxySample::nearest;
+  const size_t dot = file_channel.rfind('.');
+  const std::string_view last =
+      dot == std::string_view::npos ? file_channel : file_channel.substr(dot + 1);
+  return last == "R" || last == "G" || last == "B" || last == "A" ? ProxySample::average
+                                                                  : ProxySample::nearest;
+}
+
 std::string aov_markdown_table() {
   std::string out =
       "| `--aovs` | channels | type | data | content | where nothing is hit |\n"

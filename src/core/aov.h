@@ -173,6 +173,11 @@ const AovSpec* find_aov(std::string_view name);
 // The AOV whose EXR channels include `file_channel` ("N.X", or an earlier inkpass's name for
 // it; any of Cryptomatte's for the id AOV), or nullptr.
 const AovSpec* find_aov_of_channel(std::string_view file_channel);
+// How a proxy samples a channel of any file by its name: its AOV's way when it is one of
+// inkpass's; else a colour channel (its last part R, G, B or A) averages and anything else
+// (Blender's ViewLayer.Depth.Z, ViewLayer.CryptoObject00.r) takes the middle sample, since
+// a mean of data is no value of it.
+ProxySample proxy_sample_of_channel(std::string_view file_channel);
 // The Markdown table of docs/design.md's "AOV channels" section.
 std::string aov_markdown_table();
 

@@ -78,9 +78,9 @@ struct Plan {
 };
 
 // Compiles `graph` for one frame; the plan points into the graph, which must outlive it.
-// Appends diagnostics; returns false on any error, and
-
-// then sets `exit_code` to usage (a graph problem) or malformed_input (a bad input file).
+// Throws std::invalid_argument for a proxy outside 1..kMaxProxy. Appends diagnostics;
+// returns false on any error, and then sets `exit_code` to usage (a graph problem) or
+// malformed_input (a bad input file).
 bool compile(const Graph& graph, int frame, const CompileOptions& options, Plan& plan,
              std::vector<Diagnostic>& diagnostics, ExitCode& exit_code);
 
@@ -186,6 +186,7 @@ std::vector<Region> requested_regions(const Plan& plan, const std::vector<Reques
 // outputs, at the region the step produces, from that step until their last reader has run,
 // in step order (a fused chain holds only its root's output). Node-internal buffers (row
 // strips, TAMs, an encoder's chunks) are not counted: beside a frame's images they are small.
+// A proxy's sources count at the proxy's size: their full-size outputs are the cache's.
 struct MemoryEstimate {
   size_t peak_bytes = 0;
   // The nodes whose outputs are held then: plan index and bytes.

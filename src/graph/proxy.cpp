@@ -20,15 +20,16 @@ double clamped(double v, double lo, double hi) {
   return std::clamp(v, lo, hi);
 }
 
-// Object parameters: a nested `*_px` number is scaled and clamped to the range of the node's
-// parameter of that name, if it has one (Outline's styles.*.width_px and its width_px).
+// Object parameters: a nested `*_px` number is the node's parameter of that name given per
+// case (Outline's styles.*.width_px and its width_px), so it is scaled and clamped as that
+// parameter is. Other nested `*_px` values are not screen pixels (Hatch's tam.width_px is a
+// stroke's width in the texture) and stay.
 void scale_nested(const NodeSpec& spec, Json& value, double proxy) {
   if (value.is_object()) {
     for (auto& [key, item] : value.items()) {
-      if (in_pixels(key) && item.is_number()) {
-        const ParamSpec* range = spec.find_param(key);
-        const double scaled = item.get<double>() / proxy;
-        item = range ? clamped(scaled, range->min, range->max) : scaled;
+      const ParamSpec* same = in_pixels(key) ? spec.find_param(key) : nullptr;
+      if (same && same->type == ParamType::number && item.is_number()) {
+        item = clamped(item.get<double>() / proxy, same->min, same->max);
       } else {
         scale_nested(spec, item, proxy);
       }
@@ -55,7 +56,10 @@ Json params_at_proxy(const NodeSpec& spec, const Json& params, double proxy) {
     } else if (in_pixels(p.name) && p.type == ParamType::number && value.is_number()) {
       value = clamped(value.get<double>() / proxy, p.min, p.max);
     } else if (in_pixels(p.name) && p.type == ParamType::integer && value.is_number()) {
-      value = int64_t(clamped(double(std::lround(value.get<double>() / proxy)), p.min, p.max));
+      // A count of pixels of at least 1 stays at least 1: a 1 px dilation does not vanish.
+      const double v = value.get<double>();
+      const double rounded = double(std::lround(v / proxy));
+      value = int64_t(clamped(v >= 1 ? std::max(1.0, rounded) : rounded, p.min, p.max));
     }
   }
   return scaled;

@@ -8,8 +8,10 @@
 //   the engine samples each channel down by the source's ProxySample (core/aov.h): colour is
 //   the s x s footprint's mean, a depth or normal its middle sample.
 // - Every parameter in pixels, which by convention is named `*_px` (width_px, sigma_px,
-//   radius_px), is divided by s, also inside object parameters (Outline's styles), and
-//   clamped to the parameter's range (an integer is rounded, halves away from zero).
+//   radius_px), is divided by s and clamped to the parameter's range (an integer is rounded,
+//   halves away from zero, and one of at least 1 stays at least 1). Inside an object
+//   parameter, only a key that names another of the node's parameters is (Outline's
+//   styles.*.width_px): Hatch's tam.width_px is in the texture's pixels, not the screen's.
 //
 // A proxy frame is ceil(w/s) x ceil(h/s); its pixel (x, y) covers the full frame's
 // [s x, s x + s) x [s y, s y + s), clipped to the frame. s need not be whole (a viewer at 65%

@@ -153,10 +153,11 @@ DisplayImage to_display(const Image& image, const DisplayRequest& request) {
                (std::ostringstream() << "scale must be a number from 1 to 8, got " << scale).str());
   const Region window = image.data_window();
   const double proxy = std::max(1.0, request.proxy);
-  // The frame's pixels shown, and the image's pixels they fall in.
+  // The frame's pixels shown (those wholly inside the image's pixels), and the image's
+  // pixels they fall in.
   const Region shown = request.region.intersect(
-      {int(std::floor(window.x0 * proxy)), int(std::floor(window.y0 * proxy)),
-       int(std::ceil(window.x1 * proxy)), int(std::ceil(window.y1 * proxy))});
+      {int(std::ceil(window.x0 * proxy)), int(std::ceil(window.y0 * proxy)),
+       int(std::floor(window.x1 * proxy)), int(std::floor(window.y1 * proxy))});
   const Region region =
       Region{int(std::floor(shown.x0 / proxy)), int(std::floor(shown.y0 / proxy)),
              int(std::ceil(shown.x1 / proxy - 1e-9)), int(std::ceil(shown.y1 / proxy - 1e-9))}

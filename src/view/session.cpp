@@ -30,8 +30,8 @@ std::optional<std::string> read_text(const std::string& path) {
 }
 
 // The scales the engine computes a zoomed-out view at: steps of at most 1.5x, so a view
-// computes at most 1.5 times the pixels it shows, and few enough that zooming about reuses
-// what one of them has cached.
+// computes at most 1.5 times as many pixels a side as it shows (2.25 in all), and few enough
+// that zooming about reuses what one of them has cached.
 constexpr std::array<double, 7> kProxies = {1, 1.5, 2, 3, 4, 6, 8};
 
 // Longer than any file system's modification-time granularity that matters here (ext4's
@@ -86,7 +86,8 @@ void Session::load_locked() {
   size_ = std::filesystem::file_size(options_.graph_path, ec);
   auto text = read_text(options_.graph_path);
   graph_ = std::make_unique<graph::Graph>();
-  proxy_plans_.clear();
+  proxy_plan_.reset();
+  proxy_failed_.clear();
   plan_.reset();
   plan_ok_ = false;
   if (!text) {
@@ -162,30 +163,32 @@ void Session::compile_locked() {
 }
 
 const graph::Plan* Session::proxy_plan_locked(double proxy) {
-  auto& plan = proxy_plans_[proxy];
-  if (!plan) {
-    auto compiled = std::make_unique<graph::Plan>();
-    std::vector<Diagnostic> diagnostics;
-    if (!compile_graph_locked(*graph_, *compiled, diagnostics, proxy) ||
-        compiled->nodes.size() != plan_->nodes.size())
-      return nullptr;
-    plan = std::move(compiled);
+  if (proxy_plan_ && proxy_plan_->proxy == proxy) return proxy_plan_.get();
+  if (proxy_failed_.count(proxy)) return nullptr;
+  auto compiled = std::make_unique<graph::Plan>();
+  std::vector<Diagnostic> diagnostics;
+  if (!compile_graph_locked(*graph_, *compiled, diagnostics, proxy) ||
+      compiled->nodes.size() != plan_->nodes.size()) {
+    proxy_failed_.insert(proxy);
+    return nullptr;
   }
-  return plan.get();
+  proxy_plan_ = std::move(compiled);
+  return proxy_plan_.get();
 }
 
 std::vector<std::vector<uint64_t>> Session::all_output_hashes_locked() const {
   if (!plan_ok_) return {};
   std::vector<std::vector<uint64_t>> hashes = graph::output_hashes(*plan_);
-  for (const auto& [proxy, plan] : proxy_plans_)
-    if (plan)
-      for (auto& ports : graph::output_hashes(*plan)) hashes.push_back(std::move(ports));
+  if (proxy_plan_)
+    for (auto& ports : graph::output_hashes(*proxy_plan_)) hashes.push_back(std::move(ports));
   return hashes;
 }
 
 void Session::adopt_plan_locked(std::unique_ptr<graph::Plan> plan, bool ok,
                                 std::vector<Diagnostic> diagnostics) {
-  proxy_plans_.clear();  // they point into the graph the old plan was compiled from
+  // They point into the graph the old plan was compiled from.
+  proxy_plan_.reset();
+  proxy_failed_.clear();
   plan_ = std::move(plan);
   plan_ok_ = ok;
   compile_diagnostics_ = std::move(diagnostics);
@@ -409,17 +412,16 @@ EditResult Session::set_param(const std::string& node, const std::string& param,
     return {false, errors_of(compile_diagnostics)};
   // Hashed while the old plan's graph is still alive (the plan points into it).
   const std::vector<std::vector<uint64_t>> before = all_output_hashes_locked();
-  std::vector<double> proxies;
-  for (const auto& [proxy, proxy_plan] : proxy_plans_)
-    if (proxy_plan) proxies.push_back(proxy);
+  const std::optional<double> proxy =
+      proxy_plan_ ? std::optional<double>(proxy_plan_->proxy) : std::nullopt;
   edits_ = std::move(edits);
   graph_ = std::move(graph);
   load_diagnostics_ = std::move(diagnostics);
   ++version_;
   adopt_plan_locked(std::move(plan), ok, std::move(compile_diagnostics));
   if (plan_ok_) {
-    // The proxies in use again, so that what the edit did not change stays cached for them.
-    for (double proxy : proxies) proxy_plan_locked(proxy);
+    // The proxy in use again, so that what the edit did not change stays cached for it.
+    if (proxy) proxy_plan_locked(*proxy);
     drop_superseded_locked(before);
   }
   return {true, {}};
@@ -547,7 +549,7 @@ void Session::ensure_frame_locked(std::optional<int> frame) {
 }
 
 std::shared_ptr<const Image> Session::evaluate_locked(const ImageQuery& query, Region& region,
-                                                      double& compute_ms, double proxy) {
+                                                      double& compute_ms, double& proxy) {
   ensure_frame_locked(query.frame);
   if (!graph_ok_ || !plan_ok_) {
     auto errors = errors_of(graph_ok_ ? compile_diagnostics_ : load_diagnostics_);
@@ -573,9 +575,9 @@ std::shared_ptr<const Image> Session::evaluate_locked(const ImageQuery& query, R
   if (region.empty()) fail_usage("view-region", "the region lies outside the image");
   const graph::Plan* plan = plan_.get();
   Region computed = region;
+  if (proxy > 1 && !proxy_plan_locked(proxy)) proxy = 1;  // the full size serves then
   if (proxy > 1) {
-    plan = proxy_plan_locked(proxy);
-    if (!plan) throw std::logic_error("view: the graph compiles at full size but not as a proxy");
+    plan = proxy_plan_.get();
     computed = {int(std::floor(region.x0 / proxy)), int(std::floor(region.y0 / proxy)),
                 graph::proxy_size(region.x1, proxy), graph::proxy_size(region.y1, proxy)};
   }

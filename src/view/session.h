@@ -16,6 +16,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <string>
 #include <unordered_map>
 #include <vector>
@@ -126,9 +127,15 @@ class Session {
   void drop_superseded_locked(const std::vector<std::vector<uint64_t>>& before);
   int plan_index_locked(const std::string& node) const;
   // `region` (empty: the whole frame) comes back clipped to the frame; for a proxy above 1 the
-  // image is the proxy's, holding that region's pixels of it.
+  // image is the proxy's, holding that region's pixels of it (`proxy` comes back 1 when the
+  // graph does not compile as that proxy).
   std::shared_ptr<const Image> evaluate_locked(const ImageQuery& query, Region& region,
-                                               double& compute_ms, double proxy = 1);
+                                               double& compute_ms, double& proxy);
+  std::shared_ptr<const Image> evaluate_locked(const ImageQuery& query, Region& region,
+                                               double& compute_ms) {
+    double proxy = 1;
+    return evaluate_locked(query, region, compute_ms, proxy);
+  }
   void ensure_frame_locked(std::optional<int> frame);
   std::pair<std::string, std::string> display_view_locked() const;
   Json diagnostic_json(const Diagnostic& d) const;
@@ -151,8 +158,11 @@ class Session {
   int frame_ = 1;
   std::unique_ptr<graph::Plan> plan_;
   bool plan_ok_ = false;
-  // Proxies of plan_ by scale (kProxies), for zoomed-out views; replaced with it.
-  std::map<double, std::unique_ptr<graph::Plan>> proxy_plans_;
+  // The proxy of plan_ last shown (a scale of kProxies), for zoomed-out views: one, so an
+  // edit compiles at most two plans; replaced with plan_. Scales that did not compile are
+  // not tried again for it.
+  std::unique_ptr<graph::Plan> proxy_plan_;
+  std::set<double> proxy_failed_;
   std::unordered_map<std::string, int> plan_index_;  // node id -> plan index, per compile
   std::vector<Diagnostic> compile_diagnostics_;
   std::vector<Diagnostic> run_diagnostics_;

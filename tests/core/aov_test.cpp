@@ -66,5 +66,23 @@ TEST(AovTable, ReadHasOnePortPerAovWithOne) {
   EXPECT_EQ(read.outputs.back().name, "all");
 }
 
+// A proxy (graph/proxy.h) averages colour and takes one sample of data, for inkpass's
+// channels (also by an earlier inkpass's names) and for other renderers' by their names.
+TEST(AovTable, ProxiesAverageColourAndSampleData) {
+  EXPECT_EQ(proxy_sample_of_channel("R"), ProxySample::average);
+  EXPECT_EQ(proxy_sample_of_channel("light.G"), ProxySample::average);
+  EXPECT_EQ(proxy_sample_of_channel("hull.A"), ProxySample::average);
+  EXPECT_EQ(proxy_sample_of_channel("Z"), ProxySample::nearest);
+  EXPECT_EQ(proxy_sample_of_channel("N.X"), ProxySample::nearest);
+  EXPECT_EQ(proxy_sample_of_channel("Pref.Y"), ProxySample::nearest);
+  EXPECT_EQ(proxy_sample_of_channel("CryptoObject01.B"), ProxySample::nearest);
+  EXPECT_EQ(proxy_sample_of_channel("UVd.Z"), ProxySample::nearest_times_scale);
+  EXPECT_EQ(proxy_sample_of_channel("UVd.dUdx"), ProxySample::nearest_times_scale);
+  EXPECT_EQ(proxy_sample_of_channel("ViewLayer.Combined.R"), ProxySample::average);
+  EXPECT_EQ(proxy_sample_of_channel("ViewLayer.Depth.Z"), ProxySample::nearest);
+  EXPECT_EQ(proxy_sample_of_channel("ViewLayer.CryptoObject00.r"), ProxySample::nearest);
+  EXPECT_EQ(proxy_sample_of_channel("ViewLayer.UV.U"), ProxySample::nearest);
+}
+
 }  // namespace
 }  // namespace inkpass

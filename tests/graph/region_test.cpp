@@ -363,7 +363,15 @@ TEST(Proxy, PixelParametersAreDividedAndClampedToTheirRange) {
   EXPECT_EQ(params_at_proxy(blur, {{"sigma_px", 3.0}}, 4)["sigma_px"], 0.75);
   const NodeSpec& dilate = *nodes::registry().find("Dilate");
   EXPECT_EQ(params_at_proxy(dilate, {{"radius_px", 1}}, 2)["radius_px"], 1);
-  EXPECT_EQ(params_at_proxy(dilate, {{"radius_px", 1}}, 4)["radius_px"], 0);
+  EXPECT_EQ(params_at_proxy(dilate, {{"radius_px", 1}}, 4)["radius_px"], 1) << "does not vanish";
+  EXPECT_EQ(params_at_proxy(dilate, {{"radius_px", 0}}, 4)["radius_px"], 0);
+  EXPECT_EQ(params_at_proxy(dilate, {{"radius_px", 9}}, 4)["radius_px"], 2);
+  // The TAM's stroke widths are in its own pixels, not the screen's.
+  const NodeSpec& hatch = *nodes::registry().find("Hatch");
+  const Json tam = {{"scale_px", 100.0}, {"tam", {{"width_px", 3.0}, {"radius_min_px", 1.5}}}};
+  const Json hatch_half = params_at_proxy(hatch, tam, 2);
+  EXPECT_EQ(hatch_half["scale_px"], 50.0);
+  EXPECT_EQ(hatch_half["tam"], tam["tam"]);
 }
 
 // A source's channels come down by what they hold: colour as the footprint's mean, depth,

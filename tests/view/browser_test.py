@@ -492,8 +492,11 @@ def run(args, chromium, chromedriver):
         params = urllib.parse.parse_qs(body_data(driver, 'imageParams'))
         zoom = float(driver.find_element(By.ID, 'viewer').get_attribute('data-zoom'))
         scale = float(params['scale'][0])
-        check(zoom < 1 and abs(scale - 1 / zoom) <= 1 / 128 + 1e-9,
-              'zoom %r asked for scale %r, not 1/zoom to 1/64' % (zoom, scale))
+        wanted = round(64 / zoom) / 64
+        snapped = [s for s in (1.5, 2, 3, 4, 6, 8) if s <= wanted <= s * 1.1]
+        check(zoom < 1 and abs(scale - (snapped[0] if snapped else wanted)) <= 1e-9,
+              'zoom %r asked for scale %r, not 1/zoom to 1/64 (or an engine scale up to 10%% below it)'
+              % (zoom, scale))
         st, hdr, img = http(base + '/api/image?' + body_data(driver, 'imageParams'), token)
         check(st == 200, 'GET /api/image at scale %r: HTTP %d %r' % (scale, st, img[:300]))
         w, h = int(params['w'][0]), int(params['h'][0])
