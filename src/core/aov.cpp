@@ -12,8 +12,11 @@ const AovSpec* find_aov(std::string_view name) {
   return nullptr;
 }
 
+namespace {
+
+// The AOV whose EXR channels include `file_channel` ("N.X", or an earlier inkpass's name for
+// it), or nullptr.
 const AovSpec* find_aov_of_channel(std::string_view file_channel) {
-  if (file_channel.rfind("CryptoObject", 0) == 0) return &aov_spec(Aov::id);
   for (const AovSpec& spec : kAovTable)
     for (int c = 0; c < spec.channel_count; ++c) {
       const AovChannel& channel = spec.channels[size_t(c)];
@@ -22,6 +25,8 @@ const AovSpec* find_aov_of_channel(std::string_view file_channel) {
     }
   return nullptr;
 }
+
+}  // namespace
 
 ProxySample proxy_sample_of_channel(std::string_view file_channel) {
   if (const AovSpec* aov = find_aov_of_channel(file_channel)) return proxy_sample(aov->aov);

@@ -170,9 +170,6 @@ constexpr ProxySample proxy_sample(Aov aov) {
 std::string aov_description(const AovSpec& spec);
 // nullptr when `name` is no AOV's.
 const AovSpec* find_aov(std::string_view name);
-// The AOV whose EXR channels include `file_channel` ("N.X", or an earlier inkpass's name for
-// it; any of Cryptomatte's for the id AOV), or nullptr.
-const AovSpec* find_aov_of_channel(std::string_view file_channel);
 // How a proxy samples a channel of any file by its name: its AOV's way when it is one of
 // inkpass's; else a colour channel (its last part R, G, B or A) averages and anything else
 // (Blender's ViewLayer.Depth.Z, ViewLayer.CryptoObject00.r) takes the middle sample, since

@@ -16,10 +16,6 @@ bool in_pixels(std::string_view name) {
   return name.size() > 3 && name.substr(name.size() - 3) == "_px";
 }
 
-double clamped(double v, double lo, double hi) {
-  return std::clamp(v, lo, hi);
-}
-
 // Object parameters: a nested `*_px` number is the node's parameter of that name given per
 // case (Outline's styles.*.width_px and its width_px), so it is scaled and clamped as that
 // parameter is. Other nested `*_px` values are not screen pixels (Hatch's tam.width_px is a
@@ -29,7 +25,7 @@ void scale_nested(const NodeSpec& spec, Json& value, double proxy) {
     for (auto& [key, item] : value.items()) {
       const ParamSpec* same = in_pixels(key) ? spec.find_param(key) : nullptr;
       if (same && same->type == ParamType::number && item.is_number()) {
-        item = clamped(item.get<double>() / proxy, same->min, same->max);
+        item = std::clamp(item.get<double>() / proxy, same->min, same->max);
       } else {
         scale_nested(spec, item, proxy);
       }
@@ -45,6 +41,11 @@ int proxy_size(int full, double s) {
   return std::max(full > 0 ? 1 : 0, int(std::ceil(full / s - 1e-6)));
 }
 
+Region proxy_region(const Region& region, double s) {
+  return {int(std::floor(region.x0 / s)), int(std::floor(region.y0 / s)), proxy_size(region.x1, s),
+          proxy_size(region.y1, s)};
+}
+
 Json params_at_proxy(const NodeSpec& spec, const Json& params, double proxy) {
   Json scaled = params;
   if (proxy == 1) return scaled;
@@ -54,12 +55,12 @@ Json params_at_proxy(const NodeSpec& spec, const Json& params, double proxy) {
     if (p.type == ParamType::object) {
       scale_nested(spec, value, proxy);
     } else if (in_pixels(p.name) && p.type == ParamType::number && value.is_number()) {
-      value = clamped(value.get<double>() / proxy, p.min, p.max);
+      value = std::clamp(value.get<double>() / proxy, p.min, p.max);
     } else if (in_pixels(p.name) && p.type == ParamType::integer && value.is_number()) {
       // A count of pixels of at least 1 stays at least 1: a 1 px dilation does not vanish.
       const double v = value.get<double>();
       const double rounded = double(std::lround(v / proxy));
-      value = int64_t(clamped(v >= 1 ? std::max(1.0, rounded) : rounded, p.min, p.max));
+      value = int64_t(std::clamp(v >= 1 ? std::max(1.0, rounded) : rounded, p.min, p.max));
     }
   }
   return scaled;

@@ -34,6 +34,9 @@ inline constexpr double kMaxProxy = 16;
 // footprints is that number).
 int proxy_size(int full, double s);
 
+// The proxy's pixels that the frame's `region` falls in, wholly or in part.
+Region proxy_region(const Region& region, double s);
+
 // `params` (resolved, checked against `spec`) with every `*_px` value divided by `proxy`.
 Json params_at_proxy(const NodeSpec& spec, const Json& params, double proxy);
 

@@ -9,6 +9,7 @@
 #include "core/footprint.h"
 #include "core/parallel.h"
 #include "graph/node.h"
+#include "graph/proxy.h"
 #include "io/color.h"
 
 namespace inkpass::view {
@@ -158,10 +159,7 @@ DisplayImage to_display(const Image& image, const DisplayRequest& request) {
   const Region shown = request.region.intersect(
       {int(std::ceil(window.x0 * proxy)), int(std::ceil(window.y0 * proxy)),
        int(std::floor(window.x1 * proxy)), int(std::floor(window.y1 * proxy))});
-  const Region region =
-      Region{int(std::floor(shown.x0 / proxy)), int(std::floor(shown.y0 / proxy)),
-             int(std::ceil(shown.x1 / proxy - 1e-9)), int(std::ceil(shown.y1 / proxy - 1e-9))}
-          .intersect(window);
+  const Region region = graph::proxy_region(shown, proxy).intersect(window);
   DisplayImage out;
   out.covers = shown;
   if (shown.empty()) return out;

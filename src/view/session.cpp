@@ -351,7 +351,8 @@ Json Session::state() const {
           {"edits", edits},
           {"command", command_locked()},
           {"display", display},
-          {"view", view}};
+          {"view", view},
+          {"proxy_scales", kProxies}};
 }
 
 Json Session::describe(const std::vector<Diagnostic>& diagnostics) const {
@@ -578,8 +579,7 @@ std::shared_ptr<const Image> Session::evaluate_locked(const ImageQuery& query, R
   if (proxy > 1 && !proxy_plan_locked(proxy)) proxy = 1;  // the full size serves then
   if (proxy > 1) {
     plan = proxy_plan_.get();
-    computed = {int(std::floor(region.x0 / proxy)), int(std::floor(region.y0 / proxy)),
-                graph::proxy_size(region.x1, proxy), graph::proxy_size(region.y1, proxy)};
+    computed = graph::proxy_region(region, proxy);
   }
   graph::RunStats stats;
   const auto start = std::chrono::steady_clock::now();
@@ -632,7 +632,8 @@ Json Session::probe(const ImageQuery& query, int x, int y) {
     fail_usage("view-probe",
                "pixel " + std::to_string(x) + "," + std::to_string(y) + " lies outside the image");
   Region pixel{x, y, x + 1, y + 1};
-  auto image = evaluate_locked(query, pixel, ms);
+  double full_size = 1;  // the probe reads the full frame's values
+  auto image = evaluate_locked(query, pixel, ms, full_size);
   Json channels = Json::object();
   const Region& window = image->data_window();
   for (const auto& c : image->channels()) {

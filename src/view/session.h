@@ -119,7 +119,7 @@ class Session {
   // The plan at 1/proxy of the frame's size (graph/proxy.h), compiled when first asked for;
   // null when it does not compile (the full-size plan serves then).
   const graph::Plan* proxy_plan_locked(double proxy);
-  // Every output hash of the plan and of its proxies.
+  // Every output hash of the plan and of its proxy.
   std::vector<std::vector<uint64_t>> all_output_hashes_locked() const;
   void adopt_plan_locked(std::unique_ptr<graph::Plan> plan, bool ok,
                          std::vector<Diagnostic> diagnostics);
@@ -131,11 +131,6 @@ class Session {
   // graph does not compile as that proxy).
   std::shared_ptr<const Image> evaluate_locked(const ImageQuery& query, Region& region,
                                                double& compute_ms, double& proxy);
-  std::shared_ptr<const Image> evaluate_locked(const ImageQuery& query, Region& region,
-                                               double& compute_ms) {
-    double proxy = 1;
-    return evaluate_locked(query, region, compute_ms, proxy);
-  }
   void ensure_frame_locked(std::optional<int> frame);
   std::pair<std::string, std::string> display_view_locked() const;
   Json diagnostic_json(const Diagnostic& d) const;

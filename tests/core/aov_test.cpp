@@ -7,6 +7,7 @@
 
 #include <set>
 #include <string>
+#include <utility>
 
 #include "nodes/all_nodes.h"
 #include "render/renderer.h"
@@ -69,19 +70,22 @@ TEST(AovTable, ReadHasOnePortPerAovWithOne) {
 // A proxy (graph/proxy.h) averages colour and takes one sample of data, for inkpass's
 // channels (also by an earlier inkpass's names) and for other renderers' by their names.
 TEST(AovTable, ProxiesAverageColourAndSampleData) {
-  EXPECT_EQ(proxy_sample_of_channel("R"), ProxySample::average);
-  EXPECT_EQ(proxy_sample_of_channel("light.G"), ProxySample::average);
-  EXPECT_EQ(proxy_sample_of_channel("hull.A"), ProxySample::average);
-  EXPECT_EQ(proxy_sample_of_channel("Z"), ProxySample::nearest);
-  EXPECT_EQ(proxy_sample_of_channel("N.X"), ProxySample::nearest);
-  EXPECT_EQ(proxy_sample_of_channel("Pref.Y"), ProxySample::nearest);
-  EXPECT_EQ(proxy_sample_of_channel("CryptoObject01.B"), ProxySample::nearest);
-  EXPECT_EQ(proxy_sample_of_channel("UVd.Z"), ProxySample::nearest_times_scale);
-  EXPECT_EQ(proxy_sample_of_channel("UVd.dUdx"), ProxySample::nearest_times_scale);
-  EXPECT_EQ(proxy_sample_of_channel("ViewLayer.Combined.R"), ProxySample::average);
-  EXPECT_EQ(proxy_sample_of_channel("ViewLayer.Depth.Z"), ProxySample::nearest);
-  EXPECT_EQ(proxy_sample_of_channel("ViewLayer.CryptoObject00.r"), ProxySample::nearest);
-  EXPECT_EQ(proxy_sample_of_channel("ViewLayer.UV.U"), ProxySample::nearest);
+  const std::pair<const char*, ProxySample> cases[] = {
+      {"R", ProxySample::average},
+      {"light.G", ProxySample::average},
+      {"hull.A", ProxySample::average},
+      {"Z", ProxySample::nearest},
+      {"N.X", ProxySample::nearest},
+      {"Pref.Y", ProxySample::nearest},
+      {"CryptoObject01.B", ProxySample::nearest},
+      {"UVd.Z", ProxySample::nearest_times_scale},
+      {"UVd.dUdx", ProxySample::nearest_times_scale},
+      {"ViewLayer.Combined.R", ProxySample::average},
+      {"ViewLayer.Depth.Z", ProxySample::nearest},
+      {"ViewLayer.CryptoObject00.r", ProxySample::nearest},
+      {"ViewLayer.UV.U", ProxySample::nearest}};
+  for (const auto& [channel, sample] : cases)
+    EXPECT_EQ(proxy_sample_of_channel(channel), sample) << channel;
 }
 
 }  // namespace

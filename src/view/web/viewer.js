@@ -522,15 +522,14 @@
   // ---------------------------------------------------------------- image requests
   // zoomed out, the server sends the image at the size shown (a proxy: each pixel the area
   // average of its footprint); 1/zoom is rounded to 1/64 so that tiny zoom changes keep it.
-  // Up to 10% above a scale the engine computes at (docs/viewer-api.md) it asks for that one:
-  // the server then sends the engine's pixels as they are, and the canvas shrinks them the
-  // last few percent.
+  // Up to 10% above a scale the engine computes at (the state's proxy_scales) it asks for
+  // that one: the server then sends the engine's pixels as they are, and the canvas shrinks
+  // them the last few percent.
   const MAX_SCALE = 8;
-  const ENGINE_SCALES = [1.5, 2, 3, 4, 6, 8];
   function wantedScale() {
     if (!(ui.zoom < 1)) return 1;
     const scale = Math.min(MAX_SCALE, Math.max(1, Math.round(64 / ui.zoom) / 64));
-    for (const s of ENGINE_SCALES) if (scale >= s && scale <= s * 1.1) return s;
+    for (const s of (S && S.proxy_scales) || []) if (s > 1 && scale >= s && scale <= s * 1.1) return s;
     return scale;
   }
   function visibleRegion(scale) {
